@@ -1,0 +1,97 @@
+// Shared test helpers: named tolerances, seeded random inputs, and an independent
+// double-precision 4x4 matrix oracle. Tests only; never installed.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+
+#include "vqm/vqm.hpp"
+
+namespace vqm::test {
+
+// MATH.md 3.9: the largest errors seen were 1e-13 (double) and 6.5e-5 (float, coordinates up
+// to about 50); these bounds leave headroom and are relative to max(1, |reference|).
+inline constexpr double kDoubleTol = 1e-10;
+inline constexpr float kFloatTol = 2e-4f;
+
+template <typename T>
+constexpr T tolerance() {
+    if constexpr (sizeof(T) == sizeof(double))
+        return T(kDoubleTol);
+    else
+        return T(kFloatTol);
+}
+
+inline double relErr(double got, double want) { return std::abs(got - want) / std::max(1.0, std::abs(want)); }
+
+template <typename T>
+double maxRelErr(const Vec3<T>& got, const Vec3<double>& want) {
+    return std::max({relErr(double(got.x), want.x), relErr(double(got.y), want.y), relErr(double(got.z), want.z)});
+}
+
+// Fixed-seed generator for property tests.
+class Random {
+public:
+    explicit Random(std::uint64_t seed) : gen_(seed) {}
+
+    double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(gen_); }
+    int integer(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(gen_); }
+    Vec3<double> vec(double lo, double hi) { return {uniform(lo, hi), uniform(lo, hi), uniform(lo, hi)}; }
+
+    // A uniformly random unit quaternion (normalised Gaussian 4-vector).
+    Quat<double> unitQuat() {
+        std::normal_distribution<double> n(0.0, 1.0);
+        while (true) {
+            const Quat<double> q = quatWXYZ(n(gen_), n(gen_), n(gen_), n(gen_));
+            if (glm::length(q) > 1e-3) return glm::normalize(q);
+        }
+    }
+    // Diagonal scale in [lo, hi] per axis.
+    Mat3<double> diagonalScale(double lo = 0.25, double hi = 3.0) {
+        return diagonal(Vec3<double>(uniform(lo, hi), uniform(lo, hi), uniform(lo, hi)));
+    }
+    // General 3x3 with entries in [-2, 2] and |det| > 0.5 (about half negative).
+    Mat3<double> generalMatrix() {
+        while (true) {
+            Mat3<double> m;
+            for (int c = 0; c < 3; ++c)
+                for (int r = 0; r < 3; ++r) m[c][r] = uniform(-2.0, 2.0);
+            if (std::abs(glm::determinant(m)) > 0.5) return m;
+        }
+    }
+    VQMd vqm(bool generalM) {
+        return VQMd(vec(-5.0, 5.0), unitQuat(), generalM ? generalMatrix() : diagonalScale());
+    }
+
+    std::mt19937_64& engine() { return gen_; }
+
+private:
+    std::mt19937_64 gen_;
+};
+
+// The oracle: the affine 4x4 of [v, q, M] built from GLM's own matrix functions,
+// translate(v) * mat4_cast(q) * mat4(M), independent of vqm::toMatrix().
+inline glm::dmat4 oracleMatrix(const Vec3<double>& v, const Quat<double>& q, const Mat3<double>& M) {
+    return glm::translate(glm::dmat4(1.0), v) * glm::mat4_cast(glm::normalize(q)) * glm::dmat4(M);
+}
+inline glm::dmat4 oracleMatrix(const VQMd& t) { return oracleMatrix(t.v(), t.q(), t.M()); }
+
+inline Vec3<double> applyMatrix(const glm::dmat4& m, const Vec3<double>& p) {
+    return Vec3<double>(m * glm::dvec4(p, 1.0));
+}
+
+inline double maxAbsDiff(const glm::dmat4& a, const glm::dmat4& b) {
+    double e = 0.0;
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) e = std::max(e, std::abs(a[c][r] - b[c][r]));
+    return e;
+}
+
+}  // namespace vqm::test
