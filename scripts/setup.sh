@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages vqm needs to build, test and run (as root, or with sudo).
+# Only what is missing is installed, so a second run needs no network.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libglm-dev                      # the math library
+  libvulkan-dev                   # Vulkan headers and loader
+  mesa-vulkan-drivers             # lavapipe, the software Vulkan device
+  vulkan-validationlayers         # Khronos validation, on in every GPU test
+  vulkan-tools                    # vulkaninfo, for diagnosis
+  glslang-tools spirv-tools       # GLSL -> SPIR-V at build time, and spirv-val
+  libgtest-dev libgmock-dev       # tests
+  libbenchmark-dev                # benchmarks
+  libeigen3-dev                   # a peer in the benchmarks
+  libfast-float-dev               # number parsing in the readers
+  libcli11-dev nlohmann-json3-dev libtinygltf-dev
+  python3
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "vqm setup: installing ${missing[*]}" >&2
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -q
+  $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
