@@ -1,0 +1,81 @@
+// The texts of vqm --help, vqm apply --help and vqm --version.
+#include <string>
+
+#include "commands.hpp"
+
+#ifndef VQM_VERSION
+#error "VQM_VERSION must be defined by the build (host/cli/CMakeLists.txt)"
+#endif
+
+namespace vqm::cli {
+namespace {
+
+constexpr std::string_view kApplyUsage =
+    "Usage: vqm apply [TRANSFORM] [--precision float|double] [--summary] < in.xyz > out.xyz\n";
+
+constexpr std::string_view kApplyBody = R"(
+Reads points on standard input, one "x y z" line each, and writes each transformed point as one
+"x y z" line on standard output, in input order, streaming (the input is never held whole).
+
+Input: three numbers per line separated by spaces or tabs (CRLF line ends are accepted). Empty
+lines, blank lines and lines whose first non-blank character is '#' are skipped and produce no
+output. Any other line must hold exactly three numbers; "inf" and "nan" pass through. A bad line
+stops vqm with one error naming its line number (counting every line from 1) and exit status 1;
+the points before it have been written, so such output is incomplete.
+Output: each number in the shortest form that reads back as the same value: at most 9
+significant digits in float precision, 17 in double.
+
+Options:
+  --precision float|double  arithmetic and output precision (default double); the chain is
+                            composed in double, then rounded once to float
+  --summary                 one line on standard error: points, precision, device, seconds,
+                            million points per second
+  -h, --help                this help
+
+)";
+
+constexpr std::string_view kExample = R"(
+Example: scale x by 2, turn 90 degrees about z, then move by (1,2,3); then undo it:
+  printf '1 1 1\n' | vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3
+  vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3 --invert < out.xyz
+A chain: turn about z, then about x (the second transform applies to the result of the first):
+  vqm apply --rotate 0,0,1,30 --then --rotate 1,0,0,90 --precision float < in.xyz
+
+Exit status: 0 success; 1 bad data or another failure (a bad input line, a read or write
+error, --invert of a chain with a singular scale); 2 bad usage (an unknown option, a bad option
+value such as a zero --quat).
+)";
+
+constexpr std::string_view kVqmHead =
+    R"(vqm: VQM transforms T = [v, q, M] (a translation, a unit quaternion and a 3x3 scale/shear
+matrix), applied as T(r) = q (M r) q^-1 + v.
+
+Usage: vqm apply [TRANSFORM] [--precision float|double] [--summary] < in.xyz > out.xyz
+       vqm --help | --version
+       vqm help apply
+
+Commands:
+  apply      transform "x y z" points from standard input to standard output (on the CPU
+             reference for now); vqm apply --help says more
+
+)";
+
+}  // namespace
+
+std::string_view applyHelp() {
+    static const std::string text = std::string(kApplyUsage) + std::string(kApplyBody) +
+                                    std::string(transformOptionsHelp()) + std::string(kExample);
+    return text;
+}
+
+std::string_view vqmHelp() {
+    static const std::string text =
+        std::string(kVqmHead) + std::string(transformOptionsHelp()) + std::string(kExample);
+    return text;
+}
+
+std::string_view vqmVersion() {
+    return VQM_VERSION;
+}
+
+}  // namespace vqm::cli
