@@ -57,6 +57,13 @@ Status TransformPointsJob<T>::validate() const {
         return makeError(Errc::invalid_argument, "normal input and output overlap without being the same array");
     if (overlaps(output, normalsOut))
         return makeError(Errc::invalid_argument, "point and normal outputs overlap");
+    // run() writes every point before it reads the first normal, so a point output over the
+    // normal input would feed transformed points into the normal pass. The reverse case is
+    // refused too: only the in-place pairs above may share memory.
+    if (overlaps(output, normalsIn))
+        return makeError(Errc::invalid_argument, "point output overlaps the normal input");
+    if (overlaps(normalsOut, input))
+        return makeError(Errc::invalid_argument, "normal output overlaps the point input");
     if (normalsIn.count != 0) {
         if (auto N = normalMatrix(transform); !N) return N.error();
     }
@@ -89,6 +96,41 @@ Status TransformPointsJob<T>::run() const {
     return {};
 }
 
+namespace {
+
+// run() follows the precomputed order and trusts it to list each parent before its children, so
+// levels computed for another parent array (or edited since) could read a parent's model
+// transform before it is written, or index outside the arrays. O(n), no allocation: every
+// parent in range, depth[j] == depth[parent] + 1 (which rules out cycles, since depth would grow
+// around one) and an order of joints in range sorted by depth.
+Status checkLevels(std::span<const std::int32_t> parents, const HierarchyLevels& lv) {
+    const std::size_t n = parents.size();
+    if (lv.order.size() != n)
+        return makeError(Errc::size_mismatch, "precomputed levels order " + std::to_string(lv.order.size()) +
+                                                  " joints, the parent array has " + std::to_string(n));
+    for (std::size_t j = 0; j < n; ++j) {
+        const std::int32_t p = parents[j];
+        if (p < -1 || p >= static_cast<std::int64_t>(n))
+            return makeError(Errc::index_out_of_range, "joint " + std::to_string(j) + " has parent " +
+                                                           std::to_string(p) + ", outside [-1, " +
+                                                           std::to_string(n) + ")");
+        const std::uint32_t want = p < 0 ? 0u : lv.depth[static_cast<std::size_t>(p)] + 1u;
+        if (lv.depth[j] != want)
+            return makeError(Errc::invalid_argument, "precomputed levels do not match the parent array at joint " +
+                                                         std::to_string(j));
+    }
+    std::uint32_t previous = 0;
+    for (std::uint32_t j : lv.order) {
+        if (j >= n || lv.depth[j] < previous)
+            return makeError(Errc::invalid_argument,
+                             "precomputed levels order joint " + std::to_string(j) + " out of place");
+        previous = lv.depth[j];
+    }
+    return {};
+}
+
+}  // namespace
+
 template <typename T>
 Status LocalToModelJob<T>::validate() const {
     if (levels != nullptr && levels->jointCount() != parents.size())
@@ -118,6 +160,8 @@ Status LocalToModelJob<T>::validate() const {
     if (levels == nullptr) {
         auto analysed = analyzeHierarchy(parents);
         if (!analysed) return analysed.error();
+    } else if (auto s = checkLevels(parents, *levels); !s) {
+        return s;
     }
     return {};
 }

@@ -57,7 +57,9 @@ struct TransformPointsJob {
 // Local to model space for `instances` copies of one hierarchy: for every instance i and joint j,
 // models[i * joints + j] = models[i * joints + parent(j)] * locals[i * joints + j], roots copied.
 // `levels` may point at analyzeHierarchy(parents) computed once; when null, validate() and run()
-// compute it. locals and models must not overlap.
+// compute it. Precomputed levels are checked against `parents` in O(n) (parents in range, depths
+// consistent, order sorted by depth), so levels of another hierarchy are refused rather than
+// trusted. locals and models must not overlap.
 template <typename T>
 struct LocalToModelJob {
     std::span<const std::int32_t> parents;
