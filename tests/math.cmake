@@ -2,3 +2,4 @@
 vqm_add_test(test_vqm SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_vqm.cpp)
 vqm_add_test(test_paper SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_paper.cpp)
 vqm_add_test(test_hierarchy SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_hierarchy.cpp)
+vqm_add_test(test_jobs SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_jobs.cpp)
