@@ -80,6 +80,13 @@ TEST(cli_options, RotateIsAxisAngleInDegrees) {
         VQMd::make(Vec3<double>(0.0), *quatAxisAngle(Vec3<double>(1, 2, 3), glm::radians(-40.0)),
                    Mat3<double>(1.0))
             .value());
+    // Huge and tiny axes are directions too (glm::length alone overflows or underflows).
+    for (const char* axis : {"1e200,1e200,0,180", "1e-200,1e-200,0,180", "1e308,1e308,0,180"}) {
+        const Vec3<double> q = only({"--rotate", axis}) * Vec3<double>(1, 0, 0);
+        EXPECT_NEAR(q.x, 0.0, 1e-15) << axis;
+        EXPECT_NEAR(q.y, 1.0, 1e-15) << axis;
+        EXPECT_NEAR(q.z, 0.0, 1e-15) << axis;
+    }
     // 720 degrees more is the same quaternion, not just the same rotation.
     const VQMd a = only({"--rotate", "1,0,0,30"}), b = only({"--rotate", "1,0,0,750"});
     EXPECT_NEAR(glm::dot(a.q(), b.q()), 1.0, 1e-12);

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
-#include <vector>
 
 #include "commands.hpp"
 #include "point_text.hpp"
@@ -58,12 +57,12 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
     Clock::duration inEngine{};
 
     const std::size_t batch = options.batchPoints == 0 ? 1 : options.batchPoints;
-    std::vector<T> xyz(3 * batch);
+    const RawBuffer<T> xyz(3 * batch);
     PointTextReader<T> reader(fds.in, options.readBlockBytes);
     PointTextWriter writer(fds.out);
     std::uint64_t points = 0;
     while (true) {
-        const std::size_t n = reader.read(std::span<T>(xyz));
+        const std::size_t n = reader.read(std::span<T>(xyz.data(), xyz.size()));
         if (n != 0) {
             const std::span<T> part(xyz.data(), 3 * n);
             const auto t0 = Clock::now();
@@ -100,7 +99,7 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
         char line[256];
         std::snprintf(
             line, sizeof line,
-            "summary: %llu points, %s precision, %.*s, %.3f s (transform %.3f s), %.2f million "
+            "summary: %llu points, %s precision, %.*s, %.3g s (transform %.3g s), %.3g million "
             "points/s",
             static_cast<unsigned long long>(points), precisionName<T>().data(),
             static_cast<int>(engine.name().size()), engine.name().data(), seconds, engineSeconds,

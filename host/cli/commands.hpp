@@ -63,8 +63,8 @@ struct StreamFds {
 
 // Streams the points through `engine` batch by batch and returns the exit code. On an error
 // (a bad line, a failed read or write, a failed batch) it prints one "vqm: ..." line to err
-// and returns ExitCode::failure; the output then holds the points before the bad line, whole
-// lines only, and must not be taken as complete.
+// and returns ExitCode::failure; the output then holds the points before the bad line (or
+// the batches before the failed one), whole lines only, and must not be taken as complete.
 ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
                   const StreamFds& fds);
 

@@ -9,13 +9,27 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
-#include <vector>
 
 #include "vqm/result.hpp"
 
 namespace vqm::cli {
+
+// A heap array left uninitialised (std::vector would zero it): the pages of a large block or
+// batch are touched only as data fills them, so a short input starts in microseconds.
+template <typename T>
+class RawBuffer {
+  public:
+    explicit RawBuffer(std::size_t n) : data_(new T[n]), size_(n) {}
+    T* data() const { return data_.get(); }
+    std::size_t size() const { return size_; }
+
+  private:
+    std::unique_ptr<T[]> data_;
+    std::size_t size_;
+};
 
 // Reads packed x,y,z triples from a file descriptor in blocks of `blockBytes`, which is also
 // the longest line it accepts. Holds one block, never the whole input.
@@ -41,7 +55,7 @@ class PointTextReader {
     bool parseLine(const char* first, const char* last, T* out, bool& isPoint);
 
     int fd_;
-    std::vector<char> buf_;
+    RawBuffer<char> buf_;
     std::size_t begin_ = 0, end_ = 0;
     bool eof_ = false;
     std::uint64_t line_ = 0;
@@ -66,7 +80,7 @@ class PointTextWriter {
   private:
     int fd_;
     std::size_t flushBytes_;
-    std::vector<char> buf_;
+    RawBuffer<char> buf_;
     std::size_t used_ = 0;
     std::optional<Error> error_;
 };

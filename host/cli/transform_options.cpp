@@ -1,5 +1,6 @@
 #include "transform_options.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -198,7 +199,13 @@ Result<Matched> TransformOptionParser::consume(std::span<const std::string_view>
         const std::vector<double>& a = *n;
         Quat<double> q;
         if (name == "--rotate") {
-            auto r = quatAxisAngle(Vec3<double>(a[0], a[1], a[2]), degreesToRadians(a[3]));
+            // vqm::quatAxisAngle takes glm::length(axis), which overflows for a huge axis (and
+            // then returns a non-unit quaternion) and underflows for a tiny one; scaling the
+            // axis by its largest component first keeps both exact directions usable.
+            const double big = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+            const Vec3<double> axis =
+                big > 0.0 ? Vec3<double>(a[0], a[1], a[2]) / big : Vec3<double>(0.0);
+            auto r = quatAxisAngle(axis, degreesToRadians(a[3]));
             if (!r) return usage("--rotate: " + r.error().message);
             q = *r;
         } else {
