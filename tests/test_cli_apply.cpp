@@ -220,6 +220,17 @@ TEST_F(cli_binary, KnownPointsOfTheReadmeExample) {
         for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(rows[i][k], want[i][k], 1e-15);
 }
 
+TEST_F(cli_binary, HelpExampleOutputIsWhatVqmPrints) {
+    const ToolRun help = vqm({"apply", "--help"}, "");
+    const ToolRun r = vqm(
+        {"apply", "--scale", "2,1,1", "--rotate", "0,0,1,90", "--translate", "1,2,3"}, "1 1 1\n");
+    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_FALSE(r.out.empty());
+    EXPECT_NE(help.out.find("--translate 1,2,3\n  " + r.out.substr(0, r.out.size() - 1) + " "),
+              std::string::npos)
+        << r.out;
+}
+
 TEST_F(cli_binary, InvertRoundTripsTheInput) {
     const auto points = randomPoints(300, 22);
     for (const char* precision : {"double", "float"}) {
@@ -322,9 +333,12 @@ TEST_F(cli_binary, SingularScaleWorksForwardButNotInverted) {
 
 TEST_F(cli_binary, WriteFailureExitsOne) {
     if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
-    const ToolRun r = vqm({"apply"}, "1 2 3\n", "/dev/full");
-    EXPECT_EQ(r.code, 1);
-    expectOneErrorLine(r, "standard output: write failed");
+    for (const auto& args :
+         {std::vector<std::string>{"apply"}, std::vector<std::string>{"--help"}}) {
+        const ToolRun r = vqm(args, "1 2 3\n", "/dev/full");
+        EXPECT_EQ(r.code, 1) << args[0];
+        expectOneErrorLine(r, "standard output: write failed: No space left on device");
+    }
 }
 
 TEST_F(cli_binary, StreamsManyPointsAcrossBatches) {

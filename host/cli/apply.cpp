@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include "commands.hpp"
@@ -109,13 +110,21 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
     return ExitCode::success;
 }
 
-void writeAll(int fd, std::string_view text) {
+bool writeAll(int fd, std::string_view text) {
     while (!text.empty()) {
         const ssize_t n = ::write(fd, text.data(), text.size());
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return;  // nowhere left to report it
+        if (n <= 0) return false;
         text.remove_prefix(static_cast<std::size_t>(n));
     }
+    return true;
+}
+
+// --help and --version: text on standard output, which can fail too (vqm --help > /dev/full).
+ExitCode writeText(const StreamFds& fds, std::string_view text) {
+    if (writeAll(fds.out, text)) return ExitCode::success;
+    reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
+    return ExitCode::failure;
 }
 
 }  // namespace
@@ -124,7 +133,7 @@ void reportError(int fd, std::string_view message) {
     std::string line = "vqm: ";
     line += message;
     line += '\n';
-    writeAll(fd, line);
+    (void)writeAll(fd, line);  // if standard error fails, nothing is left to tell
 }
 
 Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
@@ -213,8 +222,7 @@ ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& f
         return ExitCode::usage;
     }
     if (options->help) {
-        writeAll(fds.out, applyHelp());
-        return ExitCode::success;
+        return writeText(fds, applyHelp());
     }
     auto chain = resolveForApply(options->chain, options->precision);
     if (!chain) {
@@ -237,12 +245,10 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         const std::string_view command = args[0];
         if (command == "-h" || command == "--help" || command == "help") {
             const bool applyTopic = command == "help" && args.size() > 1 && args[1] == "apply";
-            writeAll(fds.out, applyTopic ? applyHelp() : vqmHelp());
-            return ExitCode::success;
+            return writeText(fds, applyTopic ? applyHelp() : vqmHelp());
         }
         if (command == "--version") {
-            writeAll(fds.out, "vqm " + std::string(vqmVersion()) + "\n");
-            return ExitCode::success;
+            return writeText(fds, "vqm " + std::string(vqmVersion()) + "\n");
         }
         if (command == "apply") return applyCommand(args.subspan(1), fds);
         if (looksLikeOption(command))

@@ -37,6 +37,7 @@ Options:
 constexpr std::string_view kExample = R"(
 Example: scale x by 2, turn 90 degrees about z, then move by (1,2,3); then undo it:
   printf '1 1 1\n' | vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3
+  4.440892098500626e-16 4 4           (that is 0 4 4, to the rounding of a 90 degree turn)
   vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3 --invert < out.xyz
 A chain: turn about z, then about x (the second transform applies to the result of the first):
   vqm apply --rotate 0,0,1,30 --then --rotate 1,0,0,90 --precision float < in.xyz

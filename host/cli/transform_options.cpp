@@ -310,7 +310,7 @@ std::string_view transformOptionsHelp() {
                          as 16 arguments or one "A00,A01,...,A33"; decomposed into [v, q, M].
                          It stands alone in its transform.
   --then                 starts the next transform: A --then B applies A first, then B
-  --invert               inverts the whole chain (fails if a scale is singular)
+  --invert               inverts the whole chain (fails if its scale/shear M is singular)
 Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then rotate, then
 translate, whatever their order on the command line; each part may be given once per
 transform. Every option also takes the form --option=VALUE. Numbers are separated by commas.
