@@ -310,9 +310,13 @@ template <typename T>
 Result<Quat<T>> quatAxisAngle(const Vec3<T>& axis, T radians) {
     if (!detail::finite(axis) || !std::isfinite(radians))
         return makeError(Errc::non_finite, "rotation axis or angle is NaN or infinite");
-    const T len = glm::length(axis);
-    if (!(len > T(0))) return makeError(Errc::invalid_argument, "rotation axis is zero");
-    return glm::angleAxis(radians, axis / len);
+    // Scale by the largest component first, as detail::normalizedRotation does: the squared
+    // length of a tiny axis underflows to 0 and of a huge one overflows to inf (which made a
+    // non-unit quaternion), though any non-zero finite axis names a direction.
+    const T big = std::max({std::abs(axis.x), std::abs(axis.y), std::abs(axis.z)});
+    if (!(big > T(0))) return makeError(Errc::invalid_argument, "rotation axis is zero");
+    const Vec3<T> scaled = axis / big;
+    return glm::angleAxis(radians, scaled / glm::length(scaled));
 }
 
 template <typename T>
