@@ -279,6 +279,23 @@ TYPED_TEST(Vqm, QuatAxisAngle) {
     EXPECT_LT(w.err, tolerance<T>()) << "case " << w.index;
 }
 
+TYPED_TEST(Vqm, QuatAxisAngleWithTinyOrHugeAxis) {
+    // Any non-zero finite axis names a direction: its length must not under- or overflow.
+    using T = TypeParam;
+    const T angle = T(kPi / 3);
+    const Quat<double> want(std::cos(kPi / 6),
+                            std::sin(kPi / 6) * glm::normalize(Vec3<double>(1, -2, 2)));
+    for (T size : {std::numeric_limits<T>::denorm_min(), std::numeric_limits<T>::min(), T(1e-30),
+                   std::numeric_limits<T>::max() / T(4)}) {
+        const auto q = quatAxisAngle(Vec3<T>(size, T(-2) * size, T(2) * size), angle);
+        EXPECT_TRUE(q.ok()) << double(size) << ": " << q.error().message;
+        if (q.ok()) {
+            EXPECT_LT(quatErr(*q, want), 16 * double(std::numeric_limits<T>::epsilon()))
+                << double(size);
+        }
+    }
+}
+
 TYPED_TEST(Vqm, FromVQSAndFromTRS) {
     using T = TypeParam;
     Random rng(12);
