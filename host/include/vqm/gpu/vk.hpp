@@ -1,0 +1,110 @@
+// The Vulkan C API with owners: move-only RAII handles, and the one place where a VkResult becomes
+// a vqm::Error. Plain C API rather than vulkan_raii.hpp on purpose: it compiles in a fraction of
+// the time, and the handful of objects vqm creates do not need more.
+//
+// Contract for every handle here: it owns at most one Vulkan object, destroys it exactly once
+// (in its destructor or reset()), is movable and not copyable, and a moved-from handle is empty.
+// Objects must be destroyed before their parent: declare members parent first, so that C++
+// destroys them in reverse order of creation.
+#pragma once
+
+#include <cstdint>
+#include <utility>
+
+#include <vulkan/vulkan.h>
+
+#include "vqm/result.hpp"
+
+namespace vqm::gpu {
+
+// "VK_ERROR_OUT_OF_DEVICE_MEMORY" for VK_ERROR_OUT_OF_DEVICE_MEMORY; nullptr for a value this
+// build does not know (check() then writes "VkResult(<n>)").
+const char* vkResultName(VkResult result) noexcept;
+
+// The single VkResult check (in the manner of VMA's guard): a negative result is an error that
+// names the call, e.g. Errc::device "vkCreateBuffer failed: VK_ERROR_OUT_OF_DEVICE_MEMORY".
+// Non-negative results (VK_SUCCESS, and the status values VK_TIMEOUT, VK_NOT_READY,
+// VK_INCOMPLETE) are success here: a caller that cares about them tests the VkResult itself.
+Status check(VkResult result, const char* call);
+
+// A handle destroyed with Destroy(parent, handle, allocator): every non-dispatchable object of
+// a VkDevice or VkInstance.
+template <typename Parent, typename Handle, auto Destroy>
+class Unique {
+  public:
+    Unique() = default;
+    Unique(Parent parent, Handle handle) noexcept : parent_(parent), handle_(handle) {}
+    Unique(const Unique&) = delete;
+    Unique& operator=(const Unique&) = delete;
+    Unique(Unique&& other) noexcept
+        : parent_(std::exchange(other.parent_, Parent{})),
+          handle_(std::exchange(other.handle_, Handle{})) {}
+    Unique& operator=(Unique&& other) noexcept {
+        if (this != &other) {
+            reset();
+            parent_ = std::exchange(other.parent_, Parent{});
+            handle_ = std::exchange(other.handle_, Handle{});
+        }
+        return *this;
+    }
+    ~Unique() { reset(); }
+
+    Handle get() const noexcept { return handle_; }
+    Parent parent() const noexcept { return parent_; }
+    explicit operator bool() const noexcept { return handle_ != VK_NULL_HANDLE; }
+    void reset() noexcept {
+        if (handle_ != VK_NULL_HANDLE) Destroy(parent_, handle_, nullptr);
+        handle_ = VK_NULL_HANDLE;
+        parent_ = Parent{};
+    }
+
+  private:
+    Parent parent_{};
+    Handle handle_{};
+};
+
+// A handle destroyed with Destroy(handle, allocator): VkInstance and VkDevice.
+template <typename Handle, auto Destroy>
+class UniqueRoot {
+  public:
+    UniqueRoot() = default;
+    explicit UniqueRoot(Handle handle) noexcept : handle_(handle) {}
+    UniqueRoot(const UniqueRoot&) = delete;
+    UniqueRoot& operator=(const UniqueRoot&) = delete;
+    UniqueRoot(UniqueRoot&& other) noexcept : handle_(std::exchange(other.handle_, Handle{})) {}
+    UniqueRoot& operator=(UniqueRoot&& other) noexcept {
+        if (this != &other) {
+            reset();
+            handle_ = std::exchange(other.handle_, Handle{});
+        }
+        return *this;
+    }
+    ~UniqueRoot() { reset(); }
+
+    Handle get() const noexcept { return handle_; }
+    explicit operator bool() const noexcept { return handle_ != VK_NULL_HANDLE; }
+    void reset() noexcept {
+        if (handle_ != VK_NULL_HANDLE) Destroy(handle_, nullptr);
+        handle_ = VK_NULL_HANDLE;
+    }
+
+  private:
+    Handle handle_{};
+};
+
+using UniqueInstance = UniqueRoot<VkInstance, vkDestroyInstance>;
+using UniqueDevice = UniqueRoot<VkDevice, vkDestroyDevice>;
+using UniqueBuffer = Unique<VkDevice, VkBuffer, vkDestroyBuffer>;
+using UniqueDeviceMemory = Unique<VkDevice, VkDeviceMemory, vkFreeMemory>;
+using UniqueShaderModule = Unique<VkDevice, VkShaderModule, vkDestroyShaderModule>;
+using UniqueDescriptorSetLayout =
+    Unique<VkDevice, VkDescriptorSetLayout, vkDestroyDescriptorSetLayout>;
+using UniqueDescriptorPool = Unique<VkDevice, VkDescriptorPool, vkDestroyDescriptorPool>;
+using UniquePipelineLayout = Unique<VkDevice, VkPipelineLayout, vkDestroyPipelineLayout>;
+using UniquePipeline = Unique<VkDevice, VkPipeline, vkDestroyPipeline>;
+using UniquePipelineCache = Unique<VkDevice, VkPipelineCache, vkDestroyPipelineCache>;
+using UniqueCommandPool = Unique<VkDevice, VkCommandPool, vkDestroyCommandPool>;
+using UniqueFence = Unique<VkDevice, VkFence, vkDestroyFence>;
+using UniqueQueryPool = Unique<VkDevice, VkQueryPool, vkDestroyQueryPool>;
+
+}  // namespace vqm::gpu
