@@ -6,7 +6,9 @@ add_library(vqm_gpu
   src/context.cpp
   src/pipeline_cache.cpp
   src/buffer.cpp
-  src/compute.cpp)
+  src/compute.cpp
+  src/shaders.cpp
+  src/transform_points.cpp)
 add_library(vqm::gpu ALIAS vqm_gpu)
 set_target_properties(vqm_gpu PROPERTIES EXPORT_NAME gpu OUTPUT_NAME vqm_gpu POSITION_INDEPENDENT_CODE ON)
 target_compile_features(vqm_gpu PUBLIC cxx_std_20)
@@ -15,7 +17,7 @@ target_include_directories(vqm_gpu PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # The public headers use Vulkan types (the compute helpers are for other jobs too).
 target_link_libraries(vqm_gpu PUBLIC vqm::vqm Vulkan::Vulkan
-  PRIVATE $<BUILD_INTERFACE:vqm_warnings> $<BUILD_INTERFACE:vqm_sanitizers>)
+  PRIVATE $<BUILD_INTERFACE:vqm_shaders> $<BUILD_INTERFACE:vqm_warnings> $<BUILD_INTERFACE:vqm_sanitizers>)
 # `VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};` value-initialises every other
 # member, the idiom of Vulkan C code; -Wextra would flag each one.
 target_compile_options(vqm_gpu PRIVATE -Wno-missing-field-initializers)

@@ -1,0 +1,15 @@
+// The generated headers declare `const uint32_t k_<name>[]` without including <cstdint>, so it
+// comes first; nothing else includes them (one definition of each array in the library).
+#include <cstdint>
+
+#include "shaders.hpp"
+
+#include "vqm/shaders/transform_points.h"
+
+namespace vqm::gpu::shaders {
+
+std::span<const std::uint32_t> transformPoints() noexcept {
+    return k_transform_points;
+}
+
+}  // namespace vqm::gpu::shaders

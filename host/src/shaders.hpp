@@ -1,0 +1,14 @@
+// The SPIR-V of vqm's compute shaders, compiled from shaders/*.comp at build time and embedded in
+// the library (shaders/CMakeLists.txt). shaders.cpp is the only file that includes the generated
+// headers.
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+namespace vqm::gpu::shaders {
+
+// shaders/transform_points.comp: formula (1) over points, normals by the inverse transpose.
+std::span<const std::uint32_t> transformPoints() noexcept;
+
+}  // namespace vqm::gpu::shaders

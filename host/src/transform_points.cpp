@@ -1,0 +1,555 @@
+#include "vqm/gpu/transform_points.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstring>
+#include <exception>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "shaders.hpp"
+#include "vqm/gpu/buffer.hpp"
+#include "vqm/gpu/compute.hpp"
+#include "vqm/std430.hpp"
+
+namespace vqm::gpu {
+namespace {
+
+// Mirror of the `Params` uniform block of shaders/transform_points.comp.
+struct alignas(16) TransformParamsStd430 {
+    VQMStd430 transform;       // offset   0
+    AffineStd430 affine;       // offset  80
+    float normalMatrix[3][4];  // offset 128: columns of R M^-T, w unused
+};
+static_assert(sizeof(TransformParamsStd430) == 176);
+static_assert(alignof(TransformParamsStd430) == 16);
+static_assert(offsetof(TransformParamsStd430, transform) == 0);
+static_assert(offsetof(TransformParamsStd430, affine) == 80);
+static_assert(offsetof(TransformParamsStd430, normalMatrix) == 128);
+
+// Mirror of the `Push` push-constant block.
+struct PushConstants {
+    std::uint32_t count = 0;  // offset 0: points in the chunk
+};
+static_assert(sizeof(PushConstants) == 4);
+static_assert(offsetof(PushConstants, count) == 0);
+
+// Specialization constant ids of transform_points.comp (0 is the workgroup size).
+constexpr std::uint32_t kSpecPointStride = 1;
+constexpr std::uint32_t kSpecForm = 2;
+constexpr std::uint32_t kSpecNormalStride = 3;
+
+// Ring sizes. Direct: the host fills chunk k+1 while the device transforms chunk k and the host
+// drains k-1. Staging: chunk k+1 is copied in while k is transformed and k-1 copied out (three
+// slots busy at once), and a fourth lets the host work on one slot while two steps are queued.
+constexpr std::size_t kDirectSlots = 3;
+constexpr std::size_t kStagingSlots = 4;
+constexpr std::size_t kMaxSlots = 4;
+
+struct Variant {
+    std::uint32_t pointStride = 3;
+    std::uint32_t form = 0;
+    std::uint32_t normalStride = 0;
+    bool operator==(const Variant&) const = default;
+};
+
+VkDeviceSize align16(VkDeviceSize n) {
+    return (n + 15) / 16 * 16;
+}
+
+class TransformPointsState final : public Context::JobState {
+  public:
+    struct Slot {
+        Buffer points;   // the shader's buffers: shared memory (direct) or device-local (staging)
+        Buffer normals;  // empty when no run so far had normals
+        Buffer staging;  // staging path: points at 0, normals at normalOffset
+        VkDeviceSize pointBytes = 0, normalBytes = 0, normalOffset = 0;
+        bool staged = false;
+    };
+
+    static Result<std::unique_ptr<TransformPointsState>> create(Context& ctx) {
+        auto s = std::make_unique<TransformPointsState>();
+        auto layout = ComputeLayout::create(
+            ctx,
+            {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+             VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+            sizeof(PushConstants));
+        if (!layout) return layout.error();
+        s->layout = std::move(*layout);
+        auto params =
+            Buffer::create(ctx, sizeof(TransformParamsStd430), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+                           ctx.directMemory() ? MemoryUse::shared : MemoryUse::upload);
+        if (!params) return params.error();
+        s->params = std::move(*params);
+        auto dummy = Buffer::create(ctx, 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryUse::device);
+        if (!dummy) return dummy.error();
+        s->dummy = std::move(*dummy);
+        auto ts = TimestampQueries::create(ctx, 2 * kMaxSlots);
+        if (!ts) return ts.error();
+        s->timestamps = std::move(*ts);
+        auto sets = DescriptorSets::create(ctx, s->layout, kMaxSlots);
+        if (!sets) return sets.error();
+        s->sets = std::move(*sets);
+        for (std::size_t i = 0; i < kMaxSlots; ++i) {
+            auto sub = Submission::create(ctx);
+            if (!sub) return sub.error();
+            s->submissions[i] = std::move(*sub);
+        }
+        return s;
+    }
+
+    Result<const ComputePipeline*> pipeline(const Context& ctx, Variant v) {
+        for (const auto& [key, p] : pipelines)
+            if (key == v) return &p;
+        const std::array<SpecConstant, 3> constants{{{kSpecPointStride, v.pointStride},
+                                                     {kSpecForm, v.form},
+                                                     {kSpecNormalStride, v.normalStride}}};
+        auto p = ComputePipeline::create(ctx, layout, shaders::transformPoints(), constants);
+        if (!p) return p.error();
+        pipelines.emplace_back(v, std::move(*p));
+        return &pipelines.back().second;
+    }
+
+    // Makes the first `count` slots hold chunks of `pointBytes` (+ `normalBytes`) on the path
+    // asked for, reusing buffers that are large enough.
+    Status ensureSlots(const Context& ctx, std::size_t count, VkDeviceSize pointBytes,
+                       VkDeviceSize normalBytes, bool staged) {
+        constexpr VkBufferUsageFlags kShaderUsage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                                    VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                                                    VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+        const MemoryUse use = staged ? MemoryUse::device : MemoryUse::shared;
+        for (std::size_t i = 0; i < count; ++i) {
+            Slot& s = slots[i];
+            if (s.staged != staged) s = Slot{};
+            s.staged = staged;
+            if (s.pointBytes < pointBytes) {
+                s.points = {};  // free before allocating: memory stays bounded by one ring
+                auto b = Buffer::create(ctx, pointBytes, kShaderUsage, use);
+                if (!b) return b.error();
+                s.points = std::move(*b);
+                s.pointBytes = pointBytes;
+            }
+            if (s.normalBytes < normalBytes) {
+                s.normals = {};
+                auto b = Buffer::create(ctx, normalBytes, kShaderUsage, use);
+                if (!b) return b.error();
+                s.normals = std::move(*b);
+                s.normalBytes = normalBytes;
+            }
+            if (staged) {
+                const VkDeviceSize offset = align16(s.pointBytes);
+                const VkDeviceSize need = offset + s.normalBytes;
+                if (!s.staging || s.staging.size() < need) {
+                    s.staging = {};
+                    auto b = Buffer::create(
+                        ctx, need,
+                        VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                        MemoryUse::readback);
+                    if (!b) return b.error();
+                    s.staging = std::move(*b);
+                }
+                s.normalOffset = offset;
+            }
+        }
+        return {};
+    }
+
+    Status waitAll() {
+        for (auto& sub : submissions)
+            if (auto s = sub.wait(); !s) return s;
+        return {};
+    }
+
+    ComputeLayout layout;
+    std::vector<std::pair<Variant, ComputePipeline>> pipelines;
+    Buffer params;
+    Buffer dummy;  // bound to the normal binding of runs without normals; never accessed
+    TimestampQueries timestamps;
+    DescriptorSets sets;
+    std::array<Slot, kMaxSlots> slots;
+    std::array<Submission, kMaxSlots> submissions;  // destroyed first: they wait for the device
+    std::array<bool, kMaxSlots> timed{};            // submission i wrote timestamps 2i, 2i+1
+};
+
+// Points [first, first + count) of `src` into `dst` with stride `ds` (3 or 4): a memcpy when
+// the strides agree, else a gather of x, y, z. The last record's w is not read (it may lie past
+// the end of the caller's array).
+void gather(const StridedPoints<const float>& src, std::size_t first, std::size_t count, float* dst,
+            std::uint32_t ds) {
+    const float* s = src.data + first * src.stride;
+    if (src.stride == ds) {
+        std::memcpy(dst, s, ((count - 1) * ds + 3) * sizeof(float));
+        if (ds == 4) dst[(count - 1) * 4 + 3] = 0.0f;
+        return;
+    }
+    for (std::size_t i = 0; i < count; ++i) {
+        const float* p = s + i * src.stride;
+        float* o = dst + i * ds;
+        o[0] = p[0];
+        o[1] = p[1];
+        o[2] = p[2];
+        if (ds == 4) o[3] = 0.0f;
+    }
+}
+
+// The inverse: x, y, z of each record into `dst`, leaving the rest of its records alone. A
+// memcpy when the strides agree and the device's extra components are the caller's own
+// (`wholeRecords`: stride 3, or in place where the shader passed w through).
+void scatter(const float* src, std::uint32_t ds, const StridedPoints<float>& dst, std::size_t first,
+             std::size_t count, bool wholeRecords) {
+    float* d = dst.data + first * dst.stride;
+    if (dst.stride == ds && (ds == 3 || wholeRecords)) {
+        std::memcpy(d, src, ((count - 1) * ds + 3) * sizeof(float));
+        return;
+    }
+    for (std::size_t i = 0; i < count; ++i) {
+        const float* p = src + i * ds;
+        float* o = d + i * dst.stride;
+        o[0] = p[0];
+        o[1] = p[1];
+        o[2] = p[2];
+    }
+}
+
+template <typename A, typename B>
+bool sameArray(const StridedPoints<A>& a, const StridedPoints<B>& b) {
+    return static_cast<const void*>(a.data) == static_cast<const void*>(b.data) &&
+           a.stride == b.stride;
+}
+
+// One run's plan and its bookkeeping.
+class Runner {
+  public:
+    Runner(Context& ctx, TransformPointsState& st, const TransformPointsJob& job, RunStats& stats)
+        : ctx_(ctx), st_(st), job_(job), stats_(stats) {}
+
+    Status run() {
+        const std::size_t n = job_.input.count;
+        staged_ = !ctx_.directMemory();
+        ps_ = job_.input.stride == 4 ? 4u : 3u;
+        ns_ = job_.normalsIn.count == 0 ? 0u : (job_.normalsIn.stride == 4 ? 4u : 3u);
+        const std::uint64_t pb = ps_ * sizeof(float), nb = ns_ * sizeof(float);
+
+        // Points per chunk: within one binding, one dispatch and the chunk budget.
+        std::uint64_t perChunk = n;
+        perChunk = std::min<std::uint64_t>(perChunk, ctx_.maxBindingBytes() / pb);
+        if (nb != 0) perChunk = std::min<std::uint64_t>(perChunk, ctx_.maxBindingBytes() / nb);
+        perChunk = std::min<std::uint64_t>(
+            perChunk, std::max<std::uint64_t>(1, ctx_.options().chunkBytes / (pb + nb)));
+        perChunk = std::min<std::uint64_t>(
+            perChunk, std::uint64_t(ctx_.maxGroupsPerDispatch()) * ctx_.workgroupSize());
+        if (perChunk == 0)
+            return makeError(Errc::unsupported, "the device's binding limit is below one point");
+        perChunk_ = static_cast<std::size_t>(perChunk);
+        chunks_ = (n + perChunk_ - 1) / perChunk_;
+        slots_ = std::min(staged_ ? kStagingSlots : kDirectSlots, chunks_);
+        // Without slot reuse the host never has to step in between: one submission does it all.
+        single_ = chunks_ <= slots_;
+
+        if (auto s = st_.waitAll(); !s) return s;
+        if (auto s = st_.ensureSlots(ctx_, slots_, perChunk_ * pb, perChunk_ * nb, staged_); !s)
+            return s;
+        auto pipe = st_.pipeline(ctx_, {ps_, job_.form == TransformForm::affine ? 1u : 0u, ns_});
+        if (!pipe) return pipe.error();
+        pipe_ = *pipe;
+        if (auto s = writeParams(); !s) return s;
+        for (std::size_t i = 0; i < slots_; ++i) {
+            const auto& slot = st_.slots[i];
+            st_.sets.write(i, {{st_.params.handle()},
+                               {slot.points.handle()},
+                               {ns_ != 0 ? slot.normals.handle() : st_.dummy.handle()}});
+        }
+        st_.timed.fill(false);
+
+        stats_.staged = staged_;
+        stats_.chunks = chunks_;
+        stats_.timed = st_.timestamps.supported();
+        return staged_ ? runStaged() : runDirect();
+    }
+
+  private:
+    std::size_t first(std::size_t c) const { return c * perChunk_; }
+    std::size_t count(std::size_t c) const {
+        return std::min(perChunk_, job_.input.count - first(c));
+    }
+
+    Status writeParams() {
+        TransformParamsStd430 p{};
+        p.transform = pack(job_.transform);
+        p.affine = packAffine(job_.transform);
+        Mat3<float> N(1.0f);
+        if (ns_ != 0) N = normalMatrix(job_.transform).value();  // validate() proved M invertible
+        for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 3; ++r) p.normalMatrix[c][r] = N[c][r];
+        std::memcpy(st_.params.mapped(), &p, sizeof p);
+        return st_.params.flush(0, sizeof p);
+    }
+
+    // Host side of chunk c: inputs into the slot's mapped memory (staging buffer or, on the
+    // direct path, the shader's own buffers).
+    Status writeInput(std::size_t c) {
+        const auto& slot = st_.slots[c % slots_];
+        const std::size_t f = first(c), k = count(c);
+        const Buffer& pts = staged_ ? slot.staging : slot.points;
+        gather(job_.input, f, k, reinterpret_cast<float*>(pts.mapped()), ps_);
+        if (auto s = pts.flush(0, k * ps_ * sizeof(float)); !s) return s;
+        if (ns_ != 0) {
+            const Buffer& nrm = staged_ ? slot.staging : slot.normals;
+            const VkDeviceSize off = staged_ ? slot.normalOffset : 0;
+            gather(job_.normalsIn, f, k, reinterpret_cast<float*>(nrm.mapped() + off), ns_);
+            if (auto s = nrm.flush(off, k * ns_ * sizeof(float)); !s) return s;
+        }
+        return {};
+    }
+
+    Status readOutput(std::size_t c) {
+        const auto& slot = st_.slots[c % slots_];
+        const std::size_t f = first(c), k = count(c);
+        const Buffer& pts = staged_ ? slot.staging : slot.points;
+        if (auto s = pts.invalidate(0, k * ps_ * sizeof(float)); !s) return s;
+        scatter(reinterpret_cast<const float*>(pts.mapped()), ps_, job_.output, f, k,
+                sameArray(job_.input, job_.output));
+        if (ns_ != 0) {
+            const Buffer& nrm = staged_ ? slot.staging : slot.normals;
+            const VkDeviceSize off = staged_ ? slot.normalOffset : 0;
+            if (auto s = nrm.invalidate(off, k * ns_ * sizeof(float)); !s) return s;
+            scatter(reinterpret_cast<const float*>(nrm.mapped() + off), ns_, job_.normalsOut, f, k,
+                    sameArray(job_.normalsIn, job_.normalsOut));
+        }
+        return {};
+    }
+
+    // Records the dispatch of chunk c, with timestamps around it when `first`/`last` of the
+    // submission's dispatches.
+    void recordDispatch(VkCommandBuffer cb, std::size_t c, std::size_t sub, bool firstInSub,
+                        bool lastInSub) {
+        const auto q = static_cast<std::uint32_t>(2 * sub);
+        // BOTTOM_OF_PIPE: "begin" once all earlier work (the barrier's copies included) is done,
+        // "end" once the dispatch is.
+        if (firstInSub) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, q);
+        pipe_->bind(cb, st_.layout, st_.sets[c % slots_]);
+        PushConstants push;
+        push.count = static_cast<std::uint32_t>(count(c));
+        st_.layout.push(cb, push);
+        vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(count(c), pipe_->workgroupSize())),
+                      1, 1);
+        ++stats_.dispatches;
+        if (lastInSub) {
+            st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, q + 1);
+            st_.timed[sub] = st_.timestamps.supported();
+        }
+    }
+
+    Result<VkCommandBuffer> begin(std::size_t sub) {
+        if (auto s = finish(sub); !s) return s.error();
+        auto cb = st_.submissions[sub].begin();
+        if (!cb) return cb.error();
+        st_.timestamps.reset(*cb, static_cast<std::uint32_t>(2 * sub), 2);
+        return *cb;
+    }
+
+    Status submit(std::size_t sub) {
+        ++stats_.submissions;
+        return st_.submissions[sub].submit();
+    }
+
+    // Waits for submission `sub` and adds its kernel time.
+    Status finish(std::size_t sub) {
+        if (auto s = st_.submissions[sub].wait(); !s) return s;
+        if (st_.timed[sub]) {
+            st_.timed[sub] = false;
+            const auto q = static_cast<std::uint32_t>(2 * sub);
+            auto t = st_.timestamps.elapsedSeconds(q, q + 1);
+            if (!t) return t.error();
+            stats_.kernelSeconds += *t;
+        }
+        return {};
+    }
+
+    Status finishAll() {
+        for (std::size_t i = 0; i < slots_; ++i)
+            if (auto s = finish(i); !s) return s;
+        return {};
+    }
+
+    // Direct path: step k dispatches chunk k on slot k % S, whose memory the host filled.
+    Status runDirect() {
+        if (single_) {
+            for (std::size_t c = 0; c < chunks_; ++c)
+                if (auto s = writeInput(c); !s) return s;
+            auto cb = begin(0);
+            if (!cb) return cb.error();
+            for (std::size_t c = 0; c < chunks_; ++c)
+                recordDispatch(*cb, c, 0, c == 0, c + 1 == chunks_);
+            // Makes the shader's writes visible to the host reads after the fence.
+            memoryBarrier(*cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+            if (auto s = submit(0); !s) return s;
+            if (auto s = finish(0); !s) return s;
+            for (std::size_t c = 0; c < chunks_; ++c)
+                if (auto s = readOutput(c); !s) return s;
+            return {};
+        }
+        std::size_t retired = 0;
+        for (std::size_t c = 0; c < chunks_; ++c) {
+            const std::size_t sub = c % slots_;
+            if (c >= slots_) {
+                // Slot c % S still holds chunk c - S: wait for it and drain it before refilling.
+                if (auto s = finish(sub); !s) return s;
+                if (auto s = readOutput(retired++); !s) return s;
+            }
+            if (auto s = writeInput(c); !s) return s;
+            auto cb = begin(sub);
+            if (!cb) return cb.error();
+            recordDispatch(*cb, c, sub, true, true);
+            // Makes the shader's writes visible to the host reads after the fence.
+            memoryBarrier(*cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+            if (auto s = submit(sub); !s) return s;
+        }
+        for (; retired < chunks_; ++retired) {
+            if (auto s = finish(retired % slots_); !s) return s;
+            if (auto s = readOutput(retired); !s) return s;
+        }
+        return {};
+    }
+
+    void recordCopies(VkCommandBuffer cb, std::size_t c, bool toDevice) {
+        const auto& slot = st_.slots[c % slots_];
+        const VkDeviceSize k = count(c);
+        VkBufferCopy pts{0, 0, k * ps_ * sizeof(float)};
+        if (toDevice)
+            vkCmdCopyBuffer(cb, slot.staging.handle(), slot.points.handle(), 1, &pts);
+        else
+            vkCmdCopyBuffer(cb, slot.points.handle(), slot.staging.handle(), 1, &pts);
+        if (ns_ != 0) {
+            if (toDevice) {
+                VkBufferCopy nrm{slot.normalOffset, 0, k * ns_ * sizeof(float)};
+                vkCmdCopyBuffer(cb, slot.staging.handle(), slot.normals.handle(), 1, &nrm);
+            } else {
+                VkBufferCopy nrm{0, slot.normalOffset, k * ns_ * sizeof(float)};
+                vkCmdCopyBuffer(cb, slot.normals.handle(), slot.staging.handle(), 1, &nrm);
+            }
+        }
+    }
+
+    // Staging step s (s = -1 .. chunks): copy chunk s+1 in, transform chunk s, copy chunk s-1
+    // out. The three touch three different slots, so nothing orders them within the step and
+    // the device may overlap the copies with the dispatch.
+    void recordStagingStep(VkCommandBuffer cb, std::ptrdiff_t s, std::size_t sub) {
+        const auto n = static_cast<std::ptrdiff_t>(chunks_);
+        if (s >= 0 && s < n) {
+            const auto c = static_cast<std::size_t>(s);
+            recordDispatch(cb, c, sub, !single_ || c == 0, !single_ || c + 1 == chunks_);
+        }
+        if (s + 1 < n) recordCopies(cb, static_cast<std::size_t>(s + 1), true);
+        if (s >= 1 && s - 1 < n) recordCopies(cb, static_cast<std::size_t>(s - 1), false);
+        // Orders this step before the next: a chunk copied in before the dispatch that reads
+        // it, a chunk's dispatch before the copy that takes it out, and every read of a slot
+        // before the copy or dispatch that reuses it.
+        memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_SHADER_WRITE_BIT,
+                      VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT |
+                          VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+        if (s >= 1 && s - 1 < n) {
+            // Makes the copied-out chunk visible to the host reads after the fence.
+            memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        }
+    }
+
+    Status runStaged() {
+        const auto n = static_cast<std::ptrdiff_t>(chunks_);
+        if (single_) {
+            for (std::size_t c = 0; c < chunks_; ++c)
+                if (auto s = writeInput(c); !s) return s;
+            auto cb = begin(0);
+            if (!cb) return cb.error();
+            for (std::ptrdiff_t s = -1; s <= n; ++s) recordStagingStep(*cb, s, 0);
+            if (auto s = submit(0); !s) return s;
+            if (auto s = finish(0); !s) return s;
+            for (std::size_t c = 0; c < chunks_; ++c)
+                if (auto s = readOutput(c); !s) return s;
+            return {};
+        }
+        // Step s runs on submission (s + 1) % S. Chunk c is finished by step c + 1.
+        const auto subOf = [this](std::ptrdiff_t s) {
+            return static_cast<std::size_t>(s + 1) % slots_;
+        };
+        std::size_t retired = 0;
+        for (std::ptrdiff_t s = -1; s <= n; ++s) {
+            const std::ptrdiff_t in = s + 1;  // the chunk this step copies in
+            if (in < n) {
+                const auto c = static_cast<std::size_t>(in);
+                if (c >= slots_) {
+                    // Slot c % S still holds chunk c - S: wait for the step that copied it out.
+                    const std::size_t old = c - slots_;
+                    if (auto st = finish(subOf(static_cast<std::ptrdiff_t>(old) + 1)); !st)
+                        return st;
+                    if (auto st = readOutput(old); !st) return st;
+                    retired = old + 1;
+                }
+                if (auto st = writeInput(c); !st) return st;
+            }
+            const std::size_t sub = subOf(s);
+            auto cb = begin(sub);
+            if (!cb) return cb.error();
+            recordStagingStep(*cb, s, sub);
+            if (auto st = submit(sub); !st) return st;
+        }
+        for (; retired < chunks_; ++retired) {
+            if (auto st = finish(subOf(static_cast<std::ptrdiff_t>(retired) + 1)); !st) return st;
+            if (auto st = readOutput(retired); !st) return st;
+        }
+        return finishAll();
+    }
+
+    Context& ctx_;
+    TransformPointsState& st_;
+    const TransformPointsJob& job_;
+    RunStats& stats_;
+    bool staged_ = false;
+    bool single_ = false;
+    std::uint32_t ps_ = 3, ns_ = 0;
+    std::size_t perChunk_ = 0, chunks_ = 0, slots_ = 0;
+    const ComputePipeline* pipe_ = nullptr;
+};
+
+}  // namespace
+
+Status TransformPointsJob::validate() const {
+    if (form != TransformForm::quaternion && form != TransformForm::affine)
+        return makeError(Errc::invalid_argument, "unknown TransformForm");
+    return cpu().validate();
+}
+
+Status TransformPointsJob::run(Context& context) const {
+    const auto start = std::chrono::steady_clock::now();
+    if (auto s = validate(); !s) return s;
+    RunStats stats;
+    stats.staged = !context.directMemory();
+    if (input.count != 0) {
+        try {
+            auto state = context.jobState<TransformPointsState>();
+            if (!state) return state.error();
+            Runner runner(context, **state, *this, stats);
+            if (auto s = runner.run(); !s) {
+                (void)(*state)->waitAll();  // leave no submission pending on failure
+                return s;
+            }
+        } catch (const std::bad_alloc&) {
+            return makeError(Errc::device,
+                             "out of host memory while running the GPU point transform");
+        }
+    }
+    stats.wallSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    context.setLastRunStats(stats);
+    return {};
+}
+
+}  // namespace vqm::gpu
