@@ -2,7 +2,12 @@ add_library(vqm_core
   src/result.cpp
   src/hierarchy.cpp
   src/jobs.cpp
-  src/std430.cpp)
+  src/std430.cpp
+  src/native.cpp
+  src/native_pool.cpp
+  src/native_portable.cpp
+  src/native_avx2.cpp
+  src/native_avx512.cpp)
 add_library(vqm::vqm ALIAS vqm_core)
 set_target_properties(vqm_core PROPERTIES EXPORT_NAME vqm OUTPUT_NAME vqm POSITION_INDEPENDENT_CODE ON)
 target_compile_features(vqm_core PUBLIC cxx_std_20)

@@ -1,0 +1,165 @@
+// The native CPU path: the same jobs as the reference (vqm/jobs.hpp), built for throughput.
+//
+// What differs from the reference, and why it is still the same job:
+//   - Points are transformed by the affine 3x4 [R M | v], computed once per job in double
+//     (MATH.md 3.2, 3.7), instead of by the quaternion sandwich per point. Results agree with the
+//     reference within float rounding, not bit for bit (tests/test_native.cpp states the bound).
+//   - Work is spread over a persistent ThreadPool (no thread is created per call) and small
+//     batches run inline on the calling thread, so a call on 100 points costs what a loop costs.
+//   - The kernels are vectorised: packed x,y,z are deinterleaved in blocks of 4 to 16 points
+//     with blends and permutes. Which instruction set runs is chosen at run time (Path); every
+//     binary ships the portable path, so nothing here needs -march=native.
+//   - Huge outputs may be written with non-temporal (streaming) stores, which skip the read
+//     that an ordinary store makes of each destination cache line (Stores).
+//
+// Fields, validation and errors are the reference's: validate() returns exactly the Status that
+// vqm::TransformPointsJob / vqm::LocalToModelJob would, plus Errc::unsupported when `options`
+// asks for a path this CPU or build cannot run. run() validates first and leaves outputs
+// untouched on failure. Jobs own nothing; run() allocates nothing except what the reference
+// allocates (the hierarchy levels when `levels` is null).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "vqm/hierarchy.hpp"
+#include "vqm/jobs.hpp"
+#include "vqm/result.hpp"
+#include "vqm/vqm.hpp"
+
+namespace vqm::native {
+
+// Instruction-set paths. `automatic` picks the widest that pathSupported() allows.
+enum class Path : std::uint8_t {
+    automatic,
+    portable,  // plain C++ in blocks the compiler vectorises for the baseline target (SSE2 on
+               // x86-64)
+    avx2,      // AVX2 + FMA, 8 floats / 4 doubles per vector (x86-64 only)
+    avx512,    // AVX-512 F/VL/DQ + FMA, 16 floats / 8 doubles per vector (x86-64 only)
+};
+
+// "automatic", "portable", "avx2", "avx512".
+const char* pathName(Path path) noexcept;
+// True when `path` was compiled into this build and the running CPU (and OS) supports it.
+// `automatic` and `portable` are always supported.
+bool pathSupported(Path path) noexcept;
+// The path that `automatic` resolves to on this machine.
+Path bestPath() noexcept;
+// Every concrete path (not `automatic`) that pathSupported() accepts, narrowest first.
+std::vector<Path> supportedPaths();
+
+// How outputs are written.
+enum class Stores : std::uint8_t {
+    automatic,  // streaming when the output is larger than kStreamingThresholdBytes and not in
+                // place
+    cached,     // ordinary stores: the output stays in cache for whoever reads it next
+    streaming,  // non-temporal stores where the output is aligned to its element type (always true
+                // for a valid T*); the head and tail of each chunk use ordinary stores
+};
+// Above this many output bytes a result cannot stay in the last-level cache of a typical
+// desktop or server part anyway, so reading it in before overwriting it is wasted bandwidth.
+inline constexpr std::size_t kStreamingThresholdBytes = std::size_t(32) << 20;
+
+// A fixed set of worker threads that the native jobs share. The calling thread takes part in
+// every parallelFor, so a pool of N threads starts N - 1 workers. Workers sleep on a condition
+// variable between calls. One parallelFor runs at a time per pool: a call made while another is
+// in progress (from another thread, or from inside a task) runs inline on its caller instead of
+// waiting, so nesting cannot deadlock. Non-copyable, non-movable; the destructor joins the
+// workers (it must not run while a parallelFor is in progress).
+class ThreadPool {
+  public:
+    // `threads`: total threads including the caller; 0 means std::thread::hardware_concurrency()
+    // (at least 1). Throws std::system_error if a worker cannot be started.
+    explicit ThreadPool(unsigned threads = 0);
+    ~ThreadPool();
+    ThreadPool(const ThreadPool&) = delete;
+    ThreadPool& operator=(const ThreadPool&) = delete;
+
+    unsigned threadCount() const noexcept;
+
+    // task(context, begin, end) over [0, count) in pieces of `grain` items (the last may be
+    // shorter), on at most `maxThreads` threads (0: all) including the caller, handed out
+    // dynamically so a thread slowed by other load takes fewer pieces. Returns when every piece
+    // is done; the completion of every task happens-before the return. `task` must not throw.
+    using Task = void (*)(void* context, std::size_t begin, std::size_t end) noexcept;
+    void parallelFor(std::size_t count, std::size_t grain, unsigned maxThreads, Task task,
+                     void* context) noexcept;
+
+  private:
+    struct State;
+    std::unique_ptr<State> state_;
+};
+
+// The pool the jobs use when Options::pool is null: hardware_concurrency() threads, started on
+// first use and joined at exit.
+ThreadPool& defaultPool();
+
+// Below this many points (or instances times joints) per thread, splitting does not pay for
+// waking a worker (about 5 to 50 us on a loaded VM); see bench/NOTES.md.
+inline constexpr std::size_t kDefaultMinItemsPerThread = 32768;
+
+struct Options {
+    ThreadPool* pool = nullptr;         // null: defaultPool()
+    unsigned maxThreads = 0;            // 0: every thread of the pool; 1: the calling thread only
+    std::size_t minItemsPerThread = 0;  // 0: kDefaultMinItemsPerThread; fewer items run inline
+    Path path = Path::automatic;
+    Stores stores = Stores::automatic;
+};
+
+// Formula (1) over a batch, as vqm::TransformPointsJob: output[i] = transform(input[i]), and
+// normals (optional: leave both empty) by the inverse transpose, renormalised. Strides are in
+// elements of T (3 packed, 4 padded vec4, more for interleaved records); only x, y, z of each
+// output point are written, padding is left as it was. Input and output may be the same array
+// (same data and stride); any other overlap is refused, as by the reference.
+//
+// Accuracy: each output coordinate is within a few units of rounding of the exact result,
+// measured against |v| + ||M|| |r| (see tests/test_native.cpp for the bound that is checked).
+template <typename T>
+struct TransformPointsJob {
+    BasicVQM<T> transform;
+    StridedPoints<const T> input;
+    StridedPoints<T> output;
+    StridedPoints<const T> normalsIn;
+    StridedPoints<T> normalsOut;
+    Options options;
+
+    // The same fields as a reference job, for running both on one input.
+    static TransformPointsJob from(const vqm::TransformPointsJob<T>& reference,
+                                   const Options& options = {});
+    vqm::TransformPointsJob<T> reference() const;
+
+    Status validate() const;
+    Status run() const;
+};
+
+// Local to model space for `instances` copies of one hierarchy, as vqm::LocalToModelJob:
+// models[i * joints + j] = models[i * joints + parent(j)] * locals[i * joints + j], roots copied.
+// Instances are spread over the pool; inside a thread, groups of 4 to 16 instances are
+// composed side by side, one per vector lane. The arithmetic is the reference's compose() in
+// the same order, so results differ from it only where the compiler fuses a multiply-add.
+template <typename T>
+struct LocalToModelJob {
+    std::span<const std::int32_t> parents;
+    const HierarchyLevels* levels = nullptr;
+    std::size_t instances = 1;
+    std::span<const BasicVQM<T>> locals;
+    std::span<BasicVQM<T>> models;
+    Options options;
+
+    static LocalToModelJob from(const vqm::LocalToModelJob<T>& reference,
+                                const Options& options = {});
+    vqm::LocalToModelJob<T> reference() const;
+
+    Status validate() const;
+    Status run() const;
+};
+
+extern template struct TransformPointsJob<float>;
+extern template struct TransformPointsJob<double>;
+extern template struct LocalToModelJob<float>;
+extern template struct LocalToModelJob<double>;
+
+}  // namespace vqm::native
