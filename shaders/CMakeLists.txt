@@ -38,6 +38,7 @@ function(vqm_add_shader name)
 endfunction()
 
 vqm_add_shader(transform_points)
+vqm_add_shader(local_to_model)
 
 add_custom_target(vqm_shaders_generate DEPENDS ${vqm_shader_headers})
 add_library(vqm_shaders INTERFACE)
