@@ -4,12 +4,17 @@
 
 #include "shaders.hpp"
 
+#include "vqm/shaders/local_to_model.h"
 #include "vqm/shaders/transform_points.h"
 
 namespace vqm::gpu::shaders {
 
 std::span<const std::uint32_t> transformPoints() noexcept {
     return k_transform_points;
+}
+
+std::span<const std::uint32_t> localToModel() noexcept {
+    return k_local_to_model;
 }
 
 }  // namespace vqm::gpu::shaders

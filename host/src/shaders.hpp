@@ -10,5 +10,7 @@ namespace vqm::gpu::shaders {
 
 // shaders/transform_points.comp: formula (1) over points, normals by the inverse transpose.
 std::span<const std::uint32_t> transformPoints() noexcept;
+// shaders/local_to_model.comp: hierarchy concatenation, by levels or by pointer jumping.
+std::span<const std::uint32_t> localToModel() noexcept;
 
 }  // namespace vqm::gpu::shaders

@@ -1,0 +1,88 @@
+// The GPU twin of vqm::LocalToModelJob<float>: local to model space for many instances of one
+// joint hierarchy, with the exact composition law of MATH.md 3.5, on a Vulkan device.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "vqm/gpu/context.hpp"
+#include "vqm/hierarchy.hpp"
+#include "vqm/jobs.hpp"
+#include "vqm/result.hpp"
+#include "vqm/vqm.hpp"
+
+namespace vqm::gpu {
+
+// How the device walks the hierarchy. Both give the same model transforms up to float rounding
+// (the law is associative, MATH.md 3.5); they differ in the number of dispatches and the work.
+enum class HierarchyStrategy {
+    automatic,  // chooseHierarchyStrategy() picks one
+    // One dispatch per depth level d >= 1 over (instances x joints at depth d), in place:
+    // models[i][j] = compose(models[i][parent(j)], locals[i][j]). levelCount - 1 dispatches; every
+    // joint composed once.
+    levels,
+    // Pointer jumping: A_j = local_j, P_j = parent_j; each round A_j <- compose(A_{P_j}, A_j) and
+    // P_j <- P_{P_j} where P_j >= 0. ceil(log2(levelCount)) rounds, each over every joint of
+    // every instance: O(log depth) dispatches for O(n log depth) work.
+    pointerJumping,
+};
+
+// "automatic", "levels", "pointer-jumping".
+const char* hierarchyStrategyName(HierarchyStrategy strategy) noexcept;
+
+// Pointer-jumping rounds for a hierarchy of `levelCount` depth levels: the smallest r with
+// 2^r >= levelCount (0 for a forest of roots), so that after r rounds every joint's pointer has
+// jumped past its root.
+std::uint32_t pointerJumpingRounds(std::size_t levelCount) noexcept;
+
+// The strategy HierarchyStrategy::automatic runs for `instances` instances of a hierarchy of
+// `joints` joints in `levelCount` levels. A cost model measured on lavapipe: levels take
+// levelCount - 1 dispatches and n = instances x joints composes, pointer jumping r =
+// pointerJumpingRounds(levelCount) dispatches and r n composes, and one dispatch costs about 250
+// composes; pointer jumping is chosen when (levelCount - 1 - r) 250 > (r - 1) n, and always
+// past 16,384 levels (so depth never costs a dispatch per level). Never returns automatic.
+HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t joints,
+                                          std::size_t instances) noexcept;
+
+// Same fields and rules as vqm::LocalToModelJob<float> (vqm/jobs.hpp): for every instance i and
+// joint j, models[i * joints + j] = models[i * joints + parents[j]] * locals[i * joints + j]
+// (roots copied), with joints = parents.size(). Parents may come after their children. `levels`
+// may point at analyzeHierarchy(parents) computed once (it is checked against `parents`, O(n));
+// when null, run() computes it. locals and models must not overlap.
+//
+// Errors (nothing is written to `models`, nothing is submitted): the CPU twin's size_mismatch,
+// invalid_argument (overlap), index_out_of_range and hierarchy_cycle; unsupported for an unknown
+// strategy or one instance larger than a storage binding. After the device ran, Errc::device for
+// a Vulkan failure or a non-finite or zero quaternion in a result; `models` may then hold
+// partial results.
+//
+// All instances go to the device in one submission up to 8 x ContextOptions::chunkBytes of
+// transforms (more are split into submissions of that size, one after another). Within a
+// submission the instances are cut into chunks that fit one storage binding
+// (Context::maxBindingBytes(), 80 bytes per transform), and every dispatch into pieces of at
+// most Context::maxGroupsPerDispatch() workgroups, so no device limit reaches the caller; one
+// instance must fit one binding (1.6 million joints on lavapipe). Inputs are written straight
+// into mapped device memory on unified-memory devices and staged otherwise.
+//
+// On success the context's lastRunStats() holds the GPU time of the dispatches (timestamps), the
+// dispatch and submission counts, the chunks per submission and whether it staged.
+struct LocalToModelJob {
+    std::span<const std::int32_t> parents;
+    const HierarchyLevels* levels = nullptr;
+    std::size_t instances = 1;
+    std::span<const VQM> locals;
+    std::span<VQM> models;
+    HierarchyStrategy strategy = HierarchyStrategy::automatic;
+
+    // The CPU twin's validation (sizes, overlap, the parent array or the precomputed levels),
+    // plus the strategy.
+    Status validate() const;
+    // Validates, then runs on `context` and waits for the result.
+    Status run(Context& context) const;
+
+    // The CPU twin with the same fields.
+    vqm::LocalToModelJob<float> cpu() const { return {parents, levels, instances, locals, models}; }
+};
+
+}  // namespace vqm::gpu
