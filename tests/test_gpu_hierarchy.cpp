@@ -365,6 +365,44 @@ TEST_F(gpu_hierarchy, ForcedStagingPath) {
     }
 }
 
+// More transforms than one storage binding holds (maxStorageBufferRange, 128 MiB on lavapipe),
+// with the device's own limits: the instances are cut into chunks, all in one submission.
+TEST_F(gpu_hierarchy, InstancesBeyondOneBinding) {
+    Context& ctx = open();
+    FastRandom rng(10);
+    const std::size_t joints = 32;
+    const auto parents = shuffled(randomTree(joints, rng), rng);
+    const std::size_t fit = ctx.maxBindingBytes() / (joints * sizeof(vqm::gpu::VQMStd430));
+    const std::size_t instances = fit + fit / 8 + 1;
+    const auto locals = randomLocals(joints * instances, rng);
+    const auto gpu = runGpu(ctx, parents, instances, locals);
+    const auto& st = ctx.lastRunStats();
+    EXPECT_EQ(st.chunks, 2u);
+    EXPECT_EQ(st.submissions, 1u);
+    std::vector<VQM> cpu(locals.size(), kSentinel);
+    ASSERT_TRUE((vqm::LocalToModelJob<float>{parents, nullptr, instances, locals, cpu}.run()));
+    // Instance by instance (the double oracle of all of them would take 300 MB).
+    std::size_t bad = 0, worstAt = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < instances; ++i) {
+        const std::vector<VQM> one(locals.begin() + i * joints, locals.begin() + (i + 1) * joints);
+        const Oracle o = doubleOracle(parents, 1, one);
+        for (std::size_t j = 0; j < joints; ++j) {
+            const std::size_t e = i * joints + j;
+            const double tol = treeTolerance(o, joints, j);
+            const double r =
+                std::max(vqm::test::maxAbsDiff(affine(gpu[e]), affine(cpu[e])) / tol,
+                         2.0 * vqm::test::maxAbsDiff(affine(gpu[e]), o.models[j]) / tol);
+            if (!(r <= 1.0)) ++bad;
+            if (!(r <= worst)) {
+                worst = r;
+                worstAt = e;
+            }
+        }
+    }
+    EXPECT_EQ(bad, 0u) << "worst at element " << worstAt << ", " << worst << " x tolerance";
+}
+
 // Tiny device limits: a binding holds 3 instances, a dispatch 2 workgroups, a submission a few
 // chunks; on both memory paths and with both strategies the results are those of one piece.
 TEST_F(gpu_hierarchy, ChunksAcrossBindingsDispatchesAndSubmissions) {

@@ -197,7 +197,8 @@ class Runner {
             const std::uint64_t step = align / std::gcd(align, instanceBytes);
             if (fit >= step) {
                 perChunk = fit / step * step;
-                perBatch = perBatch / perChunk * perChunk;
+                // Whole chunks per submission, except the last submission's tail.
+                if (perBatch < job_.instances) perBatch = perBatch / perChunk * perChunk;
             } else {
                 perChunk = perBatch = fit;  // one chunk per submission, at offset 0
             }
