@@ -53,9 +53,10 @@ HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t jo
 //
 // Errors (nothing is written to `models`, nothing is submitted): the CPU twin's size_mismatch,
 // invalid_argument (overlap), index_out_of_range and hierarchy_cycle; unsupported for an unknown
-// strategy or one instance larger than a storage binding. After the device ran, Errc::device for
-// a Vulkan failure or a non-finite or zero quaternion in a result; `models` may then hold
-// partial results.
+// strategy, one instance larger than a storage binding, or pointerJumping forced where its
+// pointer table (rounds x joints x 4 bytes) exceeds one binding (automatic then takes levels).
+// After the device ran, Errc::device for a Vulkan failure or a non-finite or zero quaternion in
+// a result; `models` may then hold partial results.
 //
 // All instances go to the device in one submission up to 8 x ContextOptions::chunkBytes of
 // transforms (more are split into submissions of that size, one after another). Within a
@@ -66,7 +67,7 @@ HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t jo
 // into mapped device memory on unified-memory devices and staged otherwise.
 //
 // On success the context's lastRunStats() holds the GPU time of the dispatches (timestamps), the
-// dispatch and submission counts, the chunks per submission and whether it staged.
+// dispatch, chunk and submission counts and whether it staged.
 struct LocalToModelJob {
     std::span<const std::int32_t> parents;
     const HierarchyLevels* levels = nullptr;
