@@ -34,6 +34,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -460,6 +461,34 @@ TEST_F(gpu_hierarchy, TailSizesAndEmptyJobs) {
     // Zero joints: any instance count.
     EXPECT_TRUE((vqm::gpu::LocalToModelJob{{}, nullptr, 5, none, none}.run(ctx)));
     EXPECT_EQ(ctx.lastRunStats().dispatches, 0u);
+}
+
+// A NaN in one local transform poisons that joint's subtree on both sides, and nothing else.
+TEST_F(gpu_hierarchy, NonFinitePassesThroughLikeOnTheCpu) {
+    Context& ctx = open();
+    FastRandom rng(11);
+    const std::vector<std::int32_t> parents = {-1, 0, 1, 1, 0, 4};
+    const std::size_t instances = 3;
+    auto locals = randomLocals(parents.size() * instances, rng);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const std::size_t poisoned = 1 * parents.size() + 1;  // instance 1, joint 1: joints 1, 2, 3
+    locals[poisoned] = VQM(VQM::Unchecked{}, Vec3<float>(nan, 0.0f, 0.0f), locals[poisoned].q(),
+                           locals[poisoned].M());
+    for (HierarchyStrategy s : {HierarchyStrategy::levels, HierarchyStrategy::pointerJumping}) {
+        SCOPED_TRACE(vqm::gpu::hierarchyStrategyName(s));
+        const auto gpu = runGpu(ctx, parents, instances, locals, s);
+        std::vector<VQM> cpu(locals.size(), kSentinel);
+        ASSERT_TRUE((vqm::LocalToModelJob<float>{parents, nullptr, instances, locals, cpu}.run()));
+        for (std::size_t e = 0; e < gpu.size(); ++e) {
+            const bool inSubtree = e >= poisoned && e < poisoned + 3;
+            EXPECT_EQ(std::isnan(gpu[e].v().x), inSubtree) << "element " << e;
+            EXPECT_EQ(std::isnan(cpu[e].v().x), inSubtree) << "element " << e;
+            if (!inSubtree) {
+                EXPECT_LE(vqm::test::maxAbsDiff(affine(gpu[e]), affine(cpu[e])), 1e-5)
+                    << "element " << e;
+            }
+        }
+    }
 }
 
 TEST_F(gpu_hierarchy, InvalidJobsAreRefusedLikeOnTheCpu) {

@@ -151,6 +151,16 @@ std::vector<std::int32_t> pointerTable(std::span<const std::int32_t> parents,
     return table;
 }
 
+// A result unpack() refuses (a NaN or infinity, which only a non-finite input leads to): as it
+// is, so that non-finite values pass through as on the CPU, whose compose propagates them.
+VQM raw(const VQMStd430& g) {
+    Mat3<float> M;
+    for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r) M[c][r] = g.M[c][r];
+    return VQM(VQM::Unchecked{}, Vec3<float>(g.v[0], g.v[1], g.v[2]),
+               quatWXYZ(g.q[3], g.q[0], g.q[1], g.q[2]), M);
+}
+
 // One run's plan and its bookkeeping.
 class Runner {
   public:
@@ -429,13 +439,10 @@ class Runner {
         const auto* results = reinterpret_cast<const VQMStd430*>(out.mapped());
         VQM* models = job_.models.data() + firstInstance * joints_;
         for (std::size_t e = 0; e < n; ++e) {
-            auto t = unpack(results[e]);
-            if (!t)
-                return makeError(Errc::device, "the device returned a broken transform for joint " +
-                                                   std::to_string(e % joints_) + " of instance " +
-                                                   std::to_string(firstInstance + e / joints_) +
-                                                   ": " + t.error().message);
-            models[e] = *t;
+            if (auto t = unpack(results[e]))
+                models[e] = *t;
+            else
+                models[e] = raw(results[e]);
         }
         return {};
     }

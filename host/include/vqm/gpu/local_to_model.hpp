@@ -55,8 +55,9 @@ HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t jo
 // invalid_argument (overlap), index_out_of_range and hierarchy_cycle; unsupported for an unknown
 // strategy, one instance larger than a storage binding, or pointerJumping forced where its
 // pointer table (rounds x joints x 4 bytes) exceeds one binding (automatic then takes levels).
-// After the device ran, Errc::device for a Vulkan failure or a non-finite or zero quaternion in
-// a result; `models` may then hold partial results.
+// After the device ran, Errc::device for a Vulkan failure; `models` may then hold partial
+// results. Non-finite inputs are not refused (as on the CPU): NaN and infinity pass through to
+// the joint's subtree.
 //
 // All instances go to the device in one submission up to 8 x ContextOptions::chunkBytes of
 // transforms (more are split into submissions of that size, one after another). Within a
