@@ -245,11 +245,12 @@ class Runner {
             jump_ ? table_.size() * sizeof(std::int32_t) : joints_ * sizeof(std::int32_t);
         indexBytes_[1] = jump_ ? 0 : joints_ * sizeof(std::uint32_t);
         for (std::size_t i = 0; i < 2; ++i) {
-            if (i == 0 || jump_)
+            if (i == 0 || jump_) {
                 if (auto s = LocalToModelState::ensure(ctx_, st_.data[i], dataBytes, kShaderUsage,
                                                        use, st_.use[i]);
                     !s)
                     return s;
+            }
             // A binding needs a buffer even when the table is empty (a forest of roots): >= 16.
             const VkDeviceSize ib = std::max<VkDeviceSize>(16, indexBytes_[i]);
             if (auto s = LocalToModelState::ensure(ctx_, st_.index[i], ib, kShaderUsage, use,
