@@ -117,6 +117,11 @@ struct Config {
     Stores stores;
 };
 
+void PrintTo(const Config& c, std::ostream* os) {
+    *os << native::pathName(c.path) << ", " << c.threads << " threads, "
+        << (c.stores == Stores::cached ? "cached" : "streaming") << " stores";
+}
+
 std::string configName(const testing::TestParamInfo<Config>& info) {
     const char* stores = info.param.stores == Stores::cached ? "cached" : "streaming";
     return std::string(native::pathName(info.param.path)) + "_" +
@@ -546,6 +551,10 @@ struct HierarchyConfig {
     Path path;
     unsigned threads;
 };
+
+void PrintTo(const HierarchyConfig& c, std::ostream* os) {
+    *os << native::pathName(c.path) << ", " << c.threads << " threads";
+}
 
 class NativeHierarchy : public testing::TestWithParam<HierarchyConfig> {
   protected:

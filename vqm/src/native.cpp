@@ -3,6 +3,7 @@
 #include "vqm/native.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <optional>
 #include <string>
 
@@ -158,6 +159,31 @@ void runPoints(const Options& o, const detail::Kernels& k, const detail::Affine<
         pool->parallelFor(in.count, s.grain, s.threads, &PointsTask<T>::run, &task);
 }
 
+// True when BasicVQM<T> is laid out as detail::layout says: a transform with a distinct value in
+// every component, read back through its bytes.
+template <typename T>
+bool layoutMatches() noexcept {
+    namespace L = detail::layout;
+    if (sizeof(BasicVQM<T>) != 16 * sizeof(T)) return false;
+    const Mat3<T> M(T(7), T(8), T(9), T(10), T(11), T(12), T(13), T(14), T(15));
+    const BasicVQM<T> t(typename BasicVQM<T>::Unchecked{}, Vec3<T>(T(0), T(1), T(2)),
+                        quatWXYZ(T(3), T(4), T(5), T(6)), M);
+    T raw[16];
+    std::memcpy(raw, &t, sizeof raw);
+    const int pos[16] = {L::kV,     L::kV + 1, L::kV + 2, L::kQW,    L::kQX,    L::kQY,
+                         L::kQZ,    L::kM,     L::kM + 1, L::kM + 2, L::kM + 3, L::kM + 4,
+                         L::kM + 5, L::kM + 6, L::kM + 7, L::kM + 8};
+    for (int k = 0; k < 16; ++k)
+        if (!(raw[pos[k]] == T(k))) return false;
+    return true;
+}
+
+template <typename T>
+bool packedLayout() noexcept {
+    static const bool packed = layoutMatches<T>();
+    return packed;
+}
+
 template <typename T>
 struct HierarchyTask {
     detail::HierarchyKernel<T> kernel;
@@ -166,11 +192,12 @@ struct HierarchyTask {
     std::size_t joints;
     const BasicVQM<T>* locals;
     BasicVQM<T>* models;
+    bool packed;
 
     static void run(void* context, std::size_t begin, std::size_t end) noexcept {
         const auto& t = *static_cast<const HierarchyTask*>(context);
         t.kernel(t.parents, t.order, t.joints, t.locals + begin * t.joints,
-                 t.models + begin * t.joints, end - begin);
+                 t.models + begin * t.joints, end - begin, t.packed);
     }
 };
 
@@ -277,7 +304,8 @@ Status LocalToModelJob<T>::run() const {
                           ref.levels->order.data(),
                           joints,
                           locals.data(),
-                          models.data()};
+                          models.data(),
+                          packedLayout<T>()};
     Split s;
     ThreadPool* pool = nullptr;
     if (options.maxThreads != 1) {

@@ -28,9 +28,82 @@
 namespace vqm::native::detail {
 namespace {
 
+// ---- transposes for the hierarchy: 8 transforms <-> 16 component vectors -----------------
+
+using LaneFloat = __m256;
+using LaneDouble = __m256d;
+
+// 8x8 floats: out[c] lane r = in[r] lane c.
+inline void transpose8(const __m256* r, __m256* out) {
+    __m256 t[8], u[8];
+    for (int i = 0; i < 4; ++i) {
+        t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+    }
+    for (int i = 0; i < 2; ++i) {
+        u[4 * i + 0] = _mm256_shuffle_ps(t[4 * i + 0], t[4 * i + 2], 0x44);
+        u[4 * i + 1] = _mm256_shuffle_ps(t[4 * i + 0], t[4 * i + 2], 0xEE);
+        u[4 * i + 2] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0x44);
+        u[4 * i + 3] = _mm256_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0xEE);
+    }
+    for (int j = 0; j < 4; ++j) {
+        out[j] = _mm256_permute2f128_ps(u[j], u[4 + j], 0x20);
+        out[4 + j] = _mm256_permute2f128_ps(u[j], u[4 + j], 0x31);
+    }
+}
+
+// 4x4 doubles.
+inline void transpose4(const __m256d* r, __m256d* out) {
+    const __m256d t0 = _mm256_unpacklo_pd(r[0], r[1]), t1 = _mm256_unpackhi_pd(r[0], r[1]);
+    const __m256d t2 = _mm256_unpacklo_pd(r[2], r[3]), t3 = _mm256_unpackhi_pd(r[2], r[3]);
+    out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+    out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+    out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+    out[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+inline void transposeIn(__m256 (&c)[16], const float* first, std::size_t stride, int n) {
+    __m256 lo[8], hi[8];
+    for (int l = 0; l < 8; ++l) {
+        const float* p = first + static_cast<std::size_t>(l < n ? l : 0) * stride;
+        lo[l] = _mm256_loadu_ps(p);
+        hi[l] = _mm256_loadu_ps(p + 8);
+    }
+    transpose8(lo, c);
+    transpose8(hi, c + 8);
+}
+inline void transposeOut(const __m256 (&c)[16], float* first, std::size_t stride, int n) {
+    __m256 lo[8], hi[8];
+    transpose8(c, lo);
+    transpose8(c + 8, hi);
+    for (int l = 0; l < n; ++l) {
+        float* p = first + static_cast<std::size_t>(l) * stride;
+        _mm256_storeu_ps(p, lo[l]);
+        _mm256_storeu_ps(p + 8, hi[l]);
+    }
+}
+inline void transposeIn(__m256d (&c)[16], const double* first, std::size_t stride, int n) {
+    __m256d r[4][4];  // r[quarter][lane]
+    for (int l = 0; l < 4; ++l) {
+        const double* p = first + static_cast<std::size_t>(l < n ? l : 0) * stride;
+        for (int q = 0; q < 4; ++q) r[q][l] = _mm256_loadu_pd(p + 4 * q);
+    }
+    for (int q = 0; q < 4; ++q) transpose4(r[q], c + 4 * q);
+}
+inline void transposeOut(const __m256d (&c)[16], double* first, std::size_t stride, int n) {
+    __m256d r[4][4];
+    for (int q = 0; q < 4; ++q) transpose4(c + 4 * q, r[q]);
+    for (int l = 0; l < n; ++l) {
+        double* p = first + static_cast<std::size_t>(l) * stride;
+        for (int q = 0; q < 4; ++q) _mm256_storeu_pd(p + 4 * q, r[q][l]);
+    }
+}
+
 #define VQM_NATIVE_VECTOR_BYTES 32
 #define VQM_NATIVE_FMA 1
+#define VQM_NATIVE_TRANSPOSE 1
 #include "native_generic.inl"
+#undef VQM_NATIVE_TRANSPOSE
 #undef VQM_NATIVE_FMA
 #undef VQM_NATIVE_VECTOR_BYTES
 

@@ -16,7 +16,9 @@
 // 105593); the diagnostics are located in the header, so silence them for it alone.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#if !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 #pragma GCC diagnostic pop
 #else
@@ -36,9 +38,96 @@
 namespace vqm::native::detail {
 namespace {
 
+// ---- transposes for the hierarchy: 16 floats / 8 doubles transforms <-> 16 component vectors
+
+using LaneFloat = __m512;
+using LaneDouble = __m512d;
+
+// 16x16 floats: out[c] lane r = in[r] lane c. Unpack pairs, 4x4 within 128-bit blocks, then
+// two rounds of block shuffles.
+inline void transpose16(const __m512* r, __m512* out) {
+    __m512 t[16], u[16];
+    for (int i = 0; i < 8; ++i) {
+        t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+    }
+    // u[4i + j], block b: rows 4i .. 4i+3 of column 4b + j.
+    for (int i = 0; i < 4; ++i) {
+        u[4 * i + 0] = _mm512_shuffle_ps(t[4 * i + 0], t[4 * i + 2], 0x44);
+        u[4 * i + 1] = _mm512_shuffle_ps(t[4 * i + 0], t[4 * i + 2], 0xEE);
+        u[4 * i + 2] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0x44);
+        u[4 * i + 3] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0xEE);
+    }
+    for (int j = 0; j < 4; ++j) {
+        const __m512 a0 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0x88);
+        const __m512 a1 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0xDD);
+        const __m512 a2 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0x88);
+        const __m512 a3 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0xDD);
+        out[j] = _mm512_shuffle_f32x4(a0, a2, 0x88);
+        out[8 + j] = _mm512_shuffle_f32x4(a0, a2, 0xDD);
+        out[4 + j] = _mm512_shuffle_f32x4(a1, a3, 0x88);
+        out[12 + j] = _mm512_shuffle_f32x4(a1, a3, 0xDD);
+    }
+}
+
+// 8x8 doubles.
+inline void transpose8(const __m512d* r, __m512d* out) {
+    __m512d t[8];
+    for (int i = 0; i < 4; ++i) {
+        t[2 * i] = _mm512_unpacklo_pd(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm512_unpackhi_pd(r[2 * i], r[2 * i + 1]);
+    }
+    // t[2i + j], block b: rows 2i, 2i+1 of column 2b + j.
+    for (int j = 0; j < 2; ++j) {
+        const __m512d a0 = _mm512_shuffle_f64x2(t[j], t[2 + j], 0x88);
+        const __m512d a1 = _mm512_shuffle_f64x2(t[j], t[2 + j], 0xDD);
+        const __m512d a2 = _mm512_shuffle_f64x2(t[4 + j], t[6 + j], 0x88);
+        const __m512d a3 = _mm512_shuffle_f64x2(t[4 + j], t[6 + j], 0xDD);
+        out[j] = _mm512_shuffle_f64x2(a0, a2, 0x88);
+        out[4 + j] = _mm512_shuffle_f64x2(a0, a2, 0xDD);
+        out[2 + j] = _mm512_shuffle_f64x2(a1, a3, 0x88);
+        out[6 + j] = _mm512_shuffle_f64x2(a1, a3, 0xDD);
+    }
+}
+
+inline void transposeIn(__m512 (&c)[16], const float* first, std::size_t stride, int n) {
+    __m512 r[16];
+    for (int l = 0; l < 16; ++l)
+        r[l] = _mm512_loadu_ps(first + static_cast<std::size_t>(l < n ? l : 0) * stride);
+    transpose16(r, c);
+}
+inline void transposeOut(const __m512 (&c)[16], float* first, std::size_t stride, int n) {
+    __m512 r[16];
+    transpose16(c, r);
+    for (int l = 0; l < n; ++l)
+        _mm512_storeu_ps(first + static_cast<std::size_t>(l) * stride, r[l]);
+}
+inline void transposeIn(__m512d (&c)[16], const double* first, std::size_t stride, int n) {
+    __m512d lo[8], hi[8];
+    for (int l = 0; l < 8; ++l) {
+        const double* p = first + static_cast<std::size_t>(l < n ? l : 0) * stride;
+        lo[l] = _mm512_loadu_pd(p);
+        hi[l] = _mm512_loadu_pd(p + 8);
+    }
+    transpose8(lo, c);
+    transpose8(hi, c + 8);
+}
+inline void transposeOut(const __m512d (&c)[16], double* first, std::size_t stride, int n) {
+    __m512d lo[8], hi[8];
+    transpose8(c, lo);
+    transpose8(c + 8, hi);
+    for (int l = 0; l < n; ++l) {
+        double* p = first + static_cast<std::size_t>(l) * stride;
+        _mm512_storeu_pd(p, lo[l]);
+        _mm512_storeu_pd(p + 8, hi[l]);
+    }
+}
+
 #define VQM_NATIVE_VECTOR_BYTES 64
 #define VQM_NATIVE_FMA 1
+#define VQM_NATIVE_TRANSPOSE 1
 #include "native_generic.inl"
+#undef VQM_NATIVE_TRANSPOSE
 #undef VQM_NATIVE_FMA
 #undef VQM_NATIVE_VECTOR_BYTES
 

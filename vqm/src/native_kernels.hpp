@@ -27,11 +27,12 @@ using PointKernel = void (*)(const Affine<T>& a, const T* in, std::size_t inStri
                              bool stream) noexcept;
 
 // Local to model for `instances` consecutive instances of one hierarchy, starting at locals and
-// models (already offset to the first instance). order: parents before children.
+// models (already offset to the first instance). order: parents before children. packedLayout:
+// BasicVQM<T> is laid out as namespace layout says, so transforms may be loaded whole.
 template <typename T>
 using HierarchyKernel = void (*)(const std::int32_t* parents, const std::uint32_t* order,
                                  std::size_t joints, const BasicVQM<T>* locals, BasicVQM<T>* models,
-                                 std::size_t instances) noexcept;
+                                 std::size_t instances, bool packedLayout) noexcept;
 
 struct Kernels {
     PointKernel<float> pointsFloat = nullptr;
@@ -61,6 +62,21 @@ const Kernels& portableKernels() noexcept;
 // target attribute); the caller checks the CPU before using a non-null table.
 const Kernels* avx2Kernels() noexcept;
 const Kernels* avx512Kernels() noexcept;
+
+// Where each component of a BasicVQM<T> sits in its memory when it is 16 packed T: v.x, v.y, v.z,
+// then q in GLM's storage order (x, y, z, w unless GLM_FORCE_QUAT_DATA_WXYZ), then M column by
+// column. The hierarchy kernels of the SIMD paths load whole transforms with vector loads and
+// transpose them; native.cpp checks this layout at run time (layoutMatches) and otherwise has
+// them read through the accessors.
+namespace layout {
+inline constexpr int kV = 0;
+#if defined(GLM_FORCE_QUAT_DATA_WXYZ)
+inline constexpr int kQW = 3, kQX = 4, kQY = 5, kQZ = 6;
+#else
+inline constexpr int kQX = 3, kQY = 4, kQZ = 5, kQW = 6;
+#endif
+inline constexpr int kM = 7;  // M[c][r] at kM + 3 c + r
+}  // namespace layout
 
 // Lane tables for deinterleaving packed x,y,z with vectors of W lanes, W not a multiple of 3.
 // A block of W points is 3 vectors (elements 0..3W-1). Element e = 3p + c (point p, component

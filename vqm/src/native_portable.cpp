@@ -20,7 +20,9 @@ namespace {
 
 #define VQM_NATIVE_VECTOR_BYTES 16
 #define VQM_NATIVE_FMA 0
+#define VQM_NATIVE_TRANSPOSE 0
 #include "native_generic.inl"
+#undef VQM_NATIVE_TRANSPOSE
 #undef VQM_NATIVE_FMA
 #undef VQM_NATIVE_VECTOR_BYTES
 
