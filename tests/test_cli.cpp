@@ -416,7 +416,8 @@ TEST(cli_apply_options, Errors) {
     EXPECT_EQ(err({"--precision=float", "--precision=double"}), "--precision given twice");
     EXPECT_EQ(err({"--summary=1"}), "--summary takes no value");
     EXPECT_EQ(err({"--summary", "--summary"}), "--summary given twice");
-    EXPECT_NE(err({"--device", "gpu"}).find("unknown option '--device'"), std::string::npos);
+    EXPECT_NE(err({"--devices", "gpu"}).find("unknown option '--devices'"), std::string::npos);
+    EXPECT_EQ(err({"--device", "gpu", "--device=cpu"}), "--device given twice");
     EXPECT_NE(err({"points.xyz"}).find("unexpected argument 'points.xyz'"), std::string::npos);
     EXPECT_NE(err({"--scale", "2", "--then"}).find("--then must be followed"), std::string::npos);
 }
@@ -717,11 +718,13 @@ TEST(cli_run, PointsBeforeABadLineAreWrittenWhole) {
 }
 
 TEST(cli_run, Summary) {
-    const ToolRun r = runTool({"apply", "--summary", "--precision", "float"}, "1 2 3\n4 5 6\n");
+    const ToolRun r = runTool({"apply", "--summary", "--precision", "float", "--device", "cpu"},
+                              "1 2 3\n4 5 6\n");
     EXPECT_EQ(r.code, ExitCode::success);
     EXPECT_EQ(r.out, "1 2 3\n4 5 6\n");
-    EXPECT_EQ(r.err.rfind("vqm: summary: 2 points, float precision, cpu reference, ", 0), 0u)
-        << r.err;
+    EXPECT_EQ(r.err.rfind("vqm: summary: 2 points, float precision, cpu native (", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(" threads, "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("million points/s, overall "), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("million points/s\n"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1);
 }

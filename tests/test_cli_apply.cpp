@@ -351,12 +351,13 @@ TEST_F(cli_binary, StreamsManyPointsAcrossBatches) {
         input.append(buf, static_cast<std::size_t>(
                               std::snprintf(buf, sizeof buf, "%zu %zu -%zu\n", i, i % 7, i)));
     }
-    const ToolRun r = vqm({"apply", "--translate", "0.5,0,0", "--summary"}, input);
+    const ToolRun r =
+        vqm({"apply", "--translate", "0.5,0,0", "--summary", "--device", "cpu"}, input);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(static_cast<std::size_t>(std::count(r.out.begin(), r.out.end(), '\n')), n);
     EXPECT_EQ(r.out.substr(0, 16), "0.5 0 0\n1.5 1 -1");  // -0 + 0 is +0
     EXPECT_NE(r.out.find("\n150000.5 4 -150000\n"), std::string::npos);
-    expectOneErrorLine(r, "summary: 150001 points, double precision, cpu reference");
+    expectOneErrorLine(r, "summary: 150001 points, double precision, cpu native (");
 }
 
 TEST_F(cli_binary, EmptyInputAndComments) {
@@ -368,5 +369,50 @@ TEST_F(cli_binary, EmptyInputAndComments) {
     EXPECT_EQ(c.code, 0) << c.err;
     EXPECT_EQ(c.out, "2 4 6\n8 10 12\n");
 }
+
+// --device end to end: the binary on lavapipe with the validation layer on (VQM_VALIDATION=1 in
+// its environment; any message fails it), `vqm devices`, and a device index that does not exist.
+#if VQM_TEST_GPU
+TEST_F(cli_binary, DeviceGpuOnLavapipeWithValidation) {
+    ::setenv("VQM_VALIDATION", "1", 1);
+    const auto points = randomPoints(1000, 23);
+    const ToolRun f = vqm(with(with({"apply"}, kChain), {"--device", "gpu", "--precision", "float",
+                                                         "--verify", "--summary"}),
+                          pointsText(points));
+    const ToolRun d =
+        vqm(with(with({"apply"}, kChain), {"--device", "gpu", "--verify", "--summary"}),
+            pointsText(points));
+    ::unsetenv("VQM_VALIDATION");
+    for (const ToolRun* r : {&f, &d}) {
+        ASSERT_EQ(r->code, 0) << r->err;
+        expectOneErrorLine(*r, ", lavapipe: llvmpipe");
+        EXPECT_NE(r->err.find("(pass)"), std::string::npos) << r->err;
+        EXPECT_EQ(std::count(r->out.begin(), r->out.end(), '\n'), 1000);
+    }
+    const glm::dmat4 m = chainMatrix();
+    const auto rows = parseLines(d.out);
+    ASSERT_EQ(rows.size(), points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        const auto want = vqm::test::applyMatrix(m, points[i]);
+        // |r - o| up to 35 from the batch's centre, ||M||_F about 2.3: 16 * 2^-23 * 80.
+        for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(rows[i][k], want[int(k)], 2e-4) << i;
+    }
+}
+
+TEST_F(cli_binary, DevicesListsLavapipe) {
+    const ToolRun r = vqm({"devices"}, "");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("llvmpipe"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("\nauto: "), std::string::npos) << r.out;
+}
+
+TEST_F(cli_binary, AMissingDeviceIndexExitsTwo) {
+    const ToolRun r = vqm({"apply", "--device", "42"}, "1 2 3\n");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(r.out, "");
+    expectOneErrorLine(r, "--device 42: no Vulkan device has index 42; ");
+    EXPECT_NE(r.err.find("llvmpipe"), std::string::npos) << r.err;
+}
+#endif
 
 }  // namespace

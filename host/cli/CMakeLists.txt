@@ -1,18 +1,26 @@
 # The vqm command-line tool.
 #
-#   vqm_cli_options   the transform options every command shares (no main(), no I/O): for
-#                     commands, tests and fuzzers
-#   vqm_cli_commands  the commands (vqm apply), the point text reader/writer and the PointEngine
-#                     seam where a --device choice plugs in
+#   vqm_cli_options   the options every command shares, --device and the transform chain (no
+#                     main(), no I/O, no Vulkan): for commands, tests and fuzzers
+#   vqm_cli_commands  the commands (vqm apply, vqm devices), the point text reader/writer, the
+#                     PointEngine seam and its engines: the CPU reference, the native CPU path
+#                     and, with VQM_BUILD_GPU=ON, the Vulkan engine
 #   vqm_cli           the executable `vqm`
 
-add_library(vqm_cli_options STATIC transform_options.cpp)
+add_library(vqm_cli_options STATIC transform_options.cpp device_option.cpp)
 target_include_directories(vqm_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings)
 
-add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp)
+add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp devices.cpp native_engine.cpp)
 target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options PRIVATE vqm_warnings)
 target_compile_definitions(vqm_cli_commands PRIVATE VQM_VERSION="${PROJECT_VERSION}")
+if(TARGET vqm_gpu)
+  target_sources(vqm_cli_commands PRIVATE gpu_engine.cpp)
+  target_link_libraries(vqm_cli_commands PUBLIC vqm::gpu)
+  target_compile_definitions(vqm_cli_commands PUBLIC VQM_CLI_GPU=1)
+else()
+  target_compile_definitions(vqm_cli_commands PUBLIC VQM_CLI_GPU=0)
+endif()
 
 add_executable(vqm_cli main.cpp)
 set_target_properties(vqm_cli PROPERTIES OUTPUT_NAME vqm)

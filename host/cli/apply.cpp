@@ -1,5 +1,6 @@
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -7,7 +8,11 @@
 #include <cstring>
 #include <string>
 
+#include <limits>
+#include <vector>
+
 #include "commands.hpp"
+#include "engines.hpp"
 #include "point_text.hpp"
 #include "vqm/jobs.hpp"
 
@@ -50,15 +55,62 @@ constexpr std::string_view precisionName() {
     return sizeof(T) == sizeof(float) ? "float" : "double";
 }
 
+// --verify: every point against the CPU reference in double.
+struct Verification {
+    double maxAbs = 0.0, maxRel = 0.0, worstRatio = 0.0;  // ratio: difference / bound
+    std::uint64_t compared = 0, beyond = 0, firstBeyond = 0;
+};
+
+template <typename T>
+void verifyBatch(const ResolvedChain& chain, Precision precision, const PointEngine& engine,
+                 std::span<const double> in, std::span<double> ref, std::span<const T> out,
+                 std::uint64_t firstPoint, Verification& v) {
+    std::copy(in.begin(), in.end(), ref.begin());
+    TransformPointsJob<double> job;
+    job.transform = chain.transform;
+    job.input = packed(std::span<const double>(ref));
+    job.output = packed(ref);
+    (void)job.run();  // in place on a valid packed span: cannot fail
+    for (std::size_t i = 0; i < ref.size(); i += 3) {
+        const Vec3<double> r(in[i], in[i + 1], in[i + 2]);
+        const double bound = engine.errorBound(chain, precision, r);
+        const double scale =
+            std::max({std::abs(ref[i]), std::abs(ref[i + 1]), std::abs(ref[i + 2])});
+        for (std::size_t k = 0; k < 3; ++k) {
+            // A non-finite reference (an inf or nan input) is not compared: IEEE arithmetic in
+            // another order may turn inf into nan.
+            if (!std::isfinite(ref[i + k])) continue;
+            const double got = static_cast<double>(out[i + k]);
+            const double d = std::isfinite(got) ? std::abs(got - ref[i + k])
+                                                : std::numeric_limits<double>::infinity();
+            ++v.compared;
+            v.maxAbs = std::max(v.maxAbs, d);
+            if (scale > 0.0 && std::isfinite(scale)) v.maxRel = std::max(v.maxRel, d / scale);
+            const double ratio = bound > 0.0 ? d / bound : (d > 0.0 ? HUGE_VAL : 0.0);
+            v.worstRatio = std::max(v.worstRatio, ratio);
+            if (!(d <= bound)) {
+                if (v.beyond == 0) v.firstBeyond = firstPoint + i / 3 + 1;
+                ++v.beyond;
+            }
+        }
+    }
+}
+
 template <typename T>
 ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
-                const StreamFds& fds) {
+                const StreamFds& fds, std::string_view choice) {
     using Clock = std::chrono::steady_clock;
     const auto start = Clock::now();
     Clock::duration inEngine{};
 
     const std::size_t batch = options.batchPoints == 0 ? 1 : options.batchPoints;
     const RawBuffer<T> xyz(3 * batch);
+    std::vector<double> verifyIn, verifyRef;
+    if (options.verify) {
+        verifyIn.resize(3 * batch);
+        verifyRef.resize(3 * batch);
+    }
+    Verification verification;
     PointTextReader<T> reader(fds.in, options.readBlockBytes);
     PointTextWriter writer(fds.out);
     std::uint64_t points = 0;
@@ -66,6 +118,7 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
         const std::size_t n = reader.read(std::span<T>(xyz.data(), xyz.size()));
         if (n != 0) {
             const std::span<T> part(xyz.data(), 3 * n);
+            if (options.verify) std::copy(part.begin(), part.end(), verifyIn.begin());
             const auto t0 = Clock::now();
             const Status s = engine.transformBatch(chain, part);
             inEngine += Clock::now() - t0;
@@ -74,6 +127,11 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
                 reportError(fds.err, std::string(engine.name()) + ": " + s.error().message);
                 return ExitCode::failure;
             }
+            if (options.verify)
+                verifyBatch<T>(chain, options.precision, engine,
+                               std::span<const double>(verifyIn.data(), 3 * n),
+                               std::span<double>(verifyRef.data(), 3 * n), std::span<const T>(part),
+                               points, verification);
             if (auto w = writer.write(std::span<const T>(part)); !w) {
                 reportError(fds.err, "standard output: " + w.error().message);
                 return ExitCode::failure;
@@ -96,16 +154,44 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
     if (options.summary) {
         const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
         const double engineSeconds = std::chrono::duration<double>(inEngine).count();
-        const double rate = seconds > 0.0 ? double(points) / seconds / 1e6 : 0.0;
-        char line[256];
-        std::snprintf(
-            line, sizeof line,
-            "summary: %llu points, %s precision, %.*s, %.3g s (transform %.3g s), %.3g million "
-            "points/s",
-            static_cast<unsigned long long>(points), precisionName<T>().data(),
-            static_cast<int>(engine.name().size()), engine.name().data(), seconds, engineSeconds,
-            rate);
+        auto mps = [&](double s) { return s > 0.0 ? double(points) / s / 1e6 : 0.0; };
+        std::string line = "summary: " + std::to_string(points) + " points, " +
+                           std::string(precisionName<T>()) + " precision, " +
+                           std::string(engine.name());
+        char buf[512];
+        std::snprintf(buf, sizeof buf, ", %.3g s (transform %.3g s", seconds, engineSeconds);
+        line += buf;
+        if (engine.deviceSeconds() >= 0.0) {
+            std::snprintf(buf, sizeof buf, ", device kernels %.3g s", engine.deviceSeconds());
+            line += buf;
+        }
+        std::snprintf(buf, sizeof buf,
+                      "), transform %.4g million points/s, overall %.4g million points/s",
+                      mps(engineSeconds), mps(seconds));
+        line += buf;
+        if (options.verify) {
+            std::snprintf(buf, sizeof buf,
+                          ", verify: largest difference from the CPU reference %.3g absolute, "
+                          "%.3g relative, %.3g of the bound (%s)",
+                          verification.maxAbs, verification.maxRel, verification.worstRatio,
+                          verification.beyond == 0 ? "pass" : "FAIL");
+            line += buf;
+        }
+        if (!choice.empty()) line += "; " + std::string(choice);
         reportError(fds.err, line);
+    }
+    if (verification.beyond != 0) {
+        char buf[512];
+        std::snprintf(buf, sizeof buf,
+                      "--verify: %llu of %llu coordinates differ from the CPU reference by more "
+                      "than the bound 16 eps (|v|_inf + ||M||_F |r|_2) (largest %.3g, %.3g times "
+                      "the bound; first at point %llu)",
+                      static_cast<unsigned long long>(verification.beyond),
+                      static_cast<unsigned long long>(verification.compared), verification.maxAbs,
+                      verification.worstRatio,
+                      static_cast<unsigned long long>(verification.firstBeyond));
+        reportError(fds.err, buf);
+        return ExitCode::failure;
     }
     return ExitCode::success;
 }
@@ -139,9 +225,13 @@ void reportError(int fd, std::string_view message) {
 Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
     ApplyOptions options;
     TransformOptionParser transforms;
+    DeviceOptionParser device;
     bool precisionSeen = false;
     for (std::size_t i = 0; i < args.size();) {
         auto matched = transforms.consume(args, i);
+        if (!matched) return matched.error();
+        if (*matched == Matched::yes) continue;
+        matched = device.consume(args, i);
         if (!matched) return matched.error();
         if (*matched == Matched::yes) continue;
 
@@ -176,6 +266,11 @@ Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
             if (options.summary) return usage("--summary given twice");
             options.summary = true;
             ++i;
+        } else if (name == "--verify") {
+            if (eq != std::string_view::npos) return usage("--verify takes no value");
+            if (options.verify) return usage("--verify given twice");
+            options.verify = true;
+            ++i;
         } else if (looksLikeOption(arg)) {
             return usage("apply: unknown option '" + printable(arg) + "' (see vqm apply --help)");
         } else {
@@ -186,6 +281,7 @@ Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
     auto chain = transforms.finish();
     if (!chain) return chain.error();
     options.chain = std::move(*chain);
+    options.device = device.choice();
     return options;
 }
 
@@ -193,6 +289,11 @@ Result<ResolvedChain> resolveForApply(const TransformChain& chain, Precision pre
     auto t = resolve(chain);
     if (!t) return t.error();
     ResolvedChain r{*t, t->cast<float>()};
+    const Mat3<double>& lin = t->M();
+    for (int c = 0; c < 3; ++c)
+        for (int row = 0; row < 3; ++row) r.normM += lin[c][row] * lin[c][row];
+    r.normM = std::sqrt(r.normM);
+    r.normV = std::max({std::abs(t->v().x), std::abs(t->v().y), std::abs(t->v().z)});
     if (precision == Precision::float32) {
         const Mat4<float> m = r.transformFloat.toMatrix();
         for (int c = 0; c < 4; ++c)
@@ -205,14 +306,22 @@ Result<ResolvedChain> resolveForApply(const TransformChain& chain, Precision pre
     return r;
 }
 
+double PointEngine::errorBound(const ResolvedChain& chain, Precision precision,
+                               const Vec3<double>& r) const {
+    const double eps = precision == Precision::float32 ? std::numeric_limits<float>::epsilon()
+                                                       : std::numeric_limits<double>::epsilon();
+    return 16.0 * eps * (chain.normV + chain.normM * glm::length(r));
+}
+
 std::unique_ptr<PointEngine> makeCpuReferenceEngine() {
     return std::make_unique<CpuReferenceEngine>();
 }
 
 ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
-                  const StreamFds& fds) {
-    return options.precision == Precision::float32 ? stream<float>(options, chain, engine, fds)
-                                                   : stream<double>(options, chain, engine, fds);
+                  const StreamFds& fds, std::string_view choice) {
+    return options.precision == Precision::float32
+               ? stream<float>(options, chain, engine, fds, choice)
+               : stream<double>(options, chain, engine, fds, choice);
 }
 
 ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& fds) {
@@ -229,9 +338,36 @@ ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& f
         reportError(fds.err, chain.error().message);
         return ExitCode::failure;
     }
-    // The --device choice goes here; for now the CPU reference is the only engine.
-    const std::unique_ptr<PointEngine> engine = makeCpuReferenceEngine();
-    return runApply(*options, *chain, *engine, fds);
+    // The device: chosen once, opened once (one Vulkan context for every batch).
+    const DeviceInventory inventory =
+        options->device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
+    auto plan = chooseDevice(options->device, inventory);
+    if (!plan) {
+        reportError(fds.err, plan.error().message);
+        return plan.error().code == Errc::invalid_argument ? ExitCode::usage : ExitCode::failure;
+    }
+    std::shared_ptr<ValidationSink> sink;
+    if (validationRequested() && plan->target == DevicePlan::Target::vulkan) {
+        sink = std::make_shared<ValidationSink>();
+        sink->errFd = fds.err;
+    }
+    ExitCode code = ExitCode::success;
+    {
+        auto engine = openEngine(*plan, sink);
+        if (!engine) {
+            reportError(fds.err, engine.error().message);
+            return ExitCode::failure;
+        }
+        code = runApply(*options, *chain, **engine, fds,
+                        options->device.by == DeviceChoice::By::automatic ? plan->why : "");
+    }
+    // Messages while the context was destroyed count too.
+    if (sink && sink->count.load() != 0 && code == ExitCode::success) {
+        reportError(fds.err, "the Vulkan validation layer reported " +
+                                 std::to_string(sink->count.load()) + " message(s)");
+        code = ExitCode::failure;
+    }
+    return code;
 }
 
 ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
@@ -244,13 +380,16 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         }
         const std::string_view command = args[0];
         if (command == "-h" || command == "--help" || command == "help") {
-            const bool applyTopic = command == "help" && args.size() > 1 && args[1] == "apply";
-            return writeText(fds, applyTopic ? applyHelp() : vqmHelp());
+            const std::string_view topic = command == "help" && args.size() > 1 ? args[1] : "";
+            return writeText(fds, topic == "apply"     ? applyHelp()
+                                  : topic == "devices" ? devicesHelp()
+                                                       : vqmHelp());
         }
         if (command == "--version") {
             return writeText(fds, "vqm " + std::string(vqmVersion()) + "\n");
         }
         if (command == "apply") return applyCommand(args.subspan(1), fds);
+        if (command == "devices") return devicesCommand(args.subspan(1), fds);
         if (looksLikeOption(command))
             reportError(fds.err, "unknown option '" + printable(command) + "' (see vqm --help)");
         else

@@ -7,6 +7,7 @@
 #include <span>
 #include <string_view>
 
+#include "device_option.hpp"
 #include "transform_options.hpp"
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
@@ -19,6 +20,8 @@ struct ApplyOptions {
     TransformChain chain;
     Precision precision = Precision::float64;
     bool summary = false;
+    bool verify = false;
+    DeviceChoice device;  // --device, auto by default
     bool help = false;
     // Not on the command line: tests set small values to cross every boundary.
     std::size_t batchPoints = 65536;
@@ -32,23 +35,35 @@ Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args);
 struct ResolvedChain {
     VQMd transform;
     VQM transformFloat;  // transform cast to float, checked finite
+    double normM = 0.0;  // ||M||_F of transform
+    double normV = 0.0;  // |v|_inf of transform
 };
 // Resolves the chain (see resolve()); fails (ExitCode::failure) when --invert meets a singular
 // M, or the transform overflows (in float when `precision` is float32).
 Result<ResolvedChain> resolveForApply(const TransformChain& chain, Precision precision);
 
-// The seam where the points are transformed: the CPU reference now; a Vulkan device (the
-// --device option) implements the same interface. An engine may keep state between batches
-// (a device context, buffers); batches arrive in input order.
+// The seam where the points are transformed: the CPU reference (for tests and --verify), the
+// native CPU path and a Vulkan device (engines.hpp, the --device option). An engine may keep
+// state between batches (a device context, buffers); batches arrive in input order.
 class PointEngine {
   public:
     virtual ~PointEngine() = default;
-    // How --summary names it: "cpu reference".
+    // How --summary names it: "cpu reference", "cpu native (avx2), 2 threads",
+    // "lavapipe: llvmpipe (LLVM 15.0.6, 256 bits)".
     virtual std::string_view name() const = 0;
     // Transforms the packed x,y,z triples of one batch in place by chain.transform (float:
     // chain.transformFloat). xyz.size() is a multiple of 3; on failure xyz is unspecified.
     virtual Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) = 0;
     virtual Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) = 0;
+
+    // The --verify bound on |result - exact| for each coordinate of the point r of the last
+    // batch: 16 eps (|v|_inf + ||M||_F |r|_2), eps the machine epsilon of `precision` (2^-23 for
+    // float, 2^-52 for double), as the native and GPU tests bound them. An engine that computes
+    // part of a double batch in float (the GPU) widens it.
+    virtual double errorBound(const ResolvedChain& chain, Precision precision,
+                              const Vec3<double>& r) const;
+    // Seconds the device itself spent (GPU timestamps) over all batches; negative when unknown.
+    virtual double deviceSeconds() const { return -1.0; }
 };
 
 // vqm::TransformPointsJob, in place, on the calling thread.
@@ -65,13 +80,17 @@ struct StreamFds {
 // (a bad line, a failed read or write, a failed batch) it prints one "vqm: ..." line to err
 // and returns ExitCode::failure; the output then holds the points before the bad line (or
 // the batches before the failed one), whole lines only, and must not be taken as complete.
+// With options.verify every point is also transformed in double by the CPU reference; the
+// largest difference goes into the summary and one beyond errorBound() fails the command.
+// `choice` (--device's reason, e.g. "auto: ...") is appended to the summary when not empty.
 ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
-                  const StreamFds& fds);
+                  const StreamFds& fds, std::string_view choice = {});
 
 // The whole command: parse, --help, resolve, run.
 ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& fds);
 
-// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm apply ...`.
+// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm apply ...`,
+// `vqm devices ...`.
 ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds);
 
 std::string_view applyHelp();

@@ -11,7 +11,8 @@ namespace vqm::cli {
 namespace {
 
 constexpr std::string_view kApplyUsage =
-    "Usage: vqm apply [TRANSFORM] [--precision float|double] [--summary] < in.xyz > out.xyz\n";
+    "Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] [--summary]\n"
+    "                 < in.xyz > out.xyz\n";
 
 constexpr std::string_view kApplyBody = R"(
 Reads points on standard input, one "x y z" line each, and writes each transformed point as one
@@ -28,9 +29,24 @@ significant digits in float precision, 17 in double.
 Options:
   --precision float|double  arithmetic and output precision (default double); the chain is
                             composed in double, then rounded once to float
-  --summary                 one line on standard error: points, precision, device, seconds,
-                            million points per second
+  --summary                 one line on standard error: points, precision, the device (and,
+                            under auto, what it chose and why), seconds, million points per
+                            second of the transform itself and overall, and with --verify the
+                            largest difference
+  --verify                  also transform every point in double with the CPU reference and
+                            compare: the summary gives the largest absolute and relative
+                            difference, and vqm exits 1 if any coordinate differs by more than
+                            16 eps (|v|_inf + ||M||_F |r|_2), eps = 2^-23 in float precision and
+                            2^-52 in double (r the input point, [v, q, M] the chain); on a
+                            Vulkan device in double precision 16 * 2^-23 ||M||_F |r - o|_2 is
+                            added (o the batch's local origin, see below)
   -h, --help                this help
+
+Double precision on a Vulkan device: the GPU computes in float, so each batch (65536 points) is
+moved to a local origin o, the centre of its bounding box, in double; the GPU transforms the
+float offsets r - o by R M, and T(o) is added back in double. The error is float rounding of
+|M| |r - o| rather than of |M| |r| + |v|: close to double accuracy for data far from the origin
+and small in extent, float accuracy of the extent otherwise. Use --device cpu for full double.
 
 )";
 
@@ -51,13 +67,16 @@ constexpr std::string_view kVqmHead =
     R"(vqm: VQM transforms T = [v, q, M] (a translation, a unit quaternion and a 3x3 scale/shear
 matrix), applied as T(r) = q (M r) q^-1 + v.
 
-Usage: vqm apply [TRANSFORM] [--precision float|double] [--summary] < in.xyz > out.xyz
+Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] [--summary]
+                 < in.xyz > out.xyz
+       vqm devices [--device D]
        vqm --help | --version
-       vqm help apply
+       vqm help apply | devices
 
 Commands:
-  apply      transform "x y z" points from standard input to standard output (on the CPU
-             reference for now); vqm apply --help says more
+  apply      transform "x y z" points from standard input to standard output on the native
+             CPU path or a Vulkan device; vqm apply --help says more
+  devices    list the Vulkan devices and say which one --device auto chooses, and why
 
 )";
 
@@ -65,13 +84,14 @@ Commands:
 
 std::string_view applyHelp() {
     static const std::string text = std::string(kApplyUsage) + std::string(kApplyBody) +
+                                    std::string(deviceOptionHelp()) + "\n" +
                                     std::string(transformOptionsHelp()) + std::string(kExample);
     return text;
 }
 
 std::string_view vqmHelp() {
-    static const std::string text =
-        std::string(kVqmHead) + std::string(transformOptionsHelp()) + std::string(kExample);
+    static const std::string text = std::string(kVqmHead) + std::string(deviceOptionHelp()) + "\n" +
+                                    std::string(transformOptionsHelp()) + std::string(kExample);
     return text;
 }
 

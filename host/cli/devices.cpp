@@ -1,0 +1,221 @@
+// Probing the machine for --device, opening the chosen engine, and `vqm devices`.
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "engines.hpp"
+#include "vqm/native.hpp"
+
+#if VQM_CLI_GPU
+#include "gpu_engine.hpp"
+#include "vqm/gpu/context.hpp"
+#endif
+
+namespace vqm::cli {
+namespace {
+
+bool writeAll(int fd, std::string_view text) {
+    while (!text.empty()) {
+        const ssize_t n = ::write(fd, text.data(), text.size());
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        text.remove_prefix(static_cast<std::size_t>(n));
+    }
+    return true;
+}
+
+#if VQM_CLI_GPU
+DeviceCandidate::Type candidateType(gpu::DeviceType t) {
+    using T = DeviceCandidate::Type;
+    switch (t) {
+        case gpu::DeviceType::discrete:
+            return T::discrete;
+        case gpu::DeviceType::integrated:
+            return T::integrated;
+        case gpu::DeviceType::virtual_gpu:
+            return T::virtual_gpu;
+        case gpu::DeviceType::cpu:
+            return T::cpu;
+        case gpu::DeviceType::other:
+            return T::other;
+    }
+    return T::other;
+}
+
+std::string versionText(std::uint32_t v) {
+    return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) +
+           "." + std::to_string(VK_API_VERSION_PATCH(v));
+}
+
+std::string bytesText(std::uint64_t b) {
+    char buf[64];
+    if (b >= (std::uint64_t(1) << 30))
+        std::snprintf(buf, sizeof buf, "%.1f GiB", double(b) / double(std::uint64_t(1) << 30));
+    else
+        std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / double(1 << 20));
+    return buf;
+}
+
+// The detailed listing of one device for `vqm devices`.
+std::string deviceDetails(const gpu::DeviceInfo& d) {
+    std::string s = "[" + std::to_string(d.index) + "] " + d.name + "\n";
+    auto field = [&](const char* key, const std::string& value) {
+        char head[40];
+        std::snprintf(head, sizeof head, "    %-26s", key);
+        s += head + value + "\n";
+    };
+    field("type:", std::string(gpu::deviceTypeName(d.type)) +
+                       (d.type == gpu::DeviceType::cpu ? " (a software device)" : ""));
+    field("driver:", d.driverName.empty()
+                         ? std::string("(not reported)")
+                         : d.driverName + (d.driverInfo.empty() ? "" : ", " + d.driverInfo));
+    field("Vulkan API:", versionText(d.apiVersion));
+    std::string heaps;
+    for (std::size_t i = 0; i < d.heaps.size(); ++i)
+        heaps += (i ? "; " : "") + std::to_string(i) + ": " + bytesText(d.heaps[i].bytes) +
+                 (d.heaps[i].deviceLocal ? " device-local" : " host");
+    field("memory heaps:", heaps.empty() ? std::string("none") : heaps);
+    field("maxStorageBufferRange:", std::to_string(d.maxStorageBufferRange) + " bytes");
+    field("maxComputeWorkGroupCount:", std::to_string(d.maxComputeWorkGroupCountX) + " (x)");
+    field("unified memory:", d.unifiedMemory ? "yes (jobs write and read device memory directly)"
+                                             : "no (jobs stage through copies)");
+    field("usable:", d.refusal.empty() ? std::string("yes") : "no, refused: " + d.refusal);
+    return s;
+}
+#endif
+
+}  // namespace
+
+bool vulkanBuilt() {
+    return VQM_CLI_GPU != 0;
+}
+
+bool validationRequested() {
+    const char* v = std::getenv("VQM_VALIDATION");
+    return v != nullptr && *v != '\0' && std::strcmp(v, "0") != 0;
+}
+
+DeviceInventory probeDevices() {
+    DeviceInventory inv;
+#if VQM_CLI_GPU
+    auto devices = gpu::Context::enumerateDevices();
+    if (!devices) {
+        inv.vulkanError = devices.error().message;
+        return inv;
+    }
+    for (const auto& d : *devices)
+        inv.devices.push_back({d.index, d.name, candidateType(d.type), d.refusal});
+#else
+    inv.vulkanBuilt = false;
+#endif
+    return inv;
+}
+
+Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
+                                                const std::shared_ptr<ValidationSink>& sink) {
+    if (plan.target == DevicePlan::Target::cpu) return makeNativeEngine();
+#if VQM_CLI_GPU
+    gpu::ContextOptions o;
+    o.device = gpu::DeviceSelector::byIndex(plan.index);
+    if (sink) {
+        o.validation = true;
+        o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
+            sink->count.fetch_add(1);
+            reportError(sink->errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
+                                         printable(m.text, 400));
+        };
+    }
+    auto context = gpu::Context::create(o);
+    if (!context) {
+        // One line: the context's messages may list the devices on several.
+        std::string message = context.error().message;
+        for (char& c : message)
+            if (c == '\n') c = ' ';
+        return makeError(context.error().code, "cannot open Vulkan device " +
+                                                   std::to_string(plan.index) + ": " + message);
+    }
+    return makeGpuEngine(std::move(*context), sink);
+#else
+    (void)sink;
+    return makeError(Errc::unsupported, "this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+#endif
+}
+
+std::string_view devicesHelp() {
+    return R"(Usage: vqm devices [--device auto|cpu|gpu|INDEX|NAME]
+
+Lists the Vulkan devices of this machine (index, name, type, driver, Vulkan API version, memory
+heaps, maxStorageBufferRange, maxComputeWorkGroupCount, whether memory is unified, and why a
+device is refused), the native CPU path, and which device --device auto chooses and why. With
+--device, also what that choice resolves to (exit 2 for an index or name that matches no
+device, 1 for a choice this machine cannot run).
+)";
+}
+
+ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    DeviceOptionParser parser;
+    for (std::size_t i = 0; i < args.size();) {
+        if (args[i] == "-h" || args[i] == "--help") {
+            if (writeAll(fds.out, devicesHelp())) return ExitCode::success;
+            reportError(fds.err,
+                        std::string("standard output: write failed: ") + std::strerror(errno));
+            return ExitCode::failure;
+        }
+        auto m = parser.consume(args, i);
+        if (!m) {
+            reportError(fds.err, m.error().message);
+            return ExitCode::usage;
+        }
+        if (*m == Matched::no) {
+            reportError(fds.err, "devices: unexpected argument '" + printable(args[i]) +
+                                     "' (see vqm devices --help)");
+            return ExitCode::usage;
+        }
+    }
+
+    std::string out;
+#if VQM_CLI_GPU
+    auto devices = gpu::Context::enumerateDevices();
+    DeviceInventory inv;
+    if (!devices) {
+        inv.vulkanError = devices.error().message;
+        out += "Vulkan devices: none (" + devices.error().message + ")\n";
+    } else {
+        out += "Vulkan devices: " + std::to_string(devices->size()) + "\n";
+        for (const auto& d : *devices) {
+            out += deviceDetails(d);
+            inv.devices.push_back({d.index, d.name, candidateType(d.type), d.refusal});
+        }
+    }
+#else
+    const DeviceInventory inv = probeDevices();
+    out += "Vulkan devices: none (this vqm was built without Vulkan, VQM_BUILD_GPU=OFF)\n";
+#endif
+    out += std::string("CPU: native path ") + native::pathName(native::bestPath()) + ", " +
+           std::to_string(native::defaultPool().threadCount()) + " threads\n";
+    auto autoPlan = chooseDevice(DeviceChoice{}, inv);
+    out += (autoPlan ? autoPlan->why : "auto: " + autoPlan.error().message) + "\n";
+    std::optional<Error> failed;
+    if (parser.given() && parser.choice().by != DeviceChoice::By::automatic) {
+        auto plan = chooseDevice(parser.choice(), inv);
+        if (plan)
+            out += plan->why + "\n";
+        else
+            failed = plan.error();
+    }
+    if (!writeAll(fds.out, out)) {
+        reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
+        return ExitCode::failure;
+    }
+    if (failed) {
+        reportError(fds.err, failed->message);
+        return failed->code == Errc::invalid_argument ? ExitCode::usage : ExitCode::failure;
+    }
+    return ExitCode::success;
+}
+
+}  // namespace vqm::cli

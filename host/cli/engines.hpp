@@ -1,0 +1,49 @@
+// The engines behind --device: the native CPU path and the Vulkan path, and how a command opens
+// the one that --device chooses. No Vulkan type appears here, so that this header (and the CLI)
+// builds with VQM_BUILD_GPU=OFF; the Vulkan engine itself is in gpu_engine.hpp.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "device_option.hpp"
+#include "vqm/result.hpp"
+
+namespace vqm::cli {
+
+// vqm::native::TransformPointsJob in place on every core (the default pool).
+// name(): "cpu native (avx2), 2 threads".
+std::unique_ptr<PointEngine> makeNativeEngine();
+
+// True when this vqm was built with Vulkan (VQM_BUILD_GPU=ON).
+bool vulkanBuilt();
+
+// This machine's Vulkan devices (a temporary instance), or why there are none.
+DeviceInventory probeDevices();
+
+// Whether VQM_VALIDATION is set to something other than "" or "0".
+bool validationRequested();
+
+// Validation messages seen by the engine a command opened. Every message is written to
+// `errFd` as one "vqm: vulkan validation: ..." line as it arrives (possibly from a driver
+// thread); the command fails when count > 0 once the engine is gone.
+struct ValidationSink {
+    int errFd = 2;
+    std::atomic<unsigned> count{0};
+};
+
+// Opens the engine of `plan`: the native engine, or a Vulkan context on plan.index (created
+// once, here) and the engine on it. With `sink`, the context has the Khronos validation layer
+// on and reports to it. Fails (Errc::device, Errc::unsupported) when the device cannot be
+// opened or this build has no Vulkan.
+Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
+                                                const std::shared_ptr<ValidationSink>& sink);
+
+// `vqm devices [--device D]`: lists the Vulkan devices and what auto (or D) chooses, and why.
+ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds);
+std::string_view devicesHelp();
+
+}  // namespace vqm::cli

@@ -1,0 +1,117 @@
+#include "gpu_engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "vqm/gpu/transform_points.hpp"
+
+namespace vqm::cli {
+namespace {
+
+bool isLavapipe(const gpu::DeviceInfo& d) {
+    auto has = [](const std::string& s, const char* what) {
+        return s.find(what) != std::string::npos;
+    };
+    return d.type == gpu::DeviceType::cpu &&
+           (has(d.driverName, "llvmpipe") || has(d.name, "llvmpipe") ||
+            has(d.driverName, "lavapipe"));
+}
+
+class GpuEngine final : public PointEngine {
+  public:
+    GpuEngine(gpu::Context context, std::shared_ptr<ValidationSink> sink)
+        : context_(std::move(context)),
+          sink_(std::move(sink)),
+          name_(gpuDeviceLabel(context_.deviceInfo())) {}
+
+    std::string_view name() const override { return name_; }
+
+    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
+        return run(chain.transformFloat, std::span<const float>(xyz), xyz);
+    }
+
+    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
+        const std::size_t n = xyz.size() / 3;
+        // The local origin: the centre of the bounding box of the finite points.
+        Vec3<double> lo(std::numeric_limits<double>::infinity()), hi(-lo);
+        bool any = false;
+        for (std::size_t i = 0; i < n; ++i) {
+            const Vec3<double> r(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+            if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z)) continue;
+            lo = glm::min(lo, r);
+            hi = glm::max(hi, r);
+            any = true;
+        }
+        origin_ = any ? lo + (hi - lo) * 0.5 : Vec3<double>(0.0);
+        offsets_.resize(xyz.size());
+        for (std::size_t i = 0; i < xyz.size(); i += 3)
+            for (std::size_t k = 0; k < 3; ++k)
+                offsets_[i + k] = static_cast<float>(xyz[i + k] - origin_[static_cast<int>(k)]);
+        // The linear part R M, in float, on the device.
+        const VQMd& t = chain.transform;
+        const VQM linear =
+            VQMd(typename VQMd::Unchecked{}, Vec3<double>(0.0), t.q(), t.M()).cast<float>();
+        if (auto s = run(linear, std::span<const float>(offsets_), std::span<float>(offsets_)); !s)
+            return s;
+        const Vec3<double> base = t * origin_;
+        for (std::size_t i = 0; i < xyz.size(); i += 3)
+            for (std::size_t k = 0; k < 3; ++k)
+                xyz[i + k] = base[static_cast<int>(k)] + static_cast<double>(offsets_[i + k]);
+        return {};
+    }
+
+    double errorBound(const ResolvedChain& chain, Precision precision,
+                      const Vec3<double>& r) const override {
+        const double base = PointEngine::errorBound(chain, precision, r);
+        if (precision == Precision::float32) return base;
+        // Float rounding of the offsets and of R M (r - o), then the double terms.
+        const double eps = std::numeric_limits<float>::epsilon();
+        return 16.0 * eps * chain.normM * glm::length(r - origin_) + base;
+    }
+
+    double deviceSeconds() const override { return timed_ ? kernelSeconds_ : -1.0; }
+
+  private:
+    Status run(const VQM& transform, std::span<const float> in, std::span<float> out) {
+        gpu::TransformPointsJob job;
+        job.transform = transform;
+        job.input = packed(in);
+        job.output = packed(out);
+        job.form = gpu::TransformForm::affine;
+        if (auto s = job.run(context_); !s) return s;
+        const gpu::RunStats& st = context_.lastRunStats();
+        if (st.timed) {
+            timed_ = true;
+            kernelSeconds_ += st.kernelSeconds;
+        }
+        if (sink_ && sink_->count.load() != 0)
+            return makeError(Errc::device, "the Vulkan validation layer reported " +
+                                               std::to_string(sink_->count.load()) + " message(s)");
+        return {};
+    }
+
+    gpu::Context context_;
+    std::shared_ptr<ValidationSink> sink_;
+    std::string name_;
+    std::vector<float> offsets_;
+    Vec3<double> origin_{0.0};
+    bool timed_ = false;
+    double kernelSeconds_ = 0.0;
+};
+
+}  // namespace
+
+std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
+                                           std::shared_ptr<ValidationSink> sink) {
+    return std::make_unique<GpuEngine>(std::move(context), std::move(sink));
+}
+
+std::string gpuDeviceLabel(const gpu::DeviceInfo& info) {
+    if (isLavapipe(info)) return "lavapipe: " + info.name;
+    return std::string("vulkan ") + gpu::deviceTypeName(info.type) + " [" +
+           std::to_string(info.index) + "]: " + info.name;
+}
+
+}  // namespace vqm::cli
