@@ -6,4 +6,12 @@ if(TARGET vqm_cli)
   vqm_add_test(test_cli_apply SOURCES test_cli_apply.cpp PROPERTIES TIMEOUT 120)
   target_compile_definitions(test_cli_apply PRIVATE VQM_CLI_PATH="$<TARGET_FILE:vqm_cli>")
   add_dependencies(test_cli_apply vqm_cli)
+  if(TARGET vqm_gpu)
+    target_compile_definitions(test_cli_apply PRIVATE VQM_TEST_GPU=1)
+  endif()
+endif()
+# --device, --verify and `vqm devices` in process; with Vulkan, on this machine's lavapipe with
+# the validation layer on (the GPU cases fail, not skip, without lavapipe).
+if(TARGET vqm_cli)
+  vqm_add_test(test_cli_device SOURCES test_cli_device.cpp LIBS vqm_cli_commands PROPERTIES TIMEOUT 300)
 endif()
