@@ -191,7 +191,8 @@ TEST_F(cli_binary, ChainMatchesTheMatrixOracle) {
     const glm::dmat4 m = chainMatrix();
     for (const char* precision : {"double", "float"}) {
         const ToolRun r =
-            vqm(with(with({"apply"}, kChain), {"--precision", precision}), pointsText(points));
+            vqm(with(with({"apply"}, kChain), {"--precision", precision, "--device", "cpu"}),
+                pointsText(points));
         ASSERT_EQ(r.code, 0) << r.err;
         EXPECT_EQ(r.err, "");
         const auto rows = parseLines(r.out);
@@ -209,9 +210,9 @@ TEST_F(cli_binary, ChainMatchesTheMatrixOracle) {
 }
 
 TEST_F(cli_binary, KnownPointsOfTheReadmeExample) {
-    const ToolRun r =
-        vqm({"apply", "--scale", "2,1,1", "--rotate", "0,0,1,90", "--translate", "1,2,3"},
-            "1 1 1\n0 0 0\n");
+    const ToolRun r = vqm({"apply", "--scale", "2,1,1", "--rotate", "0,0,1,90", "--translate",
+                           "1,2,3", "--device", "cpu"},
+                          "1 1 1\n0 0 0\n");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto rows = parseLines(r.out);
     ASSERT_EQ(rows.size(), 2u);
@@ -222,8 +223,10 @@ TEST_F(cli_binary, KnownPointsOfTheReadmeExample) {
 
 TEST_F(cli_binary, HelpExampleOutputIsWhatVqmPrints) {
     const ToolRun help = vqm({"apply", "--help"}, "");
-    const ToolRun r = vqm(
-        {"apply", "--scale", "2,1,1", "--rotate", "0,0,1,90", "--translate", "1,2,3"}, "1 1 1\n");
+    // On the CPU: auto would take a real GPU where there is one, which computes in float.
+    const ToolRun r = vqm({"apply", "--scale", "2,1,1", "--rotate", "0,0,1,90", "--translate",
+                           "1,2,3", "--device", "cpu"},
+                          "1 1 1\n");
     ASSERT_EQ(r.code, 0) << r.err;
     ASSERT_FALSE(r.out.empty());
     EXPECT_NE(help.out.find("--translate 1,2,3\n  " + r.out.substr(0, r.out.size() - 1) + " "),
@@ -235,7 +238,7 @@ TEST_F(cli_binary, InvertRoundTripsTheInput) {
     const auto points = randomPoints(300, 22);
     for (const char* precision : {"double", "float"}) {
         const std::vector<std::string> fwd =
-            with(with({"apply"}, kChain), {"--precision", precision});
+            with(with({"apply"}, kChain), {"--precision", precision, "--device", "cpu"});
         const ToolRun a = vqm(fwd, pointsText(points));
         ASSERT_EQ(a.code, 0) << a.err;
         const ToolRun b = vqm(with(fwd, {"--invert"}), a.out);
@@ -260,7 +263,7 @@ TEST_F(cli_binary, DoublePrecisionGivesSeventeenDigits) {
     ASSERT_EQ(f.code, 0) << f.err;
     EXPECT_EQ(f.out, "0.3 0 1\n");
     // The default is double, and output read back is the same double.
-    const ToolRun g = vqm({"apply", "--rotate", "1,2,3,40"}, "1.5 -2.25 3\n");
+    const ToolRun g = vqm({"apply", "--rotate", "1,2,3,40", "--device", "cpu"}, "1.5 -2.25 3\n");
     ASSERT_EQ(g.code, 0) << g.err;
     const auto rows = parseLines(g.out);
     ASSERT_EQ(rows.size(), 1u);

@@ -73,6 +73,15 @@ class GpuEngine final : public PointEngine {
 
     double deviceSeconds() const override { return timed_ ? kernelSeconds_ : -1.0; }
 
+    // One point through the job, so that its pipeline and buffers are made before the first
+    // batch is timed. A failure here recurs, and is reported, on the first batch.
+    void warmUp() {
+        float xyz[3] = {0.0f, 0.0f, 0.0f};
+        (void)run(VQM(), std::span<const float>(xyz), std::span<float>(xyz));
+        timed_ = false;
+        kernelSeconds_ = 0.0;
+    }
+
   private:
     Status run(const VQM& transform, std::span<const float> in, std::span<float> out) {
         gpu::TransformPointsJob job;
@@ -105,7 +114,9 @@ class GpuEngine final : public PointEngine {
 
 std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
                                            std::shared_ptr<ValidationSink> sink) {
-    return std::make_unique<GpuEngine>(std::move(context), std::move(sink));
+    auto engine = std::make_unique<GpuEngine>(std::move(context), std::move(sink));
+    engine->warmUp();
+    return engine;
 }
 
 std::string gpuDeviceLabel(const gpu::DeviceInfo& info) {

@@ -20,7 +20,8 @@ namespace vqm::cli {
 // accuracy for a batch that is small compared with its distance from the origin (geographic
 // or scanned data far from 0), float accuracy of the extent otherwise.
 //
-// With `sink`, a validation message seen so far fails the batch.
+// With `sink`, a validation message seen so far fails the batch. The engine runs one point
+// first, so that pipeline creation is not timed as part of the first batch.
 std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
                                            std::shared_ptr<ValidationSink> sink = {});
 

@@ -31,8 +31,9 @@ Options:
                             composed in double, then rounded once to float
   --summary                 one line on standard error: points, precision, the device (and,
                             under auto, what it chose and why), seconds, million points per
-                            second of the transform itself and overall, and with --verify the
-                            largest difference
+                            second of the transform itself and overall (from the first read
+                            to the last write; opening the device is not counted), and with
+                            --verify the largest difference
   --verify                  also transform every point in double with the CPU reference and
                             compare: the summary gives the largest absolute and relative
                             difference, and vqm exits 1 if any coordinate differs by more than
@@ -53,7 +54,7 @@ and small in extent, float accuracy of the extent otherwise. Use --device cpu fo
 constexpr std::string_view kExample = R"(
 Example: scale x by 2, turn 90 degrees about z, then move by (1,2,3); then undo it:
   printf '1 1 1\n' | vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3
-  4.440892098500626e-16 4 4           (that is 0 4 4, to the rounding of a 90 degree turn)
+  4.440892098500626e-16 4 4           (0 4 4 to the rounding of a 90 degree turn, on the CPU)
   vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3 --invert < out.xyz
 A chain: turn about z, then about x (the second transform applies to the result of the first):
   vqm apply --rotate 0,0,1,30 --then --rotate 1,0,0,90 --precision float < in.xyz
