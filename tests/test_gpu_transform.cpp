@@ -2,8 +2,10 @@
 // inputs: tail sizes around the workgroup, a large prime, an input larger than one binding, both
 // forms, both memory paths (direct and forced staging), both layouts, normals, strides, and
 // every invalid input. Validation is on and any message fails the test (GpuTest::TearDown).
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <ostream>
 #include <string>
@@ -233,7 +235,10 @@ TEST_P(gpu_transform_cases, ManyChunksThroughTheRing) {
         o.maxGroupsPerDispatch = round == 0 ? 0 : 3;
         o.workgroupSize = 64;
         Context& ctx = open(o);
-        const std::size_t perChunk = round == 0 ? 4096 / (stride * sizeof(float)) : 3 * 64;
+        // Whole invocations per chunk: the default points per invocation divides each chunk.
+        const std::size_t ppi = vqm::gpu::defaultPointsPerInvocation(ctx.deviceInfo());
+        const std::size_t perChunk =
+            round == 0 ? 4096 / (stride * sizeof(float)) / ppi * ppi : 3 * 64 * ppi;
         const VQM t = randomTransform(rng, true);
         const auto in = randomPoints(n, stride, frng);
         const auto nin = randomNormals(n, 3, frng);
@@ -271,6 +276,135 @@ INSTANTIATE_TEST_SUITE_P(gpu, gpu_transform_cases,
                                            Case{TransformForm::affine, 4, false},
                                            Case{TransformForm::affine, 4, true}),
                          caseName);
+
+// ---------------------------------------------------------------------------------------------
+// Points per invocation: every variant of the shader over the sizes where its full groups and
+// its one-at-a-time tail meet (0, 1, wg - 1, wg, wg + 1, a prime, counts one to three short of
+// a whole invocation and of a whole workgroup of invocations), and chunk sizes that the host
+// must round to whole invocations. Each result is compared with the CPU reference and, bit for
+// bit, with the one-point-per-invocation kernel.
+
+struct PpiCase {
+    std::uint32_t ppi;
+    std::size_t stride;
+    bool staging;
+};
+
+std::string describePpi(const PpiCase& c) {
+    return "ppi" + std::to_string(c.ppi) + (c.stride == 4 ? "_vec4" : "_packed") +
+           (c.staging ? "_staging" : "_direct");
+}
+void PrintTo(const PpiCase& c, std::ostream* os) {
+    *os << describePpi(c);
+}
+
+class gpu_transform_ppi : public GpuTest, public ::testing::WithParamInterface<PpiCase> {
+  protected:
+    // Runs `job` with the case's ppi and with ppi 1, checks both against the CPU and each other.
+    void check(Context& ctx, const VQM& t, std::size_t n, bool normals, FastRandom& frng) {
+        const std::size_t stride = GetParam().stride;
+        const auto in = randomPoints(n, stride, frng);
+        const auto nin = randomNormals(n, stride, frng);
+        std::vector<float> g(n * stride, kSentinel), one = g, c = g, gn = g, onen = g, cn = g;
+        vqm::TransformPointsJob<float> cpu{
+            t, {in.data(), n, stride}, {c.data(), n, stride}, {}, {}};
+        if (normals) {
+            cpu.normalsIn = {nin.data(), n, stride};
+            cpu.normalsOut = {cn.data(), n, stride};
+        }
+        ASSERT_TRUE(cpu.run());
+        for (TransformForm form : {TransformForm::quaternion, TransformForm::affine}) {
+            SCOPED_TRACE(form == TransformForm::affine ? "affine" : "quaternion");
+            // The case's ppi last, so that lastRunStats() is its run.
+            for (std::uint32_t ppi : {1u, GetParam().ppi}) {
+                auto& out = ppi == 1 ? one : g;
+                auto& nout = ppi == 1 ? onen : gn;
+                std::fill(out.begin(), out.end(), kSentinel);
+                std::fill(nout.begin(), nout.end(), kSentinel);
+                vqm::gpu::TransformPointsJob job{
+                    t, {in.data(), n, stride}, {out.data(), n, stride}, {}, {}, form, ppi};
+                if (normals) {
+                    job.normalsIn = {nin.data(), n, stride};
+                    job.normalsOut = {nout.data(), n, stride};
+                }
+                const Status s = job.run(ctx);
+                ASSERT_TRUE(s) << s.error().message;
+                expectPointsClose(t, in, stride, out, c, stride, n);
+                if (normals) expectNormalsClose(t, nin, stride, nout, cn, stride, n);
+            }
+            EXPECT_EQ(g, one) << "ppi " << GetParam().ppi << " differs from ppi 1";
+            if (normals) {
+                EXPECT_EQ(gn, onen);
+            }
+        }
+    }
+};
+
+TEST_P(gpu_transform_ppi, TailsAroundInvocationsAndWorkgroups) {
+    auto o = options();
+    o.forceStaging = GetParam().staging;
+    o.workgroupSize = 64;
+    Context& ctx = open(o);
+    const std::size_t wg = ctx.workgroupSize(), p = GetParam().ppi;
+    ASSERT_EQ(wg, 64u);
+    vqm::test::Random rng(600 + p);
+    FastRandom frng(700 + p);
+    std::vector<std::size_t> sizes = {
+        0,         1,     2,          3,          5,      wg - 1,     wg,         wg + 1,
+        p - 1 + 4, p + 1, wg * p - 3, wg * p - 1, wg * p, wg * p + 1, wg * p + 2, 100'003};
+    for (std::size_t n : sizes) {
+        for (bool normals : {false, true}) {
+            SCOPED_TRACE("n = " + std::to_string(n) + (normals ? ", normals" : ""));
+            check(ctx, randomTransform(rng, true), n, normals, frng);
+            if (HasFatalFailure()) return;
+        }
+    }
+}
+
+// Chunks the host must round down to whole invocations (a 4096-byte binding holds 341 packed
+// points), dispatch-limited chunks, and a binding smaller than one invocation's points.
+TEST_P(gpu_transform_ppi, ChunkBoundariesStayOnWholeInvocations) {
+    const std::size_t stride = GetParam().stride, p = GetParam().ppi;
+    vqm::test::Random rng(800 + p);
+    FastRandom frng(900 + p);
+    struct Limits {
+        std::uint64_t binding;
+        std::uint32_t groups;
+        std::size_t n;
+    };
+    for (Limits l : {Limits{4096, 0, 20'011}, Limits{0, 3, 20'011}, Limits{16, 0, 101},
+                     Limits{4096 + 48, 0, 1'367}}) {
+        SCOPED_TRACE("binding " + std::to_string(l.binding) + ", groups " +
+                     std::to_string(l.groups) + ", n " + std::to_string(l.n));
+        auto o = options();
+        o.forceStaging = GetParam().staging;
+        o.workgroupSize = 64;
+        o.maxBindingBytes = l.binding;
+        o.maxGroupsPerDispatch = l.groups;
+        Context& ctx = open(o);
+        check(ctx, randomTransform(rng, true), l.n, true, frng);
+        if (HasFatalFailure()) return;
+        // Chunks of whole invocations (the last excepted), as many as that allows.
+        std::size_t perChunk = l.binding != 0 ? l.binding / (stride * sizeof(float)) : 3 * 64 * p;
+        if (perChunk > p) perChunk -= perChunk % p;
+        EXPECT_EQ(ctx.lastRunStats().chunks, (l.n + perChunk - 1) / perChunk);
+        closeAndCheck();
+    }
+}
+
+std::vector<PpiCase> ppiCases() {
+    std::vector<PpiCase> cases;
+    for (std::uint32_t ppi : {4u, 8u, 16u})
+        for (std::size_t stride : {std::size_t(3), std::size_t(4)})
+            for (bool staging : {false, true}) cases.push_back({ppi, stride, staging});
+    return cases;
+}
+
+std::string ppiCaseName(const ::testing::TestParamInfo<PpiCase>& param) {
+    return describePpi(param.param);
+}
+
+INSTANTIATE_TEST_SUITE_P(gpu, gpu_transform_ppi, ::testing::ValuesIn(ppiCases()), ppiCaseName);
 
 // ---------------------------------------------------------------------------------------------
 
@@ -531,6 +665,31 @@ TEST_F(gpu_transform, InvalidJobsAreRefusedLikeOnTheCpu) {
     vqm::gpu::TransformPointsJob ok{t, {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}};
     EXPECT_TRUE(ok.run(ctx));
     EXPECT_EQ(std::vector<float>(out.begin(), out.begin() + 30), in);
+}
+
+// pointsPerInvocation takes 0 (the default), 1, 4, 8 or 16; anything else is refused before any
+// work, with the outputs untouched, and the default is one of the allowed values.
+TEST_F(gpu_transform, PointsPerInvocationIsValidated) {
+    Context& ctx = open();
+    const std::uint32_t d = vqm::gpu::defaultPointsPerInvocation(ctx.deviceInfo());
+    EXPECT_TRUE(d == 1 || d == 4 || d == 8 || d == 16) << d;
+    std::vector<float> in(30, 1.0f), out(30, kSentinel);
+    for (std::uint32_t bad : {2u, 3u, 5u, 12u, 32u, 0xffffffffu}) {
+        vqm::gpu::TransformPointsJob job{
+            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, TransformForm::affine, bad};
+        const Status v = job.validate();
+        ASSERT_FALSE(v) << bad;
+        EXPECT_EQ(v.error().code, Errc::invalid_argument);
+        const Status r = job.run(ctx);
+        ASSERT_FALSE(r);
+        EXPECT_EQ(r.error().code, Errc::invalid_argument);
+        for (float x : out) ASSERT_EQ(x, kSentinel);
+    }
+    for (std::uint32_t good : {0u, 1u, 4u, 8u, 16u}) {
+        vqm::gpu::TransformPointsJob job{
+            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, TransformForm::affine, good};
+        EXPECT_TRUE(job.validate()) << good;
+    }
 }
 
 // One context runs jobs of every variant and size in turn: buffers grow and are reused,

@@ -41,6 +41,7 @@ static_assert(offsetof(PushConstants, count) == 0);
 constexpr std::uint32_t kSpecPointStride = 1;
 constexpr std::uint32_t kSpecForm = 2;
 constexpr std::uint32_t kSpecNormalStride = 3;
+constexpr std::uint32_t kSpecPointsPerInvocation = 4;
 
 // Ring sizes. Direct: the host fills chunk k+1 while the device transforms chunk k and the host
 // drains k-1. Staging: chunk k+1 is copied in while k is transformed and k-1 copied out (three
@@ -53,6 +54,7 @@ struct Variant {
     std::uint32_t pointStride = 3;
     std::uint32_t form = 0;
     std::uint32_t normalStride = 0;
+    std::uint32_t pointsPerInvocation = 1;
     bool operator==(const Variant&) const = default;
 };
 
@@ -104,9 +106,11 @@ class TransformPointsState final : public Context::JobState {
     Result<const ComputePipeline*> pipeline(const Context& ctx, Variant v) {
         for (const auto& [key, p] : pipelines)
             if (key == v) return &p;
-        const std::array<SpecConstant, 3> constants{{{kSpecPointStride, v.pointStride},
-                                                     {kSpecForm, v.form},
-                                                     {kSpecNormalStride, v.normalStride}}};
+        const std::array<SpecConstant, 4> constants{
+            {{kSpecPointStride, v.pointStride},
+             {kSpecForm, v.form},
+             {kSpecNormalStride, v.normalStride},
+             {kSpecPointsPerInvocation, v.pointsPerInvocation}}};
         auto p = ComputePipeline::create(ctx, layout, shaders::transformPoints(), constants);
         if (!p) return p.error();
         pipelines.emplace_back(v, std::move(*p));
@@ -231,6 +235,8 @@ class Runner {
         staged_ = !ctx_.directMemory();
         ps_ = job_.input.stride == 4 ? 4u : 3u;
         ns_ = job_.normalsIn.count == 0 ? 0u : (job_.normalsIn.stride == 4 ? 4u : 3u);
+        ppi_ = job_.pointsPerInvocation != 0 ? job_.pointsPerInvocation
+                                             : defaultPointsPerInvocation(ctx_.deviceInfo());
         const std::uint64_t pb = ps_ * sizeof(float), nb = ns_ * sizeof(float);
 
         // Points per chunk: within one binding, one dispatch and the chunk budget.
@@ -240,9 +246,15 @@ class Runner {
         perChunk = std::min<std::uint64_t>(
             perChunk, std::max<std::uint64_t>(1, ctx_.options().chunkBytes / (pb + nb)));
         perChunk = std::min<std::uint64_t>(
-            perChunk, std::uint64_t(ctx_.maxGroupsPerDispatch()) * ctx_.workgroupSize());
+            perChunk, std::uint64_t(ctx_.maxGroupsPerDispatch()) * ctx_.workgroupSize() * ppi_);
         if (perChunk == 0)
             return makeError(Errc::unsupported, "the device's binding limit is below one point");
+        // A kernel of P > 1 points per invocation transforms whole runs of P points, past the
+        // chunk's count in its last invocation: chunks of a whole number of runs, so that the
+        // chunk buffers (perChunk points) hold the padding. Where a binding holds fewer than P
+        // points, one point per invocation.
+        if (perChunk < ppi_) ppi_ = 1;
+        perChunk -= perChunk % ppi_;
         perChunk_ = static_cast<std::size_t>(perChunk);
         chunks_ = (n + perChunk_ - 1) / perChunk_;
         slots_ = std::min(staged_ ? kStagingSlots : kDirectSlots, chunks_);
@@ -252,7 +264,8 @@ class Runner {
         if (auto s = st_.waitAll(); !s) return s;
         if (auto s = st_.ensureSlots(ctx_, slots_, perChunk_ * pb, perChunk_ * nb, staged_); !s)
             return s;
-        auto pipe = st_.pipeline(ctx_, {ps_, job_.form == TransformForm::affine ? 1u : 0u, ns_});
+        auto pipe =
+            st_.pipeline(ctx_, {ps_, job_.form == TransformForm::affine ? 1u : 0u, ns_, ppi_});
         if (!pipe) return pipe.error();
         pipe_ = *pipe;
         if (auto s = writeParams(); !s) return s;
@@ -334,8 +347,9 @@ class Runner {
         PushConstants push;
         push.count = static_cast<std::uint32_t>(count(c));
         st_.layout.push(cb, push);
-        vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(count(c), pipe_->workgroupSize())),
-                      1, 1);
+        const std::size_t invocations = (count(c) + ppi_ - 1) / ppi_;
+        vkCmdDispatch(
+            cb, static_cast<std::uint32_t>(groupCount(invocations, pipe_->workgroupSize())), 1, 1);
         ++stats_.dispatches;
         if (lastInSub) {
             st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, q + 1);
@@ -514,16 +528,24 @@ class Runner {
     RunStats& stats_;
     bool staged_ = false;
     bool single_ = false;
-    std::uint32_t ps_ = 3, ns_ = 0;
+    std::uint32_t ps_ = 3, ns_ = 0, ppi_ = 1;
     std::size_t perChunk_ = 0, chunks_ = 0, slots_ = 0;
     const ComputePipeline* pipe_ = nullptr;
 };
 
 }  // namespace
 
+std::uint32_t defaultPointsPerInvocation(const DeviceInfo& device) noexcept {
+    return device.type == DeviceType::cpu ? 8u : 1u;
+}
+
 Status TransformPointsJob::validate() const {
     if (form != TransformForm::quaternion && form != TransformForm::affine)
         return makeError(Errc::invalid_argument, "unknown TransformForm");
+    if (pointsPerInvocation != 0 && pointsPerInvocation != 1 && pointsPerInvocation != 4 &&
+        pointsPerInvocation != 8 && pointsPerInvocation != 16)
+        return makeError(Errc::invalid_argument,
+                         "pointsPerInvocation must be 0 (default), 1, 4, 8 or 16");
     return cpu().validate();
 }
 

@@ -2,6 +2,8 @@
 // normals by the inverse transpose, on a Vulkan device.
 #pragma once
 
+#include <cstdint>
+
 #include "vqm/gpu/context.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/result.hpp"
@@ -27,6 +29,15 @@ enum class TransformForm {
 // Layouts: stride 3 (packed x, y, z) and stride 4 (vec4) go to the device as they are; any other
 // stride >= 3 is gathered on the host into the packed layout while it is copied to the device,
 // and scattered back (so every StridedPoints the CPU job accepts works here too).
+struct TransformPointsJob;
+
+// The points per invocation that pointsPerInvocation = 0 runs on `device`: 8 on CPU devices
+// (lavapipe), where an SSBO access costs a loop over the SIMD lanes whatever its width, so 8
+// packed points as 6 vec4 accesses beat 24 float accesses (about 3x); 1 elsewhere, until
+// bench/gpu-check.sh has measured a real GPU. Measured in bench/bench_gpu.cpp (bench/NOTES.md,
+// GPU section).
+std::uint32_t defaultPointsPerInvocation(const DeviceInfo& device) noexcept;
+
 struct TransformPointsJob {
     VQM transform;
     StridedPoints<const float> input;
@@ -34,8 +45,12 @@ struct TransformPointsJob {
     StridedPoints<const float> normalsIn;
     StridedPoints<float> normalsOut;
     TransformForm form = TransformForm::quaternion;
+    // Points one shader invocation transforms: 1, 4, 8 or 16, or 0 for the default
+    // (defaultPointsPerInvocation()). A tuning knob for benchmarks and tests: every value gives
+    // the same results, bit for bit. Any other value fails validate() with invalid_argument.
+    std::uint32_t pointsPerInvocation = 0;
 
-    // The CPU twin's validation, plus the form.
+    // The CPU twin's validation, plus the form and pointsPerInvocation.
     Status validate() const;
     // Validates, then runs on `context` and waits for the result. On success the context's
     // lastRunStats() holds the kernel time (timestamps) and the chunking.
