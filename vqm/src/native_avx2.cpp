@@ -118,12 +118,15 @@ inline __m256i lanes8(const std::array<int, 8>& idx) {
 
 template <int C>
 inline __m256 gatherF(__m256 v0, __m256 v1, __m256 v2, __m256i idx) {
-    const __m256 m = _mm256_blend_ps(_mm256_blend_ps(v0, v1, kF.from1[C]), v2, kF.from2[C]);
+    // Immediates through constexpr variables: at -O0 GCC's intrinsics are macros that need them.
+    constexpr int m1 = static_cast<int>(kF.from1[C]), m2 = static_cast<int>(kF.from2[C]);
+    const __m256 m = _mm256_blend_ps(_mm256_blend_ps(v0, v1, m1), v2, m2);
     return _mm256_permutevar8x32_ps(m, idx);
 }
 template <int K>
 inline __m256 interleaveF(__m256 px, __m256 py, __m256 pz) {
-    return _mm256_blend_ps(_mm256_blend_ps(px, py, kF.sel1[K]), pz, kF.sel2[K]);
+    constexpr int m1 = static_cast<int>(kF.sel1[K]), m2 = static_cast<int>(kF.sel2[K]);
+    return _mm256_blend_ps(_mm256_blend_ps(px, py, m1), pz, m2);
 }
 
 template <bool kStream, bool kNormalize>
@@ -211,16 +214,20 @@ void vec4Float(const Affine<float>& a, const float* in, float* out, std::size_t 
 
 template <int C>
 inline __m256d gatherD(__m256d v0, __m256d v1, __m256d v2) {
-    const __m256d m = _mm256_blend_pd(_mm256_blend_pd(v0, v1, kD.from1[C]), v2, kD.from2[C]);
-    return _mm256_permute4x64_pd(m, permuteImm4(kD.gather[C]));
+    constexpr int m1 = static_cast<int>(kD.from1[C]), m2 = static_cast<int>(kD.from2[C]);
+    constexpr int g = permuteImm4(kD.gather[C]);
+    const __m256d m = _mm256_blend_pd(_mm256_blend_pd(v0, v1, m1), v2, m2);
+    return _mm256_permute4x64_pd(m, g);
 }
 template <int C>
 inline __m256d scatterD(__m256d v) {
-    return _mm256_permute4x64_pd(v, permuteImm4(kD.scatter[C]));
+    constexpr int s = permuteImm4(kD.scatter[C]);
+    return _mm256_permute4x64_pd(v, s);
 }
 template <int K>
 inline __m256d interleaveD(__m256d px, __m256d py, __m256d pz) {
-    return _mm256_blend_pd(_mm256_blend_pd(px, py, kD.sel1[K]), pz, kD.sel2[K]);
+    constexpr int m1 = static_cast<int>(kD.sel1[K]), m2 = static_cast<int>(kD.sel2[K]);
+    return _mm256_blend_pd(_mm256_blend_pd(px, py, m1), pz, m2);
 }
 
 template <bool kStream, bool kNormalize>

@@ -1,0 +1,12 @@
+# CPU benchmarks (bench_cpu.cpp): memcpy / STREAM copy rooflines, the reference and native jobs
+# on every path, GLM and Eigen loops, and the hierarchy. Built for the baseline target like the
+# library itself: the native path picks its instruction set at run time.
+find_package(Eigen3 3.3 CONFIG QUIET)
+add_executable(vqm_bench_cpu ${CMAKE_CURRENT_LIST_DIR}/bench_cpu.cpp)
+target_link_libraries(vqm_bench_cpu PRIVATE vqm::vqm benchmark::benchmark vqm_warnings)
+if(TARGET Eigen3::Eigen)
+  target_link_libraries(vqm_bench_cpu PRIVATE Eigen3::Eigen)
+  target_compile_definitions(vqm_bench_cpu PRIVATE VQM_BENCH_HAVE_EIGEN=1)
+else()
+  message(STATUS "vqm bench: Eigen 3 not found, the Eigen rows are left out")
+endif()

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Turns vqm_bench_cpu --benchmark_out=x.json (--benchmark_out_format=json) into the markdown
+tables of bench/NOTES.md: median over repetitions, items/s, GB/s (bytes read + written, 1e9) and
+the fraction of the 2-thread memcpy row that moves the same bytes.
+
+    python3 bench/report.py results.json [more.json ...]
+"""
+import json
+import re
+import statistics
+import sys
+
+
+def rows(paths):
+    runs = {}
+    context = {}
+    for path in paths:
+        with open(path) as f:
+            data = json.load(f)
+        context = data.get("context", context)
+        for b in data["benchmarks"]:
+            if b.get("run_type") == "aggregate" or b.get("error_occurred"):
+                continue
+            name = re.sub(r"(/\d+)*/real_time$", "", b["name"])
+            runs.setdefault(name, []).append(b)
+    out = {}
+    for name, bs in runs.items():
+        out[name] = {
+            "time_ms": statistics.median(b["real_time"] for b in bs) * {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[bs[0]["time_unit"]],
+            "items": statistics.median(b["items_per_second"] for b in bs),
+            "bytes": statistics.median(b["bytes_per_second"] for b in bs),
+            "reps": len(bs),
+            "spread": (max(b["bytes_per_second"] for b in bs) - min(b["bytes_per_second"] for b in bs))
+            / statistics.median(b["bytes_per_second"] for b in bs) if len(bs) > 1 else 0.0,
+        }
+    return out, context
+
+
+def roofline(name, table):
+    """The 2-thread memcpy row that moves the same bytes as `name`, if any."""
+    m = re.search(r"/(double|float)/(\d+M)/", name + "/")
+    size = re.search(r"/(\d+M)(/|$)", name)
+    if not size:
+        return None
+    typ = "double/" if "/double/" in name else ""
+    for t in ("2", "1"):
+        key = "memcpy/" + typ + size.group(1) + "/threads:" + t
+        if key in table and t == "2":
+            return table[key]
+    return None
+
+
+def main():
+    table, context = rows(sys.argv[1:])
+    print("Machine: %s, %s CPUs at %s MHz; load average at start %s; %s" % (
+        context.get("host_name", "?"), context.get("num_cpus", "?"), context.get("mhz_per_cpu", "?"),
+        context.get("load_avg", "?"), context.get("date", "?")))
+    print()
+    print("| row | median time (ms) | items/s | GB/s | of memcpy 2T | spread | reps |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, r in table.items():
+        roof = roofline(name, table)
+        frac = "%.2f" % (r["bytes"] / roof["bytes"]) if roof else ""
+        items = r["items"]
+        items_s = "%.1f G" % (items / 1e9) if items >= 1e9 else "%.1f M" % (items / 1e6)
+        print("| %s | %.3f | %s | %.1f | %s | %.0f%% | %d |" % (
+            name, r["time_ms"], items_s, r["bytes"] / 1e9, frac, 100 * r["spread"], r["reps"]))
+
+
+if __name__ == "__main__":
+    main()
