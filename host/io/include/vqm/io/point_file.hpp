@@ -1,0 +1,162 @@
+// Streaming readers and writers of point files: PLY (ascii, binary_little_endian,
+// binary_big_endian), XYZ text and raw packed float32 / float64 x,y,z (.f32, .f64).
+//
+// Hand-written because Debian packages no PLY library; kept small and strict so that they can be
+// fuzzed. Nothing here knows of transforms or Vulkan: a reader hands out batches of points as
+// packed double x,y,z (and nx,ny,nz when the file has normals) with every other per-point value
+// kept alongside as bytes, a writer writes such batches back, in the same or another format.
+//
+// Memory: a reader or writer holds one I/O block (1 MiB) and the batch it is given, never the
+// file. Every error is one message that names the file (the `name` given at open) and, for bad
+// data, where it is ("vertex 12", "line 7"); Errc::io for a failed read or write, Errc::parse
+// for bad contents, Errc::unsupported for a conversion that would lose data.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "vqm/result.hpp"
+
+namespace vqm::io {
+
+enum class FileFormat { ply, xyz, f32, f64 };
+enum class PlyEncoding { ascii, binary_little_endian, binary_big_endian };
+// The PLY scalar types (both spellings are read: char/int8, uchar/uint8, ..., double/float64).
+enum class ScalarType : std::uint8_t {
+    int8,
+    uint8,
+    int16,
+    uint16,
+    int32,
+    uint32,
+    float32,
+    float64
+};
+
+std::size_t scalarSize(ScalarType t) noexcept;
+const char* scalarName(ScalarType t) noexcept;  // the PLY 1.0 name: "char", ..., "double"
+const char* formatName(FileFormat f, PlyEncoding e) noexcept;  // "ply-ascii", "xyz", ...
+
+struct FileSpec {
+    FileFormat format = FileFormat::xyz;
+    // PLY only. For an output named by extension, `encodingGiven` is false and the encoding
+    // follows the input (binary_little_endian from a non-PLY input).
+    PlyEncoding encoding = PlyEncoding::binary_little_endian;
+    bool encodingGiven = false;
+};
+
+// By extension, case-insensitive: .ply, .xyz (.txt, .pts also read as x y z text), .f32, .f64.
+Result<FileSpec> specFromPath(std::string_view path);
+// By name, for --in-format/--out-format: ply, ply-ascii, ply-binary (little endian),
+// ply-binary-be, xyz, f32, f64.
+Result<FileSpec> specFromName(std::string_view name);
+
+struct PlyProperty {
+    std::string name;
+    ScalarType type = ScalarType::float32;  // the item type of a list
+    bool list = false;
+    ScalarType countType = ScalarType::uint8;
+};
+struct PlyElement {
+    std::string name;
+    std::uint64_t count = 0;
+    std::vector<PlyProperty> properties;
+};
+
+// What a file holds, as its reader found it or as a writer is to write it.
+struct PointLayout {
+    FileFormat format = FileFormat::xyz;
+    PlyEncoding encoding = PlyEncoding::binary_little_endian;
+    ScalarType coordType = ScalarType::float64;  // float32 or float64
+    bool normals = false;                        // nx ny nz (PLY only)
+    std::optional<std::uint64_t> count;          // points; unknown for XYZ text and pipes
+    // PLY: the header. Comment and obj_info lines verbatim (without the line end), the
+    // elements in file order, which of them is "vertex", and where x y z (nx ny nz) sit among
+    // its properties; every other vertex property is an "extra".
+    std::vector<std::string> headerLines;
+    std::vector<PlyElement> elements;
+    std::size_t vertexElement = 0;
+    std::size_t xyzIndex[3] = {0, 1, 2};
+    std::size_t normalIndex[3] = {0, 0, 0};
+
+    // Whether a point carries values other than x y z (and normals), or the file holds other
+    // elements (faces). XYZ text: false until a line with more columns has been read.
+    bool vertexExtras() const;
+    bool otherElements() const;
+};
+
+// A batch of points. `extra` holds each point's other values one point after another: for PLY
+// its other vertex properties in file order, each in its declared type, little endian (a list
+// as its count, then its items); for XYZ text the rest of its line after z, verbatim (its
+// leading separator included, its line end not). extraEnd[i] is where point i's extras end.
+struct PointBatch {
+    std::vector<double> xyz;      // 3 per point
+    std::vector<double> normals;  // 3 per point when the layout has normals, else empty
+    std::vector<unsigned char> extra;
+    std::vector<std::size_t> extraEnd;  // one per point when the source has extras, else empty
+    std::size_t size() const { return xyz.size() / 3; }
+    void clear();
+};
+
+class PointReader {
+  public:
+    virtual ~PointReader() = default;
+    const PointLayout& layout() const { return layout_; }
+    // Replaces the batch's contents by the next up to `maxPoints` points. Fewer only at the end
+    // of the points (then no more). An error leaves the batch unspecified.
+    virtual Status read(PointBatch& batch, std::size_t maxPoints) = 0;
+    // Skips `points` points (reading them where the format cannot seek).
+    virtual Status skip(std::uint64_t points);
+    // PLY: up to maxRecords records of element `e` (not the vertex element), in the canonical
+    // encoding of PointBatch::extra, appended to `out`; `got` says how many. Elements must be
+    // read in file order, the vertex element's points included.
+    virtual Status readRecords(std::size_t e, std::vector<unsigned char>& out,
+                               std::size_t maxRecords, std::size_t& got);
+    // After the last element: fails when data follows (the header's counts disagree with it).
+    virtual Status finish() = 0;
+
+  protected:
+    PointLayout layout_;
+};
+
+class PointWriter {
+  public:
+    virtual ~PointWriter() = default;
+    // Writes the header (PLY). When the layout's count is unknown (XYZ text in), the header
+    // gets a padded count that finish() rewrites in place (the file must be seekable).
+    virtual Status begin() = 0;
+    // Appends a batch. With textFloat, coordinates and normals in text formats are written in
+    // the shortest form of their float value (the batch holds results of float arithmetic).
+    virtual Status write(const PointBatch& batch, bool textFloat) = 0;
+    // PLY: `n` records of element e, as PointReader::readRecords gives them.
+    virtual Status writeRecords(std::size_t e, const std::vector<unsigned char>& records,
+                                std::size_t n);
+    // Flushes; `points` is how many were written (checked against a known count).
+    virtual Status finish(std::uint64_t points) = 0;
+};
+
+// Opens a reader on fd (not owned) and reads the header. For raw formats the count comes from
+// the file's size, which must be a multiple of the point size.
+Result<std::unique_ptr<PointReader>> openPointReader(int fd, std::string name, FileSpec spec);
+
+// The layout to write `in`'s points to `out` with: PLY keeps every property, comment and
+// element of a PLY input (in `out`'s encoding); XYZ text holds x y z and further columns; raw
+// formats hold x y z only. `count`: the points to be written (a shard) when not all of them;
+// a shard of a PLY keeps only its vertex element. Errc::unsupported when data would be lost
+// (a PLY with faces or extra properties to a raw file, faces to XYZ). A PLY written from a
+// non-PLY input has x y z of the input's type (double from XYZ text).
+Result<PointLayout> outputLayout(const PointLayout& in, FileSpec out,
+                                 std::optional<std::uint64_t> count, bool shard);
+
+// Opens a writer on fd (not owned) for `layout` whose points come from a file of `source`'s
+// layout (the canonical extras of one become the other's values).
+Result<std::unique_ptr<PointWriter>> openPointWriter(int fd, std::string name,
+                                                     const PointLayout& layout,
+                                                     const PointLayout& source);
+
+}  // namespace vqm::io
