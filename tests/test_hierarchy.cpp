@@ -24,17 +24,6 @@ constexpr double kPi = 3.14159265358979323846;
 
 // A random forest of n joints with parents in any order: built parents-first, then relabelled by
 // a random permutation so that a parent may come after its child.
-std::vector<std::int32_t> randomForest(Random& rng, int n, double rootChance = 0.1) {
-    std::vector<std::int32_t> topo(n);
-    for (int k = 0; k < n; ++k)
-        topo[k] = (k == 0 || rng.uniform(0, 1) < rootChance) ? -1 : rng.integer(0, k - 1);
-    std::vector<std::int32_t> perm(n);
-    std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), rng.engine());
-    std::vector<std::int32_t> parents(n);
-    for (int k = 0; k < n; ++k) parents[perm[k]] = topo[k] < 0 ? -1 : perm[topo[k]];
-    return parents;
-}
 
 // Depth by walking up, independent of the library (inputs here are acyclic).
 std::uint32_t walkDepth(const std::vector<std::int32_t>& parents, std::int32_t j) {

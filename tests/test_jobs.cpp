@@ -21,13 +21,6 @@
 namespace vqm::test {
 namespace {
 
-struct ScalarNames {
-    template <typename T>
-    static std::string GetName(int) {
-        return std::is_same_v<T, float> ? "float" : "double";
-    }
-};
-using Scalars = ::testing::Types<float, double>;
 
 template <typename T>
 class PointsJob : public ::testing::Test {};
@@ -348,17 +341,6 @@ TYPED_TEST(PointsJob, SizeMismatchAndBadLayoutsAreRefused) {
 // ---------------------------------------------------------------------------------------------
 // LocalToModelJob.
 
-std::vector<std::int32_t> randomForest(Random& rng, int n) {
-    std::vector<std::int32_t> topo(n);
-    for (int k = 0; k < n; ++k)
-        topo[k] = (k == 0 || rng.uniform(0, 1) < 0.1) ? -1 : rng.integer(0, k - 1);
-    std::vector<std::int32_t> perm(n);
-    std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), rng.engine());
-    std::vector<std::int32_t> parents(n);
-    for (int k = 0; k < n; ++k) parents[perm[k]] = topo[k] < 0 ? -1 : perm[topo[k]];
-    return parents;
-}
 
 // Local transforms with moderate scale so that deep chains stay well conditioned.
 template <typename T>

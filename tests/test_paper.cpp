@@ -86,13 +86,6 @@ Mat4<T> blockdiag(const Mat3<T>& R) {
     return Mat4<T>(R);
 }
 
-struct ScalarNames {
-    template <typename T>
-    static std::string GetName(int) {
-        return std::is_same_v<T, float> ? "float" : "double";
-    }
-};
-using Scalars = ::testing::Types<float, double>;
 
 template <typename T>
 class Paper : public ::testing::Test {};

@@ -96,13 +96,6 @@ BasicVQM<T> reparametrised(const BasicVQM<T>& t, const Quat<T>& p) {
     return BasicVQM<T>(t.v(), t.q() * p, glm::transpose(glm::mat3_cast(p)) * t.M());
 }
 
-struct ScalarNames {
-    template <typename T>
-    static std::string GetName(int) {
-        return std::is_same_v<T, float> ? "float" : "double";
-    }
-};
-using Scalars = ::testing::Types<float, double>;
 
 template <typename T>
 class Vqm : public ::testing::Test {};

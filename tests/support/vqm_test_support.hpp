@@ -2,9 +2,14 @@
 // double-precision 4x4 matrix oracle. Tests only; never installed.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numeric>
 #include <random>
+#include <string>
+#include <type_traits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -29,21 +34,28 @@ constexpr T tolerance() {
         return T(kFloatTol);
 }
 
-inline double relErr(double got, double want) { return std::abs(got - want) / std::max(1.0, std::abs(want)); }
+inline double relErr(double got, double want) {
+    return std::abs(got - want) / std::max(1.0, std::abs(want));
+}
 
 template <typename T>
 double maxRelErr(const Vec3<T>& got, const Vec3<double>& want) {
-    return std::max({relErr(double(got.x), want.x), relErr(double(got.y), want.y), relErr(double(got.z), want.z)});
+    return std::max({relErr(double(got.x), want.x), relErr(double(got.y), want.y),
+                     relErr(double(got.z), want.z)});
 }
 
 // Fixed-seed generator for property tests.
 class Random {
-public:
+  public:
     explicit Random(std::uint64_t seed) : gen_(seed) {}
 
-    double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(gen_); }
+    double uniform(double lo, double hi) {
+        return std::uniform_real_distribution<double>(lo, hi)(gen_);
+    }
     int integer(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(gen_); }
-    Vec3<double> vec(double lo, double hi) { return {uniform(lo, hi), uniform(lo, hi), uniform(lo, hi)}; }
+    Vec3<double> vec(double lo, double hi) {
+        return {uniform(lo, hi), uniform(lo, hi), uniform(lo, hi)};
+    }
 
     // A uniformly random unit quaternion (normalised Gaussian 4-vector).
     Quat<double> unitQuat() {
@@ -72,16 +84,43 @@ public:
 
     std::mt19937_64& engine() { return gen_; }
 
-private:
+  private:
     std::mt19937_64 gen_;
 };
 
+// A random forest of n joints (each non-first joint a root with probability rootChance, else a
+// child of an earlier joint), then relabelled by a random permutation so that parents may come
+// after their children.
+inline std::vector<std::int32_t> randomForest(Random& rng, int n, double rootChance = 0.1) {
+    std::vector<std::int32_t> topo(n);
+    for (int k = 0; k < n; ++k)
+        topo[k] = (k == 0 || rng.uniform(0, 1) < rootChance) ? -1 : rng.integer(0, k - 1);
+    std::vector<std::int32_t> perm(n);
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), rng.engine());
+    std::vector<std::int32_t> parents(n);
+    for (int k = 0; k < n; ++k) parents[perm[k]] = topo[k] < 0 ? -1 : perm[topo[k]];
+    return parents;
+}
+
+// Typed tests over both precisions, named /float and /double.
+struct ScalarNames {
+    template <typename T>
+    static std::string GetName(int) {
+        return std::is_same_v<T, float> ? "float" : "double";
+    }
+};
+using Scalars = ::testing::Types<float, double>;
+
 // The oracle: the affine 4x4 of [v, q, M] built from GLM's own matrix functions,
 // translate(v) * mat4_cast(q) * mat4(M), independent of vqm::toMatrix().
-inline glm::dmat4 oracleMatrix(const Vec3<double>& v, const Quat<double>& q, const Mat3<double>& M) {
+inline glm::dmat4 oracleMatrix(const Vec3<double>& v, const Quat<double>& q,
+                               const Mat3<double>& M) {
     return glm::translate(glm::dmat4(1.0), v) * glm::mat4_cast(glm::normalize(q)) * glm::dmat4(M);
 }
-inline glm::dmat4 oracleMatrix(const VQMd& t) { return oracleMatrix(t.v(), t.q(), t.M()); }
+inline glm::dmat4 oracleMatrix(const VQMd& t) {
+    return oracleMatrix(t.v(), t.q(), t.M());
+}
 
 inline Vec3<double> applyMatrix(const glm::dmat4& m, const Vec3<double>& p) {
     return Vec3<double>(m * glm::dvec4(p, 1.0));
