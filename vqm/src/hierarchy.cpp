@@ -13,11 +13,12 @@ Result<HierarchyLevels> analyzeHierarchy(std::span<const std::int32_t> parents) 
     for (std::uint32_t j = 0; j < n; ++j) {
         const std::int32_t p = parents[j];
         if (p < -1 || p >= static_cast<std::int32_t>(n))
-            return makeError(Errc::index_out_of_range, "joint " + std::to_string(j) + " has parent " +
-                                                           std::to_string(p) + ", outside [-1, " +
-                                                           std::to_string(n) + ")");
+            return makeError(Errc::index_out_of_range,
+                             "joint " + std::to_string(j) + " has parent " + std::to_string(p) +
+                                 ", outside [-1, " + std::to_string(n) + ")");
         if (p == static_cast<std::int32_t>(j))
-            return makeError(Errc::hierarchy_cycle, "joint " + std::to_string(j) + " is its own parent");
+            return makeError(Errc::hierarchy_cycle,
+                             "joint " + std::to_string(j) + " is its own parent");
     }
 
     // Depth by walking up to the nearest joint whose depth is known. Each joint is put on a
@@ -60,7 +61,8 @@ Result<HierarchyLevels> analyzeHierarchy(std::span<const std::int32_t> parents) 
     for (std::uint32_t d : out.depth) ++out.levelStart[d + 1];
     for (std::uint32_t l = 0; l < levels; ++l) out.levelStart[l + 1] += out.levelStart[l];
     out.order.resize(n);
-    std::vector<std::uint32_t> cursor(out.levelStart.begin(), out.levelStart.end() - (levels ? 1 : 0));
+    std::vector<std::uint32_t> cursor(out.levelStart.begin(),
+                                      out.levelStart.end() - (levels ? 1 : 0));
     for (std::uint32_t j = 0; j < n; ++j) out.order[cursor[out.depth[j]]++] = j;
     return out;
 }

@@ -10,10 +10,12 @@ namespace {
 template <typename T>
 Status checkPoints(const StridedPoints<T>& p, const char* name) {
     if (p.count == 0) return {};
-    if (p.data == nullptr) return makeError(Errc::invalid_argument, std::string(name) + " has points but no data");
+    if (p.data == nullptr)
+        return makeError(Errc::invalid_argument, std::string(name) + " has points but no data");
     if (p.stride < 3)
-        return makeError(Errc::invalid_argument, std::string(name) + " stride " + std::to_string(p.stride) +
-                                                     " is below 3 elements");
+        return makeError(
+            Errc::invalid_argument,
+            std::string(name) + " stride " + std::to_string(p.stride) + " is below 3 elements");
     return {};
 }
 
@@ -30,8 +32,8 @@ bool overlaps(const StridedPoints<A>& a, const StridedPoints<B>& b) {
 
 template <typename A, typename B>
 bool sameArray(const StridedPoints<A>& a, const StridedPoints<B>& b) {
-    return static_cast<const void*>(a.data) == static_cast<const void*>(b.data) && a.stride == b.stride &&
-           a.count == b.count;
+    return static_cast<const void*>(a.data) == static_cast<const void*>(b.data) &&
+           a.stride == b.stride && a.count == b.count;
 }
 
 }  // namespace
@@ -43,18 +45,22 @@ Status TransformPointsJob<T>::validate() const {
     if (auto s = checkPoints(normalsIn, "normal input"); !s) return s;
     if (auto s = checkPoints(normalsOut, "normal output"); !s) return s;
     if (output.count != input.count)
-        return makeError(Errc::size_mismatch, "output holds " + std::to_string(output.count) + " points, input " +
-                                                  std::to_string(input.count));
+        return makeError(Errc::size_mismatch, "output holds " + std::to_string(output.count) +
+                                                  " points, input " + std::to_string(input.count));
     if (normalsIn.count != normalsOut.count)
-        return makeError(Errc::size_mismatch, "normal output holds " + std::to_string(normalsOut.count) +
-                                                  " normals, normal input " + std::to_string(normalsIn.count));
+        return makeError(Errc::size_mismatch,
+                         "normal output holds " + std::to_string(normalsOut.count) +
+                             " normals, normal input " + std::to_string(normalsIn.count));
     if (normalsIn.count != 0 && normalsIn.count != input.count)
-        return makeError(Errc::size_mismatch, "there are " + std::to_string(normalsIn.count) + " normals for " +
-                                                  std::to_string(input.count) + " points");
+        return makeError(Errc::size_mismatch, "there are " + std::to_string(normalsIn.count) +
+                                                  " normals for " + std::to_string(input.count) +
+                                                  " points");
     if (overlaps(input, output) && !sameArray(input, output))
-        return makeError(Errc::invalid_argument, "input and output overlap without being the same array");
+        return makeError(Errc::invalid_argument,
+                         "input and output overlap without being the same array");
     if (overlaps(normalsIn, normalsOut) && !sameArray(normalsIn, normalsOut))
-        return makeError(Errc::invalid_argument, "normal input and output overlap without being the same array");
+        return makeError(Errc::invalid_argument,
+                         "normal input and output overlap without being the same array");
     if (overlaps(output, normalsOut))
         return makeError(Errc::invalid_argument, "point and normal outputs overlap");
     // run() writes every point before it reads the first normal, so a point output over the
@@ -106,24 +112,26 @@ namespace {
 Status checkLevels(std::span<const std::int32_t> parents, const HierarchyLevels& lv) {
     const std::size_t n = parents.size();
     if (lv.order.size() != n)
-        return makeError(Errc::size_mismatch, "precomputed levels order " + std::to_string(lv.order.size()) +
-                                                  " joints, the parent array has " + std::to_string(n));
+        return makeError(Errc::size_mismatch,
+                         "precomputed levels order " + std::to_string(lv.order.size()) +
+                             " joints, the parent array has " + std::to_string(n));
     for (std::size_t j = 0; j < n; ++j) {
         const std::int32_t p = parents[j];
         if (p < -1 || p >= static_cast<std::int64_t>(n))
-            return makeError(Errc::index_out_of_range, "joint " + std::to_string(j) + " has parent " +
-                                                           std::to_string(p) + ", outside [-1, " +
-                                                           std::to_string(n) + ")");
+            return makeError(Errc::index_out_of_range,
+                             "joint " + std::to_string(j) + " has parent " + std::to_string(p) +
+                                 ", outside [-1, " + std::to_string(n) + ")");
         const std::uint32_t want = p < 0 ? 0u : lv.depth[static_cast<std::size_t>(p)] + 1u;
         if (lv.depth[j] != want)
-            return makeError(Errc::invalid_argument, "precomputed levels do not match the parent array at joint " +
-                                                         std::to_string(j));
+            return makeError(
+                Errc::invalid_argument,
+                "precomputed levels do not match the parent array at joint " + std::to_string(j));
     }
     std::uint32_t previous = 0;
     for (std::uint32_t j : lv.order) {
         if (j >= n || lv.depth[j] < previous)
-            return makeError(Errc::invalid_argument,
-                             "precomputed levels order joint " + std::to_string(j) + " out of place");
+            return makeError(Errc::invalid_argument, "precomputed levels order joint " +
+                                                         std::to_string(j) + " out of place");
         previous = lv.depth[j];
     }
     return {};
@@ -134,20 +142,23 @@ Status checkLevels(std::span<const std::int32_t> parents, const HierarchyLevels&
 template <typename T>
 Status LocalToModelJob<T>::validate() const {
     if (levels != nullptr && levels->jointCount() != parents.size())
-        return makeError(Errc::size_mismatch, "precomputed levels describe " + std::to_string(levels->jointCount()) +
-                                                  " joints, the parent array has " + std::to_string(parents.size()));
+        return makeError(Errc::size_mismatch,
+                         "precomputed levels describe " + std::to_string(levels->jointCount()) +
+                             " joints, the parent array has " + std::to_string(parents.size()));
     const std::size_t joints = parents.size();
     if (joints != 0 && instances > locals.size() / joints)
-        return makeError(Errc::size_mismatch, std::to_string(instances) + " instances of " + std::to_string(joints) +
-                                                  " joints need more than the " + std::to_string(locals.size()) +
-                                                  " local transforms given");
+        return makeError(Errc::size_mismatch,
+                         std::to_string(instances) + " instances of " + std::to_string(joints) +
+                             " joints need more than the " + std::to_string(locals.size()) +
+                             " local transforms given");
     if (locals.size() != instances * joints)
-        return makeError(Errc::size_mismatch, "locals hold " + std::to_string(locals.size()) + " transforms, " +
-                                                  std::to_string(instances) + " instances of " +
-                                                  std::to_string(joints) + " joints need " +
-                                                  std::to_string(instances * joints));
+        return makeError(Errc::size_mismatch,
+                         "locals hold " + std::to_string(locals.size()) + " transforms, " +
+                             std::to_string(instances) + " instances of " + std::to_string(joints) +
+                             " joints need " + std::to_string(instances * joints));
     if (models.size() != locals.size())
-        return makeError(Errc::size_mismatch, "models hold " + std::to_string(models.size()) + " transforms, locals " +
+        return makeError(Errc::size_mismatch, "models hold " + std::to_string(models.size()) +
+                                                  " transforms, locals " +
                                                   std::to_string(locals.size()));
     if (!locals.empty()) {
         const auto* l0 = locals.data();

@@ -23,7 +23,8 @@ Result<VQM> unpack(const VQMStd430& g) {
     Mat3<float> M;
     for (int c = 0; c < 3; ++c)
         for (int r = 0; r < 3; ++r) M[c][r] = g.M[c][r];
-    return VQM::make(Vec3<float>(g.v[0], g.v[1], g.v[2]), quatWXYZ(g.q[3], g.q[0], g.q[1], g.q[2]), M);
+    return VQM::make(Vec3<float>(g.v[0], g.v[1], g.v[2]), quatWXYZ(g.q[3], g.q[0], g.q[1], g.q[2]),
+                     M);
 }
 
 AffineStd430 packAffine(const VQM& t) {

@@ -77,8 +77,9 @@ Mat4<T> homogeneous(const Mat3<T>& M) {
     return Mat4<T>(M);
 }
 
-// Formula (2) as printed: T2 T1 = [T2 v1, q2 q1, (q2.M2.q2^-1)(q1.M1.q1^-1)] = [.., .., R2 M2 R1 M1].
-// WRONG as a composition: formula (1) then rotates by q2 q1 twice (erratum E8). Kept for tests.
+// Formula (2) as printed: T2 T1 = [T2 v1, q2 q1, (q2.M2.q2^-1)(q1.M1.q1^-1)] = [.., .., R2 M2 R1
+// M1]. WRONG as a composition: formula (1) then rotates by q2 q1 twice (erratum E8). Kept for
+// tests.
 template <typename T>
 Triple<T> formula2(const BasicVQM<T>& parent, const BasicVQM<T>& child) {
     const Mat3<T> Ms = Mat3<T>(conjugate(parent.q(), homogeneous(parent.M()))) *
@@ -86,8 +87,9 @@ Triple<T> formula2(const BasicVQM<T>& parent, const BasicVQM<T>& child) {
     return Triple<T>{transformPoint(parent, child.v()), parent.q() * child.q(), Ms};
 }
 
-// "Multiplication on T" as printed: T1 T2 = [q2(M2 v1)q2^-1 + v2, q2 q1, (q1^-1.M2.q1)(q1^-1.M1.q1)].
-// Its matrix part equals R1^T M2 R1^T M1, which is wrong (erratum E7). Kept for tests.
+// "Multiplication on T" as printed: T1 T2 = [q2(M2 v1)q2^-1 + v2, q2 q1,
+// (q1^-1.M2.q1)(q1^-1.M1.q1)]. Its matrix part equals R1^T M2 R1^T M1, which is wrong (erratum E7).
+// Kept for tests.
 template <typename T>
 Triple<T> multiplicationOnT(const BasicVQM<T>& t1, const BasicVQM<T>& t2) {
     const Quat<T> i1 = glm::inverse(t1.q());

@@ -33,19 +33,19 @@ struct Error {
 };
 
 class Exception : public std::runtime_error {
-public:
+  public:
     explicit Exception(Error error) : std::runtime_error(error.message), error_(std::move(error)) {}
     const Error& error() const noexcept { return error_; }
 
-private:
+  private:
     Error error_;
 };
 
 // A value or the Error that explains why there is none.
 template <typename T>
 class [[nodiscard]] Result {
-public:
-    Result(T value) : state_(std::move(value)) {}  // NOLINT: implicit by design
+  public:
+    Result(T value) : state_(std::move(value)) {}      // NOLINT: implicit by design
     Result(Error error) : state_(std::move(error)) {}  // NOLINT: implicit by design
 
     bool ok() const noexcept { return state_.index() == 0; }
@@ -71,13 +71,13 @@ public:
     // Precondition: !ok().
     const Error& error() const& { return std::get<1>(state_); }
 
-private:
+  private:
     std::variant<T, Error> state_;
 };
 
 // Success, or the Error that explains the failure.
 class [[nodiscard]] Status {
-public:
+  public:
     Status() = default;
     Status(Error error) : error_(std::move(error)), ok_(false) {}  // NOLINT: implicit by design
 
@@ -89,11 +89,13 @@ public:
         if (!ok_) throw Exception(error_);
     }
 
-private:
+  private:
     Error error_{};
     bool ok_ = true;
 };
 
-inline Error makeError(Errc code, std::string message) { return Error{code, std::move(message)}; }
+inline Error makeError(Errc code, std::string message) {
+    return Error{code, std::move(message)};
+}
 
 }  // namespace vqm

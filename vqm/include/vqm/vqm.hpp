@@ -74,10 +74,12 @@ bool finite(const glm::mat<C, R, T, glm::defaultp>& m) {
 // Normalises q, or reports why it cannot be a rotation.
 template <typename T>
 Result<Quat<T>> normalizedRotation(const Quat<T>& q) {
-    if (!finite(q)) return makeError(Errc::non_finite, "quaternion has a NaN or infinite component");
+    if (!finite(q))
+        return makeError(Errc::non_finite, "quaternion has a NaN or infinite component");
     // Scale first so that tiny or huge (but finite) quaternions normalise without under/overflow.
     const T big = std::max({std::abs(q.w), std::abs(q.x), std::abs(q.y), std::abs(q.z)});
-    if (!(big > T(0))) return makeError(Errc::zero_quaternion, "quaternion is zero: it is no rotation");
+    if (!(big > T(0)))
+        return makeError(Errc::zero_quaternion, "quaternion is zero: it is no rotation");
     const Quat<T> s(q.w / big, q.x / big, q.y / big, q.z / big);
     return glm::normalize(s);
 }
@@ -85,7 +87,7 @@ Result<Quat<T>> normalizedRotation(const Quat<T>& q) {
 
 template <typename T>
 class BasicVQM {
-public:
+  public:
     using Scalar = T;
     using Vec = Vec3<T>;
     using Q = Quat<T>;
@@ -99,8 +101,10 @@ public:
     BasicVQM(const Vec& v, const Q& q, const Mat& M) : BasicVQM(make(v, q, M).value()) {}
 
     static Result<BasicVQM> make(const Vec& v, const Q& q, const Mat& M) {
-        if (!detail::finite(v)) return makeError(Errc::non_finite, "translation has a NaN or infinite component");
-        if (!detail::finite(M)) return makeError(Errc::non_finite, "scale matrix M has a NaN or infinite entry");
+        if (!detail::finite(v))
+            return makeError(Errc::non_finite, "translation has a NaN or infinite component");
+        if (!detail::finite(M))
+            return makeError(Errc::non_finite, "scale matrix M has a NaN or infinite entry");
         auto unit = detail::normalizedRotation(q);
         if (!unit) return unit.error();
         return BasicVQM(Unchecked{}, v, *unit, M);
@@ -133,11 +137,11 @@ public:
 
     template <typename U>
     BasicVQM<U> cast() const {
-        return BasicVQM<U>(typename BasicVQM<U>::Unchecked{}, Vec3<U>(v_), glm::normalize(Quat<U>(q_)),
-                           Mat3<U>(M_));
+        return BasicVQM<U>(typename BasicVQM<U>::Unchecked{}, Vec3<U>(v_),
+                           glm::normalize(Quat<U>(q_)), Mat3<U>(M_));
     }
 
-private:
+  private:
     Vec v_{T(0)};
     Q q_{T(1), T(0), T(0), T(0)};
     Mat M_{T(1)};
@@ -280,7 +284,8 @@ template <typename T>
 bool polarRotation(const Mat3<T>& L, Mat3<T>& U) {
     const T d = glm::determinant(L);
     T norm = T(0);
-    for (int c = 0; c < 3; ++c) norm = std::max(norm, std::abs(L[c][0]) + std::abs(L[c][1]) + std::abs(L[c][2]));
+    for (int c = 0; c < 3; ++c)
+        norm = std::max(norm, std::abs(L[c][0]) + std::abs(L[c][1]) + std::abs(L[c][2]));
     if (!(norm > T(0))) return false;
     // Relative singularity: |det| tiny compared with the cube of the matrix's size.
     if (std::abs(d) <= T(64) * std::numeric_limits<T>::epsilon() * norm * norm * norm) return false;
@@ -324,7 +329,8 @@ bool BasicVQM<T>::isVQS(T tolerance) const {
     const T s = M_[0][0];
     for (int c = 0; c < 3; ++c)
         for (int r = 0; r < 3; ++r)
-            if (std::abs(M_[c][r] - (c == r ? s : T(0))) > tolerance * std::max(T(1), std::abs(s))) return false;
+            if (std::abs(M_[c][r] - (c == r ? s : T(0))) > tolerance * std::max(T(1), std::abs(s)))
+                return false;
     return true;
 }
 
@@ -332,7 +338,8 @@ template <typename T>
 Result<Mat3<T>> normalMatrix(const BasicVQM<T>& t) {
     const T d = glm::determinant(t.M());
     if (!(std::abs(d) > T(0)) || !std::isfinite(d))
-        return makeError(Errc::singular_matrix, "scale matrix M is singular: normals have no transform");
+        return makeError(Errc::singular_matrix,
+                         "scale matrix M is singular: normals have no transform");
     return glm::mat3_cast(t.q()) * glm::transpose(glm::inverse(t.M()));
 }
 
@@ -351,19 +358,24 @@ template <typename T>
 Result<BasicVQM<T>> inverse(const BasicVQM<T>& t) {
     const Mat3<T>& M = t.M();
     T norm = T(0);
-    for (int c = 0; c < 3; ++c) norm = std::max(norm, std::abs(M[c][0]) + std::abs(M[c][1]) + std::abs(M[c][2]));
+    for (int c = 0; c < 3; ++c)
+        norm = std::max(norm, std::abs(M[c][0]) + std::abs(M[c][1]) + std::abs(M[c][2]));
     const T d = glm::determinant(M);
-    if (!(std::abs(d) > std::numeric_limits<T>::epsilon() * norm * norm * norm) || !std::isfinite(d))
-        return makeError(Errc::singular_matrix, "scale matrix M is singular: the transform has no inverse");
+    if (!(std::abs(d) > std::numeric_limits<T>::epsilon() * norm * norm * norm) ||
+        !std::isfinite(d))
+        return makeError(Errc::singular_matrix,
+                         "scale matrix M is singular: the transform has no inverse");
     const Mat3<T> R = glm::mat3_cast(t.q());
     const Mat3<T> Minv = glm::inverse(M);
     const Vec3<T> v = -(Minv * (glm::transpose(R) * t.v()));
-    return BasicVQM<T>(typename BasicVQM<T>::Unchecked{}, v, glm::conjugate(t.q()), R * Minv * glm::transpose(R));
+    return BasicVQM<T>(typename BasicVQM<T>::Unchecked{}, v, glm::conjugate(t.q()),
+                       R * Minv * glm::transpose(R));
 }
 
 template <typename T>
 Result<BasicVQM<T>> fromMatrix(const Mat4<T>& A) {
-    if (!detail::finite(A)) return makeError(Errc::non_finite, "matrix has a NaN or infinite entry");
+    if (!detail::finite(A))
+        return makeError(Errc::non_finite, "matrix has a NaN or infinite entry");
     if (A[0][3] != T(0) || A[1][3] != T(0) || A[2][3] != T(0) || A[3][3] != T(1))
         return makeError(Errc::projective_matrix,
                          "matrix is projective (bottom row is not 0 0 0 1): a VQM is affine");
@@ -372,7 +384,8 @@ Result<BasicVQM<T>> fromMatrix(const Mat4<T>& A) {
     Mat3<T> U;
     if (!detail::polarRotation(L, U)) {
         // Singular L: any rotation is a valid U; the identity keeps M = L exact.
-        return BasicVQM<T>(typename BasicVQM<T>::Unchecked{}, v, Quat<T>(T(1), T(0), T(0), T(0)), L);
+        return BasicVQM<T>(typename BasicVQM<T>::Unchecked{}, v, Quat<T>(T(1), T(0), T(0), T(0)),
+                           L);
     }
     const Quat<T> q = glm::normalize(glm::quat_cast(U));
     // M from the normalised q (not from U) so that R(q) M reproduces L to rounding.
@@ -406,7 +419,8 @@ bool approxEqual(const BasicVQM<T>& a, const BasicVQM<T>& b, T tolerance) {
 
 template <typename T>
 Result<BasicVQM<T>> interpolate(const BasicVQM<T>& a, const BasicVQM<T>& b, T t, ScaleBlend blend) {
-    if (!std::isfinite(t)) return makeError(Errc::non_finite, "interpolation parameter is NaN or infinite");
+    if (!std::isfinite(t))
+        return makeError(Errc::non_finite, "interpolation parameter is NaN or infinite");
     const BasicVQM<T> ca = canonical(a), cb = canonical(b);
     const Vec3<T> v = glm::mix(ca.v(), cb.v(), t);
     // glm::slerp(x, y, t) negates y when dot < 0: the shortest arc (MATH.md 1, GLM row).
@@ -417,9 +431,10 @@ Result<BasicVQM<T>> interpolate(const BasicVQM<T>& a, const BasicVQM<T>& b, T t,
     } else {
         const T da = glm::determinant(ca.M()), db = glm::determinant(cb.M());
         if (!(da * db > T(0)))
-            return makeError(Errc::invalid_argument,
-                             "log-space scale interpolation needs two non-singular scale matrices whose "
-                             "determinants have the same sign; use ScaleBlend::linear");
+            return makeError(
+                Errc::invalid_argument,
+                "log-space scale interpolation needs two non-singular scale matrices whose "
+                "determinants have the same sign; use ScaleBlend::linear");
         // Canonical M is symmetric definite; for a reflection (det < 0) blend -M and keep the sign.
         const T sign = da < T(0) ? T(-1) : T(1);
         const auto log = [](T x) { return std::log(x); };
