@@ -21,7 +21,6 @@
 namespace vqm::test {
 namespace {
 
-
 template <typename T>
 class PointsJob : public ::testing::Test {};
 TYPED_TEST_SUITE(PointsJob, Scalars, ScalarNames);
@@ -340,7 +339,6 @@ TYPED_TEST(PointsJob, SizeMismatchAndBadLayoutsAreRefused) {
 
 // ---------------------------------------------------------------------------------------------
 // LocalToModelJob.
-
 
 // Local transforms with moderate scale so that deep chains stay well conditioned.
 template <typename T>

@@ -86,7 +86,6 @@ Mat4<T> blockdiag(const Mat3<T>& R) {
     return Mat4<T>(R);
 }
 
-
 template <typename T>
 class Paper : public ::testing::Test {};
 TYPED_TEST_SUITE(Paper, Scalars, ScalarNames);

@@ -96,7 +96,6 @@ BasicVQM<T> reparametrised(const BasicVQM<T>& t, const Quat<T>& p) {
     return BasicVQM<T>(t.v(), t.q() * p, glm::transpose(glm::mat3_cast(p)) * t.M());
 }
 
-
 template <typename T>
 class Vqm : public ::testing::Test {};
 TYPED_TEST_SUITE(Vqm, Scalars, ScalarNames);
