@@ -1,6 +1,7 @@
 // CPU benchmarks: the native path (vqm/native.hpp) beside its roofline and its peers.
 //
-//   Roofline   memcpy and a STREAM-style copy loop, on 1 and 2 threads.
+//   Roofline   memcpy, a STREAM-style copy loop (ordinary stores) and a copy with
+//              non-temporal stores, on 1 and 2 threads.
 //   Jobs       the reference vqm::TransformPointsJob (one thread, by design) and the native job
 //              on every path this CPU runs, 1 and N threads, cached and streaming stores.
 //   Peers      a hand-written GLM loop (mat3 * vec3 + v, and mat4 * vec4), Eigen's
@@ -35,6 +36,9 @@
 
 #if VQM_BENCH_HAVE_EIGEN
 #include <Eigen/Geometry>
+#endif
+#if defined(__x86_64__)
+#include <emmintrin.h>
 #endif
 
 namespace {
@@ -163,6 +167,36 @@ void BM_StreamCopy(benchmark::State& state) {
     }
     setCounters(state, state.range(0), 24);
 }
+
+#if defined(__x86_64__)
+// The copy the native path's streaming stores compete with: 16-byte loads and non-temporal
+// stores (SSE2, baseline on x86-64), so no destination line is read. Both arrays are 64-byte
+// aligned and every piece starts on a multiple of 64 floats.
+void BM_CopyNT(benchmark::State& state) {
+    const std::size_t n = static_cast<std::size_t>(state.range(0)), elements = 3 * n;
+    const auto threads = static_cast<unsigned>(state.range(1));
+    auto& a = arrays<float>(elements);
+    for (auto _ : state) {
+        split(elements, threads, [&](std::size_t b, std::size_t e) {
+            const float* src = a.in->get();
+            float* dst = a.out->get();
+            std::size_t i = b;
+            for (; i + 16 <= e; i += 16) {
+                const __m128 v0 = _mm_load_ps(src + i), v1 = _mm_load_ps(src + i + 4);
+                const __m128 v2 = _mm_load_ps(src + i + 8), v3 = _mm_load_ps(src + i + 12);
+                _mm_stream_ps(dst + i, v0);
+                _mm_stream_ps(dst + i + 4, v1);
+                _mm_stream_ps(dst + i + 8, v2);
+                _mm_stream_ps(dst + i + 12, v3);
+            }
+            for (; i < e; ++i) dst[i] = src[i];
+            _mm_sfence();
+        });
+        benchmark::ClobberMemory();
+    }
+    setCounters(state, state.range(0), 24);
+}
+#endif
 
 // ---------------------------------------------------------------------------------------------
 // Jobs.
@@ -445,6 +479,9 @@ void registerAll() {
             const std::string th = "/threads:" + std::to_string(t);
             reg("memcpy/" + size + th, BM_Memcpy)->Args({n, t, 4});
             reg("stream_copy/" + size + th, BM_StreamCopy)->Args({n, t});
+#if defined(__x86_64__)
+            reg("copy_nt/" + size + th, BM_CopyNT)->Args({n, t});
+#endif
         }
         reg("reference/float/" + size, BM_Reference<float>)->Args({n});
         for (Path p : kPaths) {

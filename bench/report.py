@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Turns vqm_bench_cpu --benchmark_out=x.json (--benchmark_out_format=json) into the markdown
-tables of bench/NOTES.md: median over repetitions, items/s, GB/s (bytes read + written, 1e9) and
-the fraction of the 2-thread memcpy row that moves the same bytes.
+tables of bench/NOTES.md: median over repetitions, items/s, GB/s (bytes read + written, 1e9), the
+fraction of the 2-thread memcpy row that moves the same bytes, and the fraction of the fastest
+copy row (memcpy, STREAM copy or non-temporal copy, 1 or 2 threads) of the same bytes. Spread is
+(max - min) / median of bytes/s over the repetitions.
 
     python3 bench/report.py results.json [more.json ...]
 """
@@ -36,18 +38,31 @@ def rows(paths):
     return out, context
 
 
-def roofline(name, table):
+def size_of(name):
+    m = re.search(r"/(\d+M)(/|$)", name)
+    return m.group(1) if m else None
+
+
+def memcpy_row(name, table):
     """The 2-thread memcpy row that moves the same bytes as `name`, if any."""
-    m = re.search(r"/(double|float)/(\d+M)/", name + "/")
-    size = re.search(r"/(\d+M)(/|$)", name)
+    size = size_of(name)
     if not size:
         return None
     typ = "double/" if "/double/" in name else ""
-    for t in ("2", "1"):
-        key = "memcpy/" + typ + size.group(1) + "/threads:" + t
-        if key in table and t == "2":
-            return table[key]
-    return None
+    return table.get("memcpy/" + typ + size + "/threads:2")
+
+
+def best_copy(name, table):
+    """The fastest copy (memcpy, STREAM copy, non-temporal copy; any thread count) of the same bytes."""
+    size = size_of(name)
+    if not size:
+        return None
+    if "/double/" in name:
+        keys = [k for k in table if k.startswith("memcpy/double/" + size + "/")]
+    else:
+        keys = [k for k in table if re.match(r"(memcpy|stream_copy|copy_nt)/" + size + "/", k)]
+    rows = [table[k] for k in keys]
+    return max(rows, key=lambda r: r["bytes"]) if rows else None
 
 
 def main():
@@ -56,15 +71,16 @@ def main():
         context.get("host_name", "?"), context.get("num_cpus", "?"), context.get("mhz_per_cpu", "?"),
         context.get("load_avg", "?"), context.get("date", "?")))
     print()
-    print("| row | median time (ms) | items/s | GB/s | of memcpy 2T | spread | reps |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| row | median time (ms) | items/s | GB/s | of memcpy 2T | of best copy | spread | reps |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in table.items():
-        roof = roofline(name, table)
+        roof, best = memcpy_row(name, table), best_copy(name, table)
         frac = "%.2f" % (r["bytes"] / roof["bytes"]) if roof else ""
+        fbest = "%.2f" % (r["bytes"] / best["bytes"]) if best else ""
         items = r["items"]
-        items_s = "%.1f G" % (items / 1e9) if items >= 1e9 else "%.1f M" % (items / 1e6)
-        print("| %s | %.3f | %s | %.1f | %s | %.0f%% | %d |" % (
-            name, r["time_ms"], items_s, r["bytes"] / 1e9, frac, 100 * r["spread"], r["reps"]))
+        items_s = "%.2f G" % (items / 1e9) if items >= 1e9 else "%.1f M" % (items / 1e6)
+        print("| %s | %.3f | %s | %.1f | %s | %s | %.0f%% | %d |" % (
+            name, r["time_ms"], items_s, r["bytes"] / 1e9, frac, fbest, 100 * r["spread"], r["reps"]))
 
 
 if __name__ == "__main__":

@@ -516,18 +516,6 @@ TEST(NativePaths, NamesAndSupport) {
 // ---------------------------------------------------------------------------------------------
 // Hierarchies.
 
-std::vector<std::int32_t> randomForest(Random& rng, int n, double rootChance = 0.05) {
-    std::vector<std::int32_t> topo(n);
-    for (int k = 0; k < n; ++k)
-        topo[k] = (k == 0 || rng.uniform(0, 1) < rootChance) ? -1 : rng.integer(0, k - 1);
-    std::vector<std::int32_t> perm(n);
-    std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), rng.engine());
-    std::vector<std::int32_t> parents(n);
-    for (int k = 0; k < n; ++k) parents[perm[k]] = topo[k] < 0 ? -1 : perm[topo[k]];
-    return parents;
-}
-
 // A chain 0 <- 1 <- 2 ..., so that every child follows its parent in the order (the lanes reuse
 // path).
 std::vector<std::int32_t> chain(int n) {
@@ -622,7 +610,7 @@ class NativeHierarchy : public testing::TestWithParam<HierarchyConfig> {
 
 TEST_P(NativeHierarchy, ManyInstancesOfARandomForest) {
     Random rng(707);
-    const auto parents = randomForest(rng, 64);
+    const auto parents = randomForest(rng, 64, 0.05);  // the shared generator (vqm_test_support)
     for (std::size_t instances : {0, 1, 3, 15, 16, 17, 33, 1000}) {
         SCOPED_TRACE("instances " + std::to_string(instances));
         check<float>(parents, instances, 800 + instances, instances % 2 == 0);

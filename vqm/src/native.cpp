@@ -48,6 +48,15 @@ const detail::Kernels* kernelsFor(Path path) noexcept {
     return nullptr;
 }
 
+// `automatic` for the hierarchy: AVX2 where it runs. The AVX-512 kernel does the same work in
+// 16 lanes, but its 16x16 transposes and register spills cost more than the wider lanes save
+// on the one machine measured (AMD Zen 4, which splits 512-bit operations in two: 43 against
+// 59 M joints/s, bench/NOTES.md); an explicit Path::avx512 still runs it.
+Path hierarchyPath(Path requested) noexcept {
+    if (requested != Path::automatic) return requested;
+    return cpu().avx2 && detail::avx2Kernels() ? Path::avx2 : bestPath();
+}
+
 Error unsupportedPath(Path path) {
     return makeError(Errc::unsupported, std::string("native path ") + pathName(path) +
                                             " is not supported by this CPU or build (best: " +
@@ -299,7 +308,7 @@ Status LocalToModelJob<T>::run() const {
     const std::size_t joints = parents.size();
     if (joints == 0 || instances == 0) return {};
 
-    HierarchyTask<T> task{kernelsFor(options.path)->hierarchy<T>(),
+    HierarchyTask<T> task{kernelsFor(hierarchyPath(options.path))->hierarchy<T>(),
                           parents.data(),
                           ref.levels->order.data(),
                           joints,

@@ -46,7 +46,8 @@ const char* pathName(Path path) noexcept;
 // True when `path` was compiled into this build and the running CPU (and OS) supports it.
 // `automatic` and `portable` are always supported.
 bool pathSupported(Path path) noexcept;
-// The path that `automatic` resolves to on this machine.
+// The path that `automatic` resolves to on this machine for points (the hierarchy job may pick
+// a narrower one, see LocalToModelJob).
 Path bestPath() noexcept;
 // Every concrete path (not `automatic`) that pathSupported() accepts, narrowest first.
 std::vector<Path> supportedPaths();
@@ -140,6 +141,8 @@ struct TransformPointsJob {
 // Instances are spread over the pool; inside a thread, groups of 4 to 16 instances are
 // composed side by side, one per vector lane. The arithmetic is the reference's compose() in
 // the same order, so results differ from it only where the compiler fuses a multiply-add.
+// Path::automatic runs the AVX2 kernel where the CPU has it, even when AVX-512 is there too:
+// measured faster (bench/NOTES.md); ask for Path::avx512 explicitly to run that one.
 template <typename T>
 struct LocalToModelJob {
     std::span<const std::int32_t> parents;
