@@ -297,7 +297,7 @@ TEST_F(cli_binary, BadInputLinesExitOneNamingTheLine) {
 TEST_F(cli_binary, BadOptionsExitTwo) {
     const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
         {{}, "no command"},
-        {{"transform"}, "unknown command 'transform'"},
+        {{"transmogrify"}, "unknown command 'transmogrify'"},
         {{"apply", "--translat", "1,2,3"}, "unknown option '--translat'"},
         {{"apply", "--translate"}, "--translate needs a value"},
         {{"apply", "--translate", "1,2"}, "expected three numbers"},

@@ -2,7 +2,7 @@
 #
 #   vqm_cli_options   the options every command shares, --device and the transform chain (no
 #                     main(), no I/O, no Vulkan): for commands, tests and fuzzers
-#   vqm_cli_commands  the commands (vqm apply, vqm devices), the point text reader/writer, the
+#   vqm_cli_commands  the commands (vqm apply, vqm transform, vqm devices), the point text reader/writer, the
 #                     PointEngine seam and its engines: the CPU reference, the native CPU path
 #                     and, with VQM_BUILD_GPU=ON, the Vulkan engine
 #   vqm_cli           the executable `vqm`
@@ -11,8 +11,9 @@ add_library(vqm_cli_options STATIC transform_options.cpp device_option.cpp)
 target_include_directories(vqm_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings)
 
-add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp devices.cpp native_engine.cpp)
-target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options PRIVATE vqm_warnings)
+add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp devices.cpp native_engine.cpp
+  transform.cpp)
+target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io Threads::Threads PRIVATE vqm_warnings)
 target_compile_definitions(vqm_cli_commands PRIVATE VQM_VERSION="${PROJECT_VERSION}")
 if(TARGET vqm_gpu)
   target_sources(vqm_cli_commands PRIVATE gpu_engine.cpp)

@@ -14,6 +14,7 @@
 #include "commands.hpp"
 #include "engines.hpp"
 #include "point_text.hpp"
+#include "transform_command.hpp"
 #include "vqm/jobs.hpp"
 
 namespace vqm::cli {
@@ -381,15 +382,17 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         const std::string_view command = args[0];
         if (command == "-h" || command == "--help" || command == "help") {
             const std::string_view topic = command == "help" && args.size() > 1 ? args[1] : "";
-            return writeText(fds, topic == "apply"     ? applyHelp()
-                                  : topic == "devices" ? devicesHelp()
-                                                       : vqmHelp());
+            return writeText(fds, topic == "apply"       ? applyHelp()
+                                  : topic == "devices"   ? devicesHelp()
+                                  : topic == "transform" ? transformHelp()
+                                                         : vqmHelp());
         }
         if (command == "--version") {
             return writeText(fds, "vqm " + std::string(vqmVersion()) + "\n");
         }
         if (command == "apply") return applyCommand(args.subspan(1), fds);
         if (command == "devices") return devicesCommand(args.subspan(1), fds);
+        if (command == "transform") return transformCommand(args.subspan(1), fds);
         if (looksLikeOption(command))
             reportError(fds.err, "unknown option '" + printable(command) + "' (see vqm --help)");
         else

@@ -70,13 +70,16 @@ matrix), applied as T(r) = q (M r) q^-1 + v.
 
 Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] [--summary]
                  < in.xyz > out.xyz
+       vqm transform IN OUT [TRANSFORM] [--device D] [--verify] [--quiet] ...
        vqm devices [--device D]
        vqm --help | --version
-       vqm help apply | devices
+       vqm help apply | transform | devices
 
 Commands:
   apply      transform "x y z" points from standard input to standard output on the native
              CPU path or a Vulkan device; vqm apply --help says more
+  transform  transform a point file (PLY, XYZ text, .f32, .f64) into a new file, streamed,
+             keeping every other attribute; vqm transform --help says more
   devices    list the Vulkan devices and say which one --device auto chooses, and why
 
 )";

@@ -1,0 +1,707 @@
+// vqm transform: a point file through a PointEngine into a new file (transform_command.hpp).
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "engines.hpp"
+#include "transform_command.hpp"
+
+namespace vqm::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using PrecisionMode = TransformFileOptions::PrecisionMode;
+
+volatile std::sig_atomic_t gSignal = 0;
+extern "C" void onSignal(int sig) {
+    gSignal = sig;
+}
+
+Error usage(std::string message) {
+    return makeError(Errc::invalid_argument, std::move(message));
+}
+
+bool looksLikeOption(std::string_view arg) {
+    if (arg.size() < 2 || arg[0] != '-') return false;
+    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+}
+
+bool parseCount(std::string_view s, std::uint64_t& v) {
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    return ec == std::errc() && p == s.data() + s.size() && !s.empty();
+}
+
+// Restores the previous SIGINT/SIGTERM handlers when the command ends (tests run it in
+// process).
+class SignalGuard {
+  public:
+    SignalGuard() {
+        gSignal = 0;
+        struct sigaction sa {};
+        sa.sa_handler = onSignal;
+        sigemptyset(&sa.sa_mask);
+        sigaction(SIGINT, &sa, &oldInt_);
+        sigaction(SIGTERM, &sa, &oldTerm_);
+    }
+    ~SignalGuard() {
+        sigaction(SIGINT, &oldInt_, nullptr);
+        sigaction(SIGTERM, &oldTerm_, nullptr);
+    }
+    SignalGuard(const SignalGuard&) = delete;
+    SignalGuard& operator=(const SignalGuard&) = delete;
+
+  private:
+    struct sigaction oldInt_ {
+    }, oldTerm_{};
+};
+
+// The temporary output beside OUT, removed unless committed.
+class TempOutput {
+  public:
+    ~TempOutput() {
+        if (fd_ >= 0) ::close(fd_);
+        if (!path_.empty()) ::unlink(path_.c_str());
+    }
+    Status create(const std::string& out) {
+        const std::size_t slash = out.rfind('/');
+        const std::string dir = slash == std::string::npos ? "." : out.substr(0, slash + 1);
+        const std::string base = slash == std::string::npos ? out : out.substr(slash + 1);
+        std::string tmpl = (slash == std::string::npos ? "" : dir) + "." + base + ".vqm-XXXXXX";
+        fd_ = ::mkstemp(tmpl.data());
+        if (fd_ < 0)
+            return makeError(Errc::io,
+                             "cannot create the output in " + dir + ": " + std::strerror(errno));
+        path_ = tmpl;
+        const mode_t mask = ::umask(0);
+        ::umask(mask);
+        (void)::fchmod(fd_, 0666 & ~mask);
+        return {};
+    }
+    int fd() const { return fd_; }
+    const std::string& path() const { return path_; }
+    Status commit(const std::string& out) {
+        const int fd = fd_;
+        fd_ = -1;
+        if (::close(fd) != 0)
+            return makeError(Errc::io, out + ": write failed: " + std::strerror(errno));
+        if (::rename(path_.c_str(), out.c_str()) != 0)
+            return makeError(Errc::io, out + ": rename failed: " + std::strerror(errno));
+        path_.clear();
+        return {};
+    }
+
+  private:
+    int fd_ = -1;
+    std::string path_;
+};
+
+struct Slot {
+    io::PointBatch batch;
+    std::vector<double> original;  // --verify: the input coordinates
+    std::vector<float> f;          // float precision: the coordinates the engine transforms
+    std::uint64_t first = 0;       // index of the batch's first point in the output
+    bool last = false;
+};
+
+// A queue of slot pointers; at most the pool's size is ever in it. close() wakes every waiter.
+class SlotQueue {
+  public:
+    void push(Slot* s) {
+        {
+            std::lock_guard<std::mutex> l(m_);
+            q_.push_back(s);
+        }
+        cv_.notify_one();
+    }
+    Slot* pop() {
+        std::unique_lock<std::mutex> l(m_);
+        cv_.wait(l, [&] { return closed_ || !q_.empty(); });
+        if (q_.empty()) return nullptr;
+        Slot* s = q_.front();
+        q_.pop_front();
+        return s;
+    }
+    void close() {
+        {
+            std::lock_guard<std::mutex> l(m_);
+            closed_ = true;
+        }
+        cv_.notify_all();
+    }
+
+  private:
+    std::mutex m_;
+    std::condition_variable cv_;
+    std::deque<Slot*> q_;
+    bool closed_ = false;
+};
+
+class Failure {
+  public:
+    void set(Error e) {
+        std::lock_guard<std::mutex> l(m_);
+        if (!error_) error_ = std::move(e);
+        failed_ = true;
+    }
+    bool failed() const { return failed_.load(); }
+    std::optional<Error> get() {
+        std::lock_guard<std::mutex> l(m_);
+        return error_;
+    }
+
+  private:
+    std::mutex m_;
+    std::optional<Error> error_;
+    std::atomic<bool> failed_{false};
+};
+
+Error interrupted() {
+    return makeError(Errc::io, std::string("interrupted by ") +
+                                   (gSignal == SIGINT ? "SIGINT" : "SIGTERM") +
+                                   ": no output written");
+}
+
+struct Verification {
+    double maxAbs = 0.0, worstRatio = 0.0;
+    std::uint64_t points = 0, beyond = 0, firstBeyond = 0;
+};
+
+class Progress {
+  public:
+    Progress(int fd, bool on, std::optional<std::uint64_t> total)
+        : fd_(fd), on_(on && ::isatty(fd) == 1), total_(total), start_(Clock::now()) {}
+    void update(std::uint64_t done) {
+        if (!on_) return;
+        const auto now = Clock::now();
+        if (now - last_ < std::chrono::milliseconds(100)) return;
+        last_ = now;
+        const double s = std::chrono::duration<double>(now - start_).count();
+        const double rate = s > 0 ? double(done) / s : 0.0;
+        char buf[200];
+        if (total_ && *total_ > 0) {
+            const double left = rate > 0 ? double(*total_ - std::min(done, *total_)) / rate : 0.0;
+            std::snprintf(
+                buf, sizeof buf,
+                "\rvqm: %.1f / %.1f M points (%3.0f%%), %.1f M points/s, %.0f s left\033[K",
+                double(done) / 1e6, double(*total_) / 1e6, 100.0 * double(done) / double(*total_),
+                rate / 1e6, left);
+        } else {
+            std::snprintf(buf, sizeof buf, "\rvqm: %.1f M points, %.1f M points/s\033[K",
+                          double(done) / 1e6, rate / 1e6);
+        }
+        shown_ = true;
+        (void)!::write(fd_, buf, std::strlen(buf));
+    }
+    void clear() {
+        if (shown_) (void)!::write(fd_, "\r\033[K", 4);
+        shown_ = false;
+    }
+
+  private:
+    int fd_;
+    bool on_;
+    std::optional<std::uint64_t> total_;
+    Clock::time_point start_, last_{};
+    bool shown_ = false;
+};
+
+struct RunResult {
+    std::uint64_t points = 0, nan = 0;
+    Verification verification;
+    std::uint64_t stride = 1;
+};
+
+// The transform of one batch on the calling thread: coordinates by the engine, normals in
+// double by R M^-T (renormalised), then --verify.
+Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, Precision precision,
+                     const std::optional<Mat3<double>>& normalMatrix, bool verify,
+                     std::uint64_t stride, RunResult& r) {
+    auto& xyz = s.batch.xyz;
+    const std::size_t n = s.batch.size();
+    if (n == 0) return {};  // the end of a file whose size is a multiple of the chunk
+    for (std::size_t i = 0; i < n; ++i)
+        if (std::isnan(xyz[3 * i]) || std::isnan(xyz[3 * i + 1]) || std::isnan(xyz[3 * i + 2]))
+            ++r.nan;
+    if (verify) s.original.assign(xyz.begin(), xyz.end());
+    if (precision == Precision::float32) {
+        s.f.resize(xyz.size());
+        for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
+        if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
+        for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = static_cast<double>(s.f[i]);
+    } else {
+        if (auto st = engine.transformBatch(chain, std::span<double>(xyz)); !st) return st;
+    }
+    if (normalMatrix && !s.batch.normals.empty()) {
+        auto& nn = s.batch.normals;
+        for (std::size_t i = 0; i < nn.size(); i += 3) {
+            Vec3<double> v = *normalMatrix * Vec3<double>(nn[i], nn[i + 1], nn[i + 2]);
+            const double len = glm::length(v);
+            if (len > 0.0 && std::isfinite(len)) v /= len;
+            nn[i] = v.x;
+            nn[i + 1] = v.y;
+            nn[i + 2] = v.z;
+        }
+    }
+    if (verify) {
+        Verification& v = r.verification;
+        // The sample: every point whose index in the output is a multiple of the stride.
+        const std::uint64_t firstSampled = (s.first + stride - 1) / stride * stride;
+        for (std::uint64_t g = firstSampled; g < s.first + n; g += stride) {
+            const std::size_t i = static_cast<std::size_t>(g - s.first);
+            const Vec3<double> in(s.original[3 * i], s.original[3 * i + 1], s.original[3 * i + 2]);
+            const Vec3<double> ref = chain.transform * in;
+            const double bound = engine.errorBound(chain, precision, in);
+            ++v.points;
+            for (int k = 0; k < 3; ++k) {
+                if (!std::isfinite(ref[k])) continue;
+                const double got = xyz[3 * i + k];
+                const double d = std::isfinite(got) ? std::abs(got - ref[k])
+                                                    : std::numeric_limits<double>::infinity();
+                v.maxAbs = std::max(v.maxAbs, d);
+                v.worstRatio =
+                    std::max(v.worstRatio, bound > 0 ? d / bound : (d > 0 ? HUGE_VAL : 0.0));
+                if (!(d <= bound)) {
+                    if (v.beyond == 0) v.firstBeyond = g;
+                    ++v.beyond;
+                }
+            }
+        }
+    }
+    return {};
+}
+
+// Copies (or, with write false, skips) every record of element e.
+Status copyElement(io::PointReader& reader, io::PointWriter* writer, std::size_t e) {
+    std::vector<unsigned char> buf;
+    while (true) {
+        if (gSignal != 0) return interrupted();
+        buf.clear();
+        std::size_t got = 0;
+        if (auto s = reader.readRecords(e, buf, 65536, got); !s) return s;
+        if (got == 0) return {};
+        if (writer != nullptr)
+            if (auto s = writer->writeRecords(e, buf, got); !s) return s;
+    }
+}
+
+// The three-stage pipeline over the vertices.
+Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
+                   PointEngine& engine, const ResolvedChain& chain, Precision precision,
+                   const std::optional<Mat3<double>>& normalMatrix, std::uint64_t toRead,
+                   Progress& progress, RunResult& r) {
+    const std::size_t batch = std::max<std::size_t>(o.batchPoints, 1);
+    const bool textFloat = precision == Precision::float32;
+    std::vector<Slot> slots(3);
+    SlotQueue freeQ, readQ, writeQ;
+    for (auto& s : slots) freeQ.push(&s);
+    Failure failure;
+    auto fail = [&](Error e) {
+        failure.set(std::move(e));
+        freeQ.close();
+        readQ.close();
+        writeQ.close();
+    };
+
+    std::thread readerThread([&] {
+        std::uint64_t next = 0;
+        while (true) {
+            Slot* s = freeQ.pop();
+            if (s == nullptr) return;
+            if (gSignal != 0) return fail(interrupted());
+            const std::size_t want =
+                static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
+            if (auto st = reader.read(s->batch, want); !st) return fail(st.error());
+            s->first = next;
+            next += s->batch.size();
+            s->last = s->batch.size() < batch || next == toRead;
+            readQ.push(s);
+            if (s->last) return;
+        }
+    });
+    std::thread writerThread([&] {
+        while (true) {
+            Slot* s = writeQ.pop();
+            if (s == nullptr) return;
+            if (gSignal != 0) return fail(interrupted());
+            if (auto st = writer.write(s->batch, textFloat); !st) return fail(st.error());
+            const bool last = s->last;
+            freeQ.push(s);
+            if (last) return;
+        }
+    });
+    while (true) {
+        Slot* s = readQ.pop();
+        if (s == nullptr || failure.failed()) break;
+        if (gSignal != 0) {
+            fail(interrupted());
+            break;
+        }
+        if (auto st =
+                transformSlot(*s, engine, chain, precision, normalMatrix, o.verify, r.stride, r);
+            !st) {
+            fail(
+                makeError(st.error().code, std::string(engine.name()) + ": " + st.error().message));
+            break;
+        }
+        r.points += s->batch.size();
+        progress.update(r.points);
+        const bool last = s->last;
+        writeQ.push(s);
+        if (last) break;
+    }
+    readerThread.join();
+    writerThread.join();
+    if (auto e = failure.get()) return *e;
+    if (gSignal != 0) return interrupted();
+    return {};
+}
+
+std::string figure(const char* fmt, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, fmt, v);
+    return buf;
+}
+
+}  // namespace
+
+Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::string_view> args) {
+    TransformFileOptions o;
+    TransformOptionParser transforms;
+    DeviceOptionParser device;
+    bool precisionSeen = false;
+    std::vector<std::string_view> positional;
+    for (std::size_t i = 0; i < args.size();) {
+        auto matched = transforms.consume(args, i);
+        if (!matched) return matched.error();
+        if (*matched == Matched::yes) continue;
+        matched = device.consume(args, i);
+        if (!matched) return matched.error();
+        if (*matched == Matched::yes) continue;
+
+        const std::string_view arg = args[i];
+        const std::size_t eq = arg.find('=');
+        const std::string_view name = arg.substr(0, eq);
+        auto value = [&](std::string_view& v) -> Status {
+            if (eq != std::string_view::npos) {
+                v = arg.substr(eq + 1);
+            } else if (i + 1 < args.size()) {
+                v = args[++i];
+            } else {
+                return usage(std::string(name) + " needs a value");
+            }
+            return {};
+        };
+        std::string_view v;
+        if (arg == "-h" || arg == "--help") {
+            o.help = true;
+            return o;
+        } else if (name == "--precision") {
+            if (auto s = value(v); !s) return s.error();
+            if (precisionSeen) return usage("--precision given twice");
+            precisionSeen = true;
+            if (v == "auto") {
+                o.precision = PrecisionMode::automatic;
+            } else if (v == "float") {
+                o.precision = PrecisionMode::float32;
+            } else if (v == "double") {
+                o.precision = PrecisionMode::float64;
+            } else {
+                return usage("--precision: '" + printable(v) + "' is not auto, float or double");
+            }
+        } else if (name == "--in-format" || name == "--out-format") {
+            if (auto s = value(v); !s) return s.error();
+            auto spec = io::specFromName(v);
+            if (!spec) return usage(std::string(name) + ": " + spec.error().message);
+            auto& slot = name == "--in-format" ? o.inFormat : o.outFormat;
+            if (slot) return usage(std::string(name) + " given twice");
+            slot = *spec;
+        } else if (name == "--points") {
+            if (auto s = value(v); !s) return s.error();
+            if (o.first) return usage("--points given twice");
+            const std::size_t colon = v.find(':');
+            std::uint64_t first = 0, count = 0;
+            if (colon == std::string_view::npos || !parseCount(v.substr(0, colon), first) ||
+                !parseCount(v.substr(colon + 1), count))
+                return usage("--points: '" + printable(v) + "' is not FIRST:COUNT");
+            o.first = first;
+            o.count = count;
+        } else if (name == "--verify" || name == "--quiet") {
+            if (eq != std::string_view::npos) return usage(std::string(name) + " takes no value");
+            bool& flag = name == "--verify" ? o.verify : o.quiet;
+            if (flag) return usage(std::string(name) + " given twice");
+            flag = true;
+        } else if (looksLikeOption(arg)) {
+            return usage("transform: unknown option '" + printable(arg) +
+                         "' (see vqm transform --help)");
+        } else {
+            positional.push_back(arg);
+        }
+        ++i;
+    }
+    if (positional.size() != 2)
+        return usage(
+            "transform needs IN and OUT (usage: vqm transform IN OUT [TRANSFORM]; see vqm "
+            "transform --help)");
+    o.in = std::string(positional[0]);
+    o.out = std::string(positional[1]);
+    auto chain = transforms.finish();
+    if (!chain) return chain.error();
+    o.chain = std::move(*chain);
+    o.device = device.choice();
+    return o;
+}
+
+ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
+    const auto start = Clock::now();
+    auto failWith = [&](const Error& e, ExitCode code = ExitCode::failure) {
+        reportError(fds.err, e.message);
+        return code;
+    };
+    // Formats first: a bad name is found before anything is opened.
+    auto inSpec = o.inFormat ? Result<io::FileSpec>(*o.inFormat) : io::specFromPath(o.in);
+    if (!inSpec) return failWith(inSpec.error());
+    auto outSpec = o.outFormat ? Result<io::FileSpec>(*o.outFormat) : io::specFromPath(o.out);
+    if (!outSpec) return failWith(outSpec.error());
+    if (o.in == o.out)
+        return failWith(usage(o.out + ": OUT is the input file; write to a new file"),
+                        ExitCode::usage);
+
+    const int inFd = ::open(o.in.c_str(), O_RDONLY | O_CLOEXEC);
+    if (inFd < 0) return failWith(makeError(Errc::io, o.in + ": " + std::strerror(errno)));
+    struct FdCloser {
+        int fd;
+        ~FdCloser() { ::close(fd); }
+    } inCloser{inFd};
+    struct stat inSt {
+    }, outSt{};
+    if (::fstat(inFd, &inSt) == 0 && ::stat(o.out.c_str(), &outSt) == 0 &&
+        inSt.st_dev == outSt.st_dev && inSt.st_ino == outSt.st_ino)
+        return failWith(usage(o.out + ": OUT is the input file (the same file by another name); "
+                                      "write to a new file"),
+                        ExitCode::usage);
+    if (S_ISDIR(inSt.st_mode)) return failWith(makeError(Errc::io, o.in + ": is a directory"));
+
+    auto reader = io::openPointReader(inFd, o.in, *inSpec);
+    if (!reader) return failWith(reader.error());
+    const io::PointLayout& inLayout = (*reader)->layout();
+
+    // The range of points to transform.
+    const bool shard = o.first.has_value();
+    std::uint64_t toRead = std::numeric_limits<std::uint64_t>::max();
+    std::optional<std::uint64_t> outCount = inLayout.count;
+    if (shard) {
+        toRead = *o.count;
+        if (inLayout.count) {
+            const std::uint64_t first = std::min(*o.first, *inLayout.count);
+            toRead = std::min(*o.count, *inLayout.count - first);
+        }
+        outCount = inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt;
+    } else if (inLayout.count) {
+        toRead = *inLayout.count;
+    }
+    auto outLayout = io::outputLayout(inLayout, *outSpec, outCount, shard);
+    if (!outLayout)
+        return failWith(makeError(Errc::unsupported, o.out + ": " + outLayout.error().message),
+                        ExitCode::usage);
+
+    // Precision: double where the input or the output stores doubles, unless asked.
+    Precision precision = Precision::float32;
+    if (o.precision == PrecisionMode::float64 ||
+        (o.precision == PrecisionMode::automatic &&
+         (inLayout.coordType == io::ScalarType::float64 ||
+          outLayout->coordType == io::ScalarType::float64)))
+        precision = Precision::float64;
+    auto chain = resolveForApply(o.chain, precision);
+    if (!chain) return failWith(chain.error());
+    std::optional<Mat3<double>> normalMatrix;
+    if (inLayout.normals) {
+        auto nm = vqm::normalMatrix(chain->transform);
+        if (!nm)
+            return failWith(
+                makeError(Errc::singular_matrix,
+                          o.in + ": its normals cannot be transformed: " + nm.error().message));
+        normalMatrix = *nm;
+    }
+
+    // The device, as vqm apply chooses it.
+    const DeviceInventory inventory =
+        o.device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
+    auto plan = chooseDevice(o.device, inventory);
+    if (!plan)
+        return failWith(plan.error(), plan.error().code == Errc::invalid_argument
+                                          ? ExitCode::usage
+                                          : ExitCode::failure);
+    std::shared_ptr<ValidationSink> sink;
+    if (validationRequested() && plan->target == DevicePlan::Target::vulkan) {
+        sink = std::make_shared<ValidationSink>();
+        sink->errFd = fds.err;
+    }
+    auto engine = openEngine(*plan, sink);
+    if (!engine) return failWith(engine.error());
+
+    SignalGuard signals;
+    TempOutput temp;
+    if (auto s = temp.create(o.out); !s) return failWith(s.error());
+    auto writer = io::openPointWriter(temp.fd(), o.out, *outLayout, inLayout);
+    if (!writer) return failWith(writer.error());
+
+    RunResult result;
+    if (o.verify && inLayout.count && toRead > o.verifyAllUpTo)
+        result.stride = (toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
+    Progress progress(fds.err, !o.quiet,
+                      inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt);
+
+    const auto status = [&]() -> Status {
+        if (auto s = (*writer)->begin(); !s) return s;
+        const bool ply = inLayout.format == io::FileFormat::ply;
+        if (ply)
+            for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
+                if (auto s = copyElement(**reader, shard ? nullptr : writer->get(), e); !s)
+                    return s;
+        if (shard && *o.first != 0)
+            if (auto s = (*reader)->skip(*o.first); !s) return s;
+        if (toRead != 0)
+            if (auto s = runPipeline(o, **reader, **writer, **engine, *chain, precision,
+                                     normalMatrix, toRead, progress, result);
+                !s)
+                return s;
+        if (!shard) {
+            if (ply)
+                for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
+                    if (auto s = copyElement(**reader, writer->get(), e); !s) return s;
+            if (auto s = (*reader)->finish(); !s) return s;
+        }
+        if (auto s = (*writer)->finish(result.points); !s) return s;
+        if (gSignal != 0) return interrupted();
+        return temp.commit(o.out);
+    }();
+    progress.clear();
+    if (!status) return failWith(status.error());
+    if (sink && sink->count.load() != 0) {
+        reportError(fds.err, "the Vulkan validation layer reported " +
+                                 std::to_string(sink->count.load()) + " message(s)");
+        return ExitCode::failure;
+    }
+
+    const Verification& v = result.verification;
+    if (!o.quiet) {
+        const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+        std::string line =
+            "transform: " + std::to_string(result.points) + " points (" +
+            std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
+            figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
+            " million points/s, " + std::string((*engine)->name()) + ", " +
+            (precision == Precision::float32 ? "float" : "double") + " precision";
+        if (o.verify) {
+            line +=
+                ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
+                figure("%.3g", v.worstRatio) + " of the bound, " +
+                (v.beyond == 0 ? "pass" : "FAIL") + ") over " +
+                (result.stride == 1 ? "every point"
+                                    : "a uniform sample of " + std::to_string(v.points) +
+                                          " points (1 in " + std::to_string(result.stride) + ")");
+        }
+        if (o.device.by == DeviceChoice::By::automatic) line += "; " + plan->why;
+        reportError(fds.err, line);
+    }
+    if (v.beyond != 0) {
+        reportError(fds.err, "--verify: " + std::to_string(v.beyond) +
+                                 " coordinates beyond the bound (largest error " +
+                                 figure("%.3g", v.maxAbs) + ", " + figure("%.3g", v.worstRatio) +
+                                 " times the bound; first at point " +
+                                 std::to_string(v.firstBeyond) + ")");
+        return ExitCode::failure;
+    }
+    return ExitCode::success;
+}
+
+ExitCode transformCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    auto options = parseTransformFileOptions(args);
+    if (!options) {
+        reportError(fds.err, options.error().message);
+        return ExitCode::usage;
+    }
+    if (options->help) {
+        const std::string_view text = transformHelp();
+        std::size_t done = 0;
+        while (done < text.size()) {
+            const ssize_t n = ::write(fds.out, text.data() + done, text.size() - done);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) {
+                reportError(fds.err,
+                            std::string("standard output: write failed: ") + std::strerror(errno));
+                return ExitCode::failure;
+            }
+            done += static_cast<std::size_t>(n);
+        }
+        return ExitCode::success;
+    }
+    return runTransformFile(*options, fds);
+}
+
+std::string_view transformHelp() {
+    return R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
+                     [--verify] [--quiet] [--in-format F] [--out-format F] [--points FIRST:COUNT]
+
+Transforms the points of the file IN into the new file OUT, streamed in chunks of 524288 points
+(a reader, the device and a writer work on three chunks at once: memory stays near 100 MiB
+whatever the file's size), and keeps every other attribute.
+
+TRANSFORM: the transform options of vqm apply (--translate, --rotate, --quat, --scale, --matrix,
+--then, --invert; see vqm apply --help).
+
+Formats, by extension or by --in-format/--out-format (ply, ply-ascii, ply-binary,
+ply-binary-be, xyz, f32, f64):
+  .ply        ascii, binary_little_endian or binary_big_endian; x y z float or double; nx ny nz
+              transformed as normals (by R M^-T, renormalised, in double); every other vertex
+              property (lists too), the other elements (faces) and the comments kept as they
+              are. Written in IN's encoding unless --out-format says another.
+  .xyz .txt .pts  text, "x y z" and any further columns (kept verbatim); '#' and blank lines
+              are skipped
+  .f32 .f64   packed float32 / float64 x y z
+A conversion that would drop data (a PLY with faces or colours to .f32) is refused.
+
+Options:
+  --precision auto|float|double  auto: double when IN or OUT stores doubles, else float.
+      float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).
+      double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each
+      chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU
+      transforms the float offsets r - o, T(o) is added back in double, and the bound gains
+      16 * 2^-23 ||M||_F |r - o|_2: sub-millimetre at any distance from 0 for chunks within
+      ~500 m of their centre.
+  --verify    recompute every point (above 10 million points a uniform sample of about 10
+              million: every k-th) in double on the CPU; the summary gives the largest error and
+              vqm exits 1 when one exceeds the bound of the mode
+  --quiet     no progress bar (drawn on standard error when it is a terminal) and no summary
+  --points FIRST:COUNT  transform points FIRST .. FIRST+COUNT-1 only and write only them (a
+              shard; a PLY shard keeps only its vertex element)
+  --device D  as for vqm apply (auto, cpu, gpu, INDEX, NAME)
+
+Safety: OUT is written to a temporary file beside it and renamed into place only when
+complete; on an error, SIGINT or SIGTERM nothing is left. OUT naming IN is refused.
+NaN coordinates pass through and are counted in the summary.
+
+Exit status: 0 success; 1 bad data (truncated file, counts that disagree with the data, a bad
+number or type), an I/O error (unwritable directory, full disk), an interruption, or --verify
+beyond the bound; 2 bad usage (options, OUT = IN, a conversion that loses data).
+)";
+}
+
+}  // namespace vqm::cli
