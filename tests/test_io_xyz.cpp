@@ -1,0 +1,171 @@
+// vqm_io's XYZ text and raw .f32/.f64 readers and writers in process: extra columns kept
+// verbatim, NaN and infinities, comments and blank lines, batch boundaries, sizes that are not
+// whole points, and the bad lines with their line numbers.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "vqm/io/point_file.hpp"
+
+namespace vqm::io {
+namespace {
+
+std::string tempPath(const std::string& name) {
+    static const std::string dir = [] {
+        char t[] = "/tmp/vqm_io_xyz_XXXXXX";
+        return std::string(::mkdtemp(t));
+    }();
+    return dir + "/" + name;
+}
+
+void writeBytes(const std::string& path, const std::string& bytes) {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+}
+
+std::string readBytes(const std::string& path) {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (f == nullptr) return {};
+    std::string s;
+    char buf[65536];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) s.append(buf, n);
+    std::fclose(f);
+    return s;
+}
+
+// Reads path in batches and writes every batch to out (in out's format), untransformed.
+Result<std::uint64_t> copyFile(const std::string& in, const std::string& out, std::size_t batch,
+                           bool textFloat = false) {
+    const int ifd = ::open(in.c_str(), O_RDONLY);
+    const int ofd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    struct Closer {
+        int a, b;
+        ~Closer() {
+            ::close(a);
+            ::close(b);
+        }
+    } closer{ifd, ofd};
+    auto r = openPointReader(ifd, in, *specFromPath(in));
+    if (!r) return r.error();
+    auto layout = outputLayout((*r)->layout(), *specFromPath(out), std::nullopt, false);
+    if (!layout) return layout.error();
+    auto w = openPointWriter(ofd, out, *layout, (*r)->layout());
+    if (!w) return w.error();
+    if (auto s = (*w)->begin(); !s) return s.error();
+    PointBatch b;
+    std::uint64_t n = 0;
+    while (true) {
+        if (auto s = (*r)->read(b, batch); !s) return s.error();
+        if (auto s = (*w)->write(b, textFloat); !s) return s.error();
+        n += b.size();
+        if (b.size() < batch) break;
+    }
+    if (auto s = (*r)->finish(); !s) return s.error();
+    if (auto s = (*w)->finish(n); !s) return s.error();
+    return n;
+}
+
+TEST(io_xyz, ExtraColumnsAreKeptVerbatim) {
+    const std::string text =
+        "# a comment\n"
+        "1 2 3\n"
+        "\n"
+        "  -1.5\t2.25e3 +3 255 0 0\tlabel with spaces\r\n"
+        "0.1 0.2 0.3    \n"
+        "nan inf -inf x\n"
+        "1e-320 -0 1.7976931348623157e308";  // no final newline
+    writeBytes(tempPath("a.xyz"), text);
+    for (std::size_t batch : {1u, 2u, 3u, 1000u}) {
+        auto n = copyFile(tempPath("a.xyz"), tempPath("b.xyz"), batch);
+        ASSERT_TRUE(n.ok()) << n.error().message;
+        EXPECT_EQ(*n, 5u);
+        EXPECT_EQ(readBytes(tempPath("b.xyz")),
+                  "1 2 3\n"
+                  "-1.5 2250 3 255 0 0\tlabel with spaces\n"
+                  "0.1 0.2 0.3    \n"
+                  "nan inf -inf x\n"
+                  "1e-320 -0 1.7976931348623157e+308\n");
+    }
+    // Text written from float results: the shortest float text.
+    writeBytes(tempPath("c.xyz"), "0.1 0.2 0.3\n");
+    ASSERT_TRUE(copyFile(tempPath("c.xyz"), tempPath("d.xyz"), 10, true).ok());
+    EXPECT_EQ(readBytes(tempPath("d.xyz")), "0.1 0.2 0.3\n");
+}
+
+TEST(io_xyz, BadLinesNameTheirLine) {
+    struct Case {
+        std::string text, message;
+    };
+    for (const Case& c : {Case{"1 2 3\n4 5\n", ": line 2: fewer than 3 numbers"},
+                          Case{"\n# x\n1 2 abc\n", ": line 3: 'abc' is not a number"},
+                          Case{"1,2,3\n", ": line 1: '1,2,3' is not a number"},
+                          Case{"1 2 3e999\n", "'3e999' is not a number"},
+                          Case{"1 2 --3\n", "'--3' is not a number"}}) {
+        writeBytes(tempPath("bad.xyz"), c.text);
+        auto n = copyFile(tempPath("bad.xyz"), tempPath("out.xyz"), 10);
+        ASSERT_FALSE(n.ok()) << c.text;
+        EXPECT_EQ(n.error().code, Errc::parse);
+        EXPECT_NE(n.error().message.find(c.message), std::string::npos) << n.error().message;
+    }
+}
+
+TEST(io_xyz, XyzExtraColumnsCannotGoToPly) {
+    writeBytes(tempPath("e.xyz"), "1 2 3\n4 5 6 7\n");
+    auto n = copyFile(tempPath("e.xyz"), tempPath("e.ply"), 10);
+    ASSERT_FALSE(n.ok());
+    EXPECT_EQ(n.error().code, Errc::unsupported);
+    // Without extra columns it can: the count is written into the header at the end.
+    writeBytes(tempPath("f.xyz"), "1 2 3\n4 5 6\n7 8 9.5\n");
+    ASSERT_TRUE(copyFile(tempPath("f.xyz"), tempPath("f.ply"), 2).ok());
+    const std::string ply = readBytes(tempPath("f.ply"));
+    EXPECT_NE(ply.find("element vertex 3 "), std::string::npos);
+    EXPECT_NE(ply.find("property double x\n"), std::string::npos);
+    ASSERT_TRUE(copyFile(tempPath("f.ply"), tempPath("g.xyz"), 2).ok());
+    EXPECT_EQ(readBytes(tempPath("g.xyz")), "1 2 3\n4 5 6\n7 8 9.5\n");
+}
+
+TEST(io_raw, F32AndF64RoundTrip) {
+    std::vector<float> pts;
+    for (int i = 0; i < 3 * 1001; ++i) pts.push_back(static_cast<float>(i) * 0.37f - 100.0f);
+    pts[4] = NAN;
+    writeBytes(tempPath("p.f32"),
+               std::string(reinterpret_cast<const char*>(pts.data()), pts.size() * sizeof(float)));
+    for (std::size_t batch : {1u, 7u, 1001u, 5000u}) {
+        ASSERT_TRUE(copyFile(tempPath("p.f32"), tempPath("q.f64"), batch).ok());
+        ASSERT_TRUE(copyFile(tempPath("q.f64"), tempPath("r.f32"), batch).ok());
+        EXPECT_EQ(readBytes(tempPath("r.f32")), readBytes(tempPath("p.f32")));
+        EXPECT_EQ(readBytes(tempPath("q.f64")).size(), pts.size() * 8);
+    }
+    // Through PLY (float x y z from .f32, double from .f64) and back.
+    ASSERT_TRUE(copyFile(tempPath("p.f32"), tempPath("p.ply"), 100).ok());
+    EXPECT_NE(readBytes(tempPath("p.ply")).find("property float x"), std::string::npos);
+    ASSERT_TRUE(copyFile(tempPath("p.ply"), tempPath("s.f32"), 100).ok());
+    EXPECT_EQ(readBytes(tempPath("s.f32")), readBytes(tempPath("p.f32")));
+}
+
+TEST(io_raw, SizesThatAreNotWholePointsAreRefused) {
+    writeBytes(tempPath("t.f32"), std::string(12 * 5 + 4, '\0'));
+    const int fd = ::open(tempPath("t.f32").c_str(), O_RDONLY);
+    auto r = openPointReader(fd, "t.f32", *specFromName("f32"));
+    ::close(fd);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().message.find("64 bytes, is not a multiple of 12"), std::string::npos)
+        << r.error().message;
+    writeBytes(tempPath("t.f64"), std::string(24 * 2 + 8, '\0'));
+    const int fd2 = ::open(tempPath("t.f64").c_str(), O_RDONLY);
+    auto r2 = openPointReader(fd2, "t.f64", *specFromName("f64"));
+    ::close(fd2);
+    ASSERT_FALSE(r2.ok());
+    EXPECT_NE(r2.error().message.find("not a multiple of 24"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vqm::io
