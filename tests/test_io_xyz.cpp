@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -43,7 +44,7 @@ std::string readBytes(const std::string& path) {
 
 // Reads path in batches and writes every batch to out (in out's format), untransformed.
 Result<std::uint64_t> copyFile(const std::string& in, const std::string& out, std::size_t batch,
-                           bool textFloat = false) {
+                               bool textFloat = false) {
     const int ifd = ::open(in.c_str(), O_RDONLY);
     const int ofd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     struct Closer {
@@ -165,6 +166,55 @@ TEST(io_raw, SizesThatAreNotWholePointsAreRefused) {
     ::close(fd2);
     ASSERT_FALSE(r2.ok());
     EXPECT_NE(r2.error().message.find("not a multiple of 24"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vqm::io
+
+namespace vqm::io {
+namespace {
+
+TEST(io_raw, F32ReadsAsFloatsOnRequest) {
+    std::vector<float> pts{1.5f, -2.0f, 3.25f, NAN, 1e30f, -0.0f, 7.0f, 8.0f, 9.0f};
+    writeBytes(tempPath("fast.f32"),
+               std::string(reinterpret_cast<const char*>(pts.data()), pts.size() * 4));
+    const int fd = ::open(tempPath("fast.f32").c_str(), O_RDONLY);
+    auto r = openPointReader(fd, "fast.f32", *specFromName("f32"));
+    ASSERT_TRUE(r.ok());
+    EXPECT_TRUE((*r)->readFloat());
+    PointBatch b;
+    ASSERT_TRUE((*r)->read(b, 2).ok());
+    EXPECT_TRUE(b.xyz.empty());
+    ASSERT_EQ(b.size(), 2u);
+    EXPECT_EQ(std::memcmp(b.xyzFloat.data(), pts.data(), 24), 0);
+    ASSERT_TRUE((*r)->read(b, 2).ok());
+    EXPECT_EQ(b.size(), 1u);
+    EXPECT_EQ(b.xyzFloat[2], 9.0f);
+    // The .f32 writer takes such batches as they are; .f64 widens them.
+    for (const char* out : {"fast_out.f32", "fast_out.f64"}) {
+        const int ofd = ::open(tempPath(out).c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        auto layout = outputLayout((*r)->layout(), *specFromPath(out), std::nullopt, false);
+        auto w = openPointWriter(ofd, out, *layout, (*r)->layout());
+        ASSERT_TRUE(w.ok());
+        ASSERT_TRUE((*w)->write(b, true).ok());
+        ASSERT_TRUE((*w)->finish(1).ok());
+        ::close(ofd);
+    }
+    EXPECT_EQ(readBytes(tempPath("fast_out.f32")),
+              std::string(reinterpret_cast<const char*>(pts.data() + 6), 12));
+    const std::string f64 = readBytes(tempPath("fast_out.f64"));
+    ASSERT_EQ(f64.size(), 24u);
+    double z;
+    std::memcpy(&z, f64.data() + 16, 8);
+    EXPECT_EQ(z, 9.0);
+    ::close(fd);
+    // .f64 has no float reading.
+    writeBytes(tempPath("slow.f64"), std::string(24, '\0'));
+    const int fd2 = ::open(tempPath("slow.f64").c_str(), O_RDONLY);
+    auto r2 = openPointReader(fd2, "slow.f64", *specFromName("f64"));
+    ASSERT_TRUE(r2.ok());
+    EXPECT_FALSE((*r2)->readFloat());
+    ::close(fd2);
 }
 
 }  // namespace

@@ -234,13 +234,22 @@ Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, P
                      const std::optional<Mat3<double>>& normalMatrix, bool verify,
                      std::uint64_t stride, RunResult& r) {
     auto& xyz = s.batch.xyz;
+    auto& xyzFloat = s.batch.xyzFloat;
     const std::size_t n = s.batch.size();
-    if (n == 0) return {};  // the end of a file whose size is a multiple of the chunk
+    if (n == 0) return {};            // the end of a file whose size is a multiple of the chunk
+    const bool floats = xyz.empty();  // the .f32 fast path: the batch holds floats only
+    auto coord = [&](std::size_t j) { return floats ? static_cast<double>(xyzFloat[j]) : xyz[j]; };
     for (std::size_t i = 0; i < n; ++i)
-        if (std::isnan(xyz[3 * i]) || std::isnan(xyz[3 * i + 1]) || std::isnan(xyz[3 * i + 2]))
+        if (std::isnan(coord(3 * i)) || std::isnan(coord(3 * i + 1)) ||
+            std::isnan(coord(3 * i + 2)))
             ++r.nan;
-    if (verify) s.original.assign(xyz.begin(), xyz.end());
-    if (precision == Precision::float32) {
+    if (verify) {
+        s.original.resize(3 * n);
+        for (std::size_t j = 0; j < 3 * n; ++j) s.original[j] = coord(j);
+    }
+    if (floats) {
+        if (auto st = engine.transformBatch(chain, std::span<float>(xyzFloat)); !st) return st;
+    } else if (precision == Precision::float32) {
         s.f.resize(xyz.size());
         for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
         if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
@@ -271,7 +280,7 @@ Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, P
             ++v.points;
             for (int k = 0; k < 3; ++k) {
                 if (!std::isfinite(ref[k])) continue;
-                const double got = xyz[3 * i + k];
+                const double got = coord(3 * i + k);
                 const double d = std::isfinite(got) ? std::abs(got - ref[k])
                                                     : std::numeric_limits<double>::infinity();
                 v.maxAbs = std::max(v.maxAbs, d);
@@ -562,6 +571,9 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
     auto writer = io::openPointWriter(temp.fd(), o.out, *outLayout, inLayout);
     if (!writer) return failWith(writer.error());
 
+    // .f32 to .f32 in float: the coordinates stay floats from the read to the write.
+    if (precision == Precision::float32 && outLayout->format == io::FileFormat::f32)
+        (void)(*reader)->readFloat();
     RunResult result;
     if (o.verify && inLayout.count && toRead > o.verifyAllUpTo)
         result.stride = (toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;

@@ -103,6 +103,7 @@ bool PointLayout::otherElements() const {
 
 void PointBatch::clear() {
     xyz.clear();
+    xyzFloat.clear();
     normals.clear();
     extra.clear();
     extraEnd.clear();
@@ -724,8 +725,27 @@ class RawReader final : public PointReader {
         }
         return {};
     }
+    bool readFloat() override {
+        floats_ = sizeof(T) == sizeof(float);
+        return floats_;
+    }
     Status read(PointBatch& b, std::size_t maxPoints) override {
         b.clear();
+        if constexpr (sizeof(T) == sizeof(float)) {
+            if (floats_) {
+                b.xyzFloat.resize(3 * maxPoints);
+                auto got = in_.read(b.xyzFloat.data(), b.xyzFloat.size() * sizeof(T));
+                if (!got) return got.error();
+                if (*got % (3 * sizeof(T)) != 0)
+                    return makeError(Errc::parse,
+                                     in_.name() + ": the file ends inside point " +
+                                         std::to_string(done_ + *got / (3 * sizeof(T))) +
+                                         " (truncated)");
+                b.xyzFloat.resize(*got / sizeof(T));
+                done_ += *got / (3 * sizeof(T));
+                return {};
+            }
+        }
         buf_.resize(3 * maxPoints);
         auto got = in_.read(buf_.data(), buf_.size() * sizeof(T));
         if (!got) return got.error();
@@ -755,6 +775,7 @@ class RawReader final : public PointReader {
     std::vector<T> buf_;
     std::uint64_t done_ = 0;
     bool seekable_ = false;
+    bool floats_ = false;
 };
 
 template <typename T>
@@ -763,6 +784,12 @@ class RawWriter final : public PointWriter {
     RawWriter(int fd, std::string name) : out_(fd, std::move(name)) {}
     Status begin() override { return {}; }
     Status write(const PointBatch& b, bool) override {
+        if constexpr (sizeof(T) == sizeof(float))
+            if (b.xyz.empty()) return out_.put(b.xyzFloat.data(), b.xyzFloat.size() * sizeof(T));
+        if (b.xyz.empty()) {  // float coordinates to .f64
+            buf_.assign(b.xyzFloat.begin(), b.xyzFloat.end());
+            return out_.put(buf_.data(), buf_.size() * sizeof(T));
+        }
         buf_.resize(b.xyz.size());
         for (std::size_t i = 0; i < b.xyz.size(); ++i) buf_[i] = static_cast<T>(b.xyz[i]);
         return out_.put(buf_.data(), buf_.size() * sizeof(T));

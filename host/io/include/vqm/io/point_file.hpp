@@ -95,11 +95,14 @@ struct PointLayout {
 // as its count, then its items); for XYZ text the rest of its line after z, verbatim (its
 // leading separator included, its line end not). extraEnd[i] is where point i's extras end.
 struct PointBatch {
-    std::vector<double> xyz;      // 3 per point
+    std::vector<double> xyz;  // 3 per point
+    // Instead of xyz, from a reader asked for float coordinates (PointReader::readFloat): the
+    // fast path of .f32 to .f32, with no conversion on the way.
+    std::vector<float> xyzFloat;
     std::vector<double> normals;  // 3 per point when the layout has normals, else empty
     std::vector<unsigned char> extra;
     std::vector<std::size_t> extraEnd;  // one per point when the source has extras, else empty
-    std::size_t size() const { return xyz.size() / 3; }
+    std::size_t size() const { return (xyz.empty() ? xyzFloat.size() : xyz.size()) / 3; }
     void clear();
 };
 
@@ -110,6 +113,9 @@ class PointReader {
     // Replaces the batch's contents by the next up to `maxPoints` points. Fewer only at the end
     // of the points (then no more). An error leaves the batch unspecified.
     virtual Status read(PointBatch& batch, std::size_t maxPoints) = 0;
+    // Asks for float coordinates in PointBatch::xyzFloat; true when this reader gives them
+    // (.f32 only). Every writer of float coordinates takes such batches.
+    virtual bool readFloat() { return false; }
     // Skips `points` points (reading them where the format cannot seek).
     virtual Status skip(std::uint64_t points);
     // PLY: up to maxRecords records of element `e` (not the vertex element), in the canonical
