@@ -7,6 +7,7 @@
 // The GPU cases (VQM_TEST_GPU) fail, never skip, when there is no Vulkan device.
 #include <dirent.h>
 #include <fcntl.h>
+#include <pty.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -642,6 +643,34 @@ TEST(cli_transform, LargerThan128MiBThroughTheGpuPathInBoundedMemory) {
 #endif
 TEST(cli_transform, LargerThan128MiBOnTheCpuPathInBoundedMemory) {
     largeFile("cpu");
+}
+
+TEST(cli_transform, ProgressBarOnATerminal) {
+    // Standard error on a pseudo-terminal: the bar is drawn (and cleared), then the summary.
+    int master = -1;
+    const pid_t pid = ::forkpty(&master, nullptr, nullptr, nullptr);
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        const std::string out = tmp("tty_out.f32");
+        ::execl(VQM_CLI_PATH, VQM_CLI_PATH, "transform", largeF32().c_str(), out.c_str(),
+                "--device", "cpu", "--precision", "double", static_cast<char*>(nullptr));
+        ::_exit(127);
+    }
+    std::string text;
+    char buf[4096];
+    for (ssize_t n; (n = ::read(master, buf, sizeof buf)) > 0;)
+        text.append(buf, static_cast<std::size_t>(n));
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ::close(master);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
+    EXPECT_NE(text.find("\rvqm: "), std::string::npos) << text;
+    EXPECT_NE(text.find(" / 11.2 M points ("), std::string::npos) << text;
+    EXPECT_NE(text.find("s left"), std::string::npos) << text;
+    EXPECT_NE(text.find("vqm: transform: 11200000 points"), std::string::npos) << text;
+    // --quiet: nothing at all, terminal or not.
+    const Child q = run({"transform", largeF32(), tmp("tty_q.f32"), "--quiet", "--device", "cpu"});
+    EXPECT_EQ(q.err, "");
 }
 
 TEST(cli_transform, HelpAndQuiet) {
