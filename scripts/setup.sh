@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libglm-dev                      # the math library
   libvulkan-dev                   # Vulkan headers and loader
+  libvulkan-volk-dev              # volk: opens the loader at run time, so its absence is an error message
   mesa-vulkan-drivers             # lavapipe, the software Vulkan device
   vulkan-validationlayers         # Khronos validation, on in every GPU test
   vulkan-tools                    # vulkaninfo, for diagnosis

@@ -628,6 +628,26 @@ TEST(cli_device_no_driver, AutoFallsBackAndGpuFails) {
     EXPECT_TRUE(has(d.out, "Vulkan devices: none (no Vulkan device found")) << d.out;
     EXPECT_TRUE(has(d.out, "auto: the CPU path")) << d.out;
 }
+
+// No Vulkan loader at all (libvulkan.so.1 missing; simulated by pointing vqm at a file that does
+// not exist): the tool still starts, auto falls back to the CPU path, and gpu fails clearly.
+TEST(cli_device_no_loader, AutoFallsBackAndGpuFails) {
+    ScopedEnv a("VQM_VULKAN_LOADER", "/nonexistent/libvulkan.so.1");
+    const ToolRun r = runTool({"apply", "--summary"}, "1 2 3\n");
+    ASSERT_EQ(r.code, ExitCode::success) << r.err;
+    EXPECT_EQ(r.out, "1 2 3\n");
+    EXPECT_TRUE(has(r.err, "cpu native (")) << r.err;
+    const ToolRun g = runTool({"apply", "--device", "gpu"}, "1 2 3\n");
+    EXPECT_EQ(g.code, ExitCode::failure);
+    EXPECT_EQ(g.out, "");
+    EXPECT_EQ(lines(g.err), 1u) << g.err;
+    EXPECT_TRUE(has(g.err, "the Vulkan loader /nonexistent/libvulkan.so.1 could not be loaded"))
+        << g.err;
+    EXPECT_TRUE(has(g.err, "install libvulkan1")) << g.err;
+    const ToolRun d = runTool({"devices"});
+    EXPECT_EQ(d.code, ExitCode::success);
+    EXPECT_TRUE(has(d.out, "could not be loaded")) << d.out;
+}
 #else
 TEST(cli_device_no_vulkan_build, GpuIsAClearError) {
     const ToolRun g = runTool({"apply", "--device", "gpu"}, "1 2 3\n");

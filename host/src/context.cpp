@@ -386,6 +386,7 @@ namespace {
 
 Result<UniqueInstance> createInstance(bool validation, bool syncValidation,
                                       const VkDebugUtilsMessengerCreateInfoEXT* messengerInfo) {
+    if (auto s = loadVulkan(); !s) return s.error();
     VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
     app.pApplicationName = "vqm";
     app.applicationVersion = VK_MAKE_API_VERSION(0, 0, 1, 0);
@@ -439,6 +440,7 @@ Result<UniqueInstance> createInstance(bool validation, bool syncValidation,
         return makeError(Errc::device,
                          std::string(kNoDevice) + " (vkCreateInstance: " + vkResultName(r) + ")");
     if (auto s = check(r, "vkCreateInstance"); !s) return s.error();
+    loadVulkanInstance(instance);
     return UniqueInstance(instance);
 }
 

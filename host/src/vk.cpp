@@ -1,5 +1,9 @@
 #include "vqm/gpu/vk.hpp"
 
+#include <dlfcn.h>
+
+#include <cstdlib>
+#include <mutex>
 #include <string>
 
 namespace vqm::gpu {
@@ -98,6 +102,38 @@ Status check(VkResult result, const char* call) {
         std::string(call) + " failed: " +
             (name != nullptr ? std::string(name)
                              : "VkResult(" + std::to_string(static_cast<int>(result)) + ")"));
+}
+
+Status loadVulkan() {
+    static std::once_flag once;
+    static Status loaded;
+    std::call_once(once, [] {
+        const char* override = std::getenv("VQM_VULKAN_LOADER");
+        const std::string library = override != nullptr && *override ? override : "libvulkan.so.1";
+        // The handle stays open for the life of the process, as the loader expects.
+        void* handle = dlopen(library.c_str(), RTLD_NOW | RTLD_LOCAL);
+        if (handle == nullptr) {
+            const char* why = dlerror();
+            loaded = makeError(Errc::device,
+                               "the Vulkan loader " + library + " could not be loaded (" +
+                                   (why != nullptr ? why : "not found") +
+                                   "): install libvulkan1, and mesa-vulkan-drivers for lavapipe");
+            return;
+        }
+        auto* getInstanceProcAddr =
+            reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(handle, "vkGetInstanceProcAddr"));
+        if (getInstanceProcAddr == nullptr) {
+            loaded = makeError(
+                Errc::device, library + " has no vkGetInstanceProcAddr: it is not a Vulkan loader");
+            return;
+        }
+        volkInitializeCustom(getInstanceProcAddr);
+    });
+    return loaded;
+}
+
+void loadVulkanInstance(VkInstance instance) {
+    volkLoadInstance(instance);
 }
 
 }  // namespace vqm::gpu

@@ -2,6 +2,10 @@
 // a vqm::Error. Plain C API rather than vulkan_raii.hpp on purpose: it compiles in a fraction of
 // the time, and the handful of objects vqm creates do not need more.
 //
+// The Vulkan functions come from volk (Debian libvulkan-volk-dev), which loads libvulkan.so.1 at
+// run time: a machine without the Vulkan loader gets a clear error from loadVulkan() instead of
+// a program that cannot start. Nothing in vqm links the loader.
+//
 // Contract for every handle here: it owns at most one Vulkan object, destroys it exactly once
 // (in its destructor or reset()), is movable and not copyable, and a moved-from handle is empty.
 // Objects must be destroyed before their parent: declare members parent first, so that C++
@@ -11,7 +15,7 @@
 #include <cstdint>
 #include <utility>
 
-#include <vulkan/vulkan.h>
+#include <volk.h>
 
 #include "vqm/result.hpp"
 
@@ -27,9 +31,17 @@ const char* vkResultName(VkResult result) noexcept;
 // VK_INCOMPLETE) are success here: a caller that cares about them tests the VkResult itself.
 Status check(VkResult result, const char* call);
 
+// Loads the Vulkan loader (libvulkan.so.1, or the file named by $VQM_VULKAN_LOADER) and its
+// global functions once per process; later calls return the first result. Errc::device with a
+// message naming the library when it is missing. Thread-safe.
+Status loadVulkan();
+// After vkCreateInstance: loads the instance- and device-level functions through
+// vkGetInstanceProcAddr (loader trampolines, valid for every instance and device).
+void loadVulkanInstance(VkInstance instance);
+
 // A handle destroyed with Destroy(parent, handle, allocator): every non-dispatchable object of
-// a VkDevice or VkInstance.
-template <typename Parent, typename Handle, auto Destroy>
+// a VkDevice or VkInstance. Destroy is a reference to volk's function pointer, read at the call.
+template <typename Parent, typename Handle, auto& Destroy>
 class Unique {
   public:
     Unique() = default;
@@ -64,7 +76,7 @@ class Unique {
 };
 
 // A handle destroyed with Destroy(handle, allocator): VkInstance and VkDevice.
-template <typename Handle, auto Destroy>
+template <typename Handle, auto& Destroy>
 class UniqueRoot {
   public:
     UniqueRoot() = default;
