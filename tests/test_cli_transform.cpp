@@ -416,6 +416,13 @@ struct Bad {
     std::string message;
 };
 
+// A device index that does not exist is bad usage; without Vulkan any index is a failure.
+#if VQM_TEST_GPU
+constexpr int kBadDeviceCode = 2;
+#else
+constexpr int kBadDeviceCode = 1;
+#endif
+
 TEST(cli_transform, BadInputsLeaveNoOutputAndTheInputUnchanged) {
     const std::string xyzf = "property float x\nproperty float y\nproperty float z\n";
     const std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + xyzf +
@@ -468,7 +475,7 @@ TEST(cli_transform, BadInputsLeaveNoOutputAndTheInputUnchanged) {
          "cannot create the output in"},
         {"bad usage", "p.xyz", "1 2 3\n", "o.xyz", {"--precision", "half"}, 2, "--precision"},
         {"bad shard", "p.xyz", "1 2 3\n", "o.xyz", {"--points", "5"}, 2, "FIRST:COUNT"},
-        {"bad device", "p.xyz", "1 2 3\n", "o.xyz", {"--device", "999"}, 2, "999"},
+        {"bad device", "p.xyz", "1 2 3\n", "o.xyz", {"--device", "999"}, kBadDeviceCode, "999"},
     };
     for (const Bad& b : cases) {
         const std::string in = tmp(b.inName), out = tmp(b.outName);
