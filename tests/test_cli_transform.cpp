@@ -86,6 +86,7 @@ struct ChildSetup {
     // SIGTERM once this file exists and holds at least killAtBytes bytes.
     std::string killWhenDirHasTemp;
     long killAtBytes = 0;
+    int killSignal = SIGTERM;
 };
 
 Child run(const Args& args, const ChildSetup& setup = {}) {
@@ -120,7 +121,7 @@ Child run(const Args& args, const ChildSetup& setup = {}) {
                     struct stat st {};
                     const std::string p = setup.killWhenDirHasTemp + "/" + e->d_name;
                     if (::stat(p.c_str(), &st) == 0 && st.st_size >= setup.killAtBytes) {
-                        ::kill(pid, SIGTERM);
+                        ::kill(pid, setup.killSignal);
                         killed = true;
                         break;
                     }
@@ -533,7 +534,8 @@ TEST(cli_transform, UnwritableDirectoryFails) {
 TEST(cli_transform, AFullDiskFailsWithOneLineAndNoOutput) {
     // RLIMIT_FSIZE stands for a full disk: writes past it fail (EFBIG) with SIGXFSZ ignored.
     const std::string in = tmp("full.f32"), out = tmp("full_out.f32");
-    writeBytes(in, makeF32(200000, 3));
+    const std::string bytes = makeF32(200000, 3);
+    writeBytes(in, bytes);
     ChildSetup setup;
     setup.fileSizeLimit = 1 << 20;
     const Child c = run({"transform", in, out, "--scale", "2", "--device", "cpu"}, setup);
@@ -541,6 +543,7 @@ TEST(cli_transform, AFullDiskFailsWithOneLineAndNoOutput) {
     EXPECT_EQ(lines(c.err), 1) << c.err;
     EXPECT_NE(c.err.find(out + ": write failed: File too large"), std::string::npos) << c.err;
     EXPECT_FALSE(exists(out));
+    EXPECT_EQ(readBytes(in), bytes);
     EXPECT_EQ(leftovers(tempDir()), 0);
 }
 
@@ -569,6 +572,23 @@ TEST(cli_transform, SigtermMidStreamLeavesNoOutput) {
             setup);
     EXPECT_EQ(c.code, 1) << c.err;
     EXPECT_NE(c.err.find("interrupted by SIGTERM"), std::string::npos) << c.err;
+    EXPECT_FALSE(exists(dir + "/out.xyz"));
+    EXPECT_EQ(leftovers(dir), 0);
+}
+
+TEST(cli_transform, SigintMidStreamLeavesNoOutput) {
+    const std::string dir = tmp("sigint");
+    ::mkdir(dir.c_str(), 0755);
+    ChildSetup setup;
+    setup.killWhenDirHasTemp = dir;
+    setup.killAtBytes = 4 << 20;
+    setup.killSignal = SIGINT;
+    // Text output is slow enough to be caught mid-stream.
+    const Child c =
+        run({"transform", largeF32(), dir + "/out.xyz", "--device", "cpu", "--precision", "double"},
+            setup);
+    EXPECT_EQ(c.code, 1) << c.err;
+    EXPECT_NE(c.err.find("interrupted by SIGINT"), std::string::npos) << c.err;
     EXPECT_FALSE(exists(dir + "/out.xyz"));
     EXPECT_EQ(leftovers(dir), 0);
 }
