@@ -696,8 +696,8 @@ Options:
       double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each
       chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU
       transforms the float offsets r - o, T(o) is added back in double, and the bound gains
-      16 * 2^-23 ||M||_F |r - o|_2: sub-millimetre at any distance from 0 for chunks within
-      ~500 m of their centre.
+      16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within
+      300 m of their centre under a rotation (||M||_F = sqrt 3).
   --verify    recompute every point (above 10 million points a uniform sample of about 10
               million: every k-th) in double on the CPU; the summary gives the largest error and
               vqm exits 1 when one exceeds the bound of the mode
