@@ -15,7 +15,10 @@ function(vqm_add_test name)
   target_link_libraries(${name} PRIVATE vqm::vqm vqm_test_support ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE
     VQM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" VQM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${ARG_PROPERTIES})
+  # VQM_VALIDATION=1: every vqm process a test starts runs Vulkan under the Khronos validation
+  # layer and fails on any message (in-process GPU tests turn validation on themselves).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "VQM_VALIDATION=1" ${ARG_PROPERTIES})
 endfunction()
 
 file(GLOB vqm_test_areas CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
