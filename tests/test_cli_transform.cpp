@@ -169,7 +169,7 @@ Loaded load(const std::string& path) {
                 l.xyz.insert(l.xyz.end(), b.xyz.begin(), b.xyz.end());
                 l.normals.insert(l.normals.end(), b.normals.begin(), b.normals.end());
                 l.extra.insert(l.extra.end(), b.extra.begin(), b.extra.end());
-            } while (b.size() == 65536);
+            } while (!b.end);
             continue;
         }
         std::size_t got = 0;

@@ -65,7 +65,7 @@ Result<Contents> load(const std::string& path, std::size_t batch = 1000) {
                 c.points.normals.insert(c.points.normals.end(), b.normals.begin(), b.normals.end());
                 c.points.extra.insert(c.points.extra.end(), b.extra.begin(), b.extra.end());
                 for (auto end : b.extraEnd) c.points.extraEnd.push_back(base + end);
-                if (b.size() < batch) break;
+                if (b.end) break;
             }
             continue;
         }
@@ -376,6 +376,43 @@ TEST(io_ply, FormatsByExtensionAndName) {
     EXPECT_EQ(specFromName("ply-binary-be")->encoding, PlyEncoding::binary_big_endian);
     EXPECT_TRUE(specFromName("ply-binary-be")->encodingGiven);
     EXPECT_FALSE(specFromName("las").ok());
+}
+
+}  // namespace
+}  // namespace vqm::io
+
+namespace vqm::io {
+namespace {
+
+TEST(io_ply, LongListsEndABatchEarlySoThatMemoryStaysBounded) {
+    // 70 vertices, each with a list of 1,000,000 bytes: more than kMaxBatchExtraBytes in all.
+    std::string file =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 70\nproperty float x\n"
+        "property float y\nproperty float z\nproperty list uint uchar blob\nend_header\n";
+    for (int i = 0; i < 70; ++i) {
+        const float xyz[3] = {static_cast<float>(i), 0.0f, 0.0f};
+        const std::uint32_t count = 1'000'000;
+        file.append(reinterpret_cast<const char*>(xyz), 12);
+        file.append(reinterpret_cast<const char*>(&count), 4);
+        file.append(count, static_cast<char>(i));
+    }
+    writeText(tempPath("long.ply"), file);
+    auto all = load(tempPath("long.ply"), 1000);
+    ASSERT_TRUE(all.ok()) << all.error().message;
+    EXPECT_EQ(all->points.size(), 70u);
+    EXPECT_EQ(all->points.xyz[3 * 69], 69.0);
+    EXPECT_EQ(all->points.extra.size(), 70u * 1'000'004u);
+    EXPECT_EQ(all->points.extra.back(), 69);
+    // One read stops once the extras pass the bound.
+    const int fd = ::open(tempPath("long.ply").c_str(), O_RDONLY);
+    auto r = openPointReader(fd, "long.ply", *specFromName("ply"));
+    ASSERT_TRUE(r.ok());
+    PointBatch b;
+    ASSERT_TRUE((*r)->read(b, 1000).ok());
+    EXPECT_FALSE(b.end);
+    EXPECT_EQ(b.size(), kMaxBatchExtraBytes / 1'000'004 + 1);
+    EXPECT_EQ(b.extraEnd.size(), b.size());
+    ::close(fd);
 }
 
 }  // namespace

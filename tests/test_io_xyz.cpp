@@ -67,7 +67,7 @@ Result<std::uint64_t> copyFile(const std::string& in, const std::string& out, st
         if (auto s = (*r)->read(b, batch); !s) return s.error();
         if (auto s = (*w)->write(b, textFloat); !s) return s.error();
         n += b.size();
-        if (b.size() < batch) break;
+        if (b.end) break;
     }
     if (auto s = (*r)->finish(); !s) return s.error();
     if (auto s = (*w)->finish(n); !s) return s.error();
@@ -215,6 +215,34 @@ TEST(io_raw, F32ReadsAsFloatsOnRequest) {
     ASSERT_TRUE(r2.ok());
     EXPECT_FALSE((*r2)->readFloat());
     ::close(fd2);
+}
+
+}  // namespace
+}  // namespace vqm::io
+
+namespace vqm::io {
+namespace {
+
+TEST(io_xyz, LongExtrasEndABatchEarlySoThatMemoryStaysBounded) {
+    // 70 lines of 1,000,000 extra characters: more than kMaxBatchExtraBytes (64 MiB) in all.
+    std::string text;
+    const std::string extra = " " + std::string(999'999, 'x');
+    for (int i = 0; i < 70; ++i) text += std::to_string(i) + " 0 0" + extra + "\n";
+    writeBytes(tempPath("long.xyz"), text);
+    const int fd = ::open(tempPath("long.xyz").c_str(), O_RDONLY);
+    auto r = openPointReader(fd, "long.xyz", *specFromName("xyz"));
+    ASSERT_TRUE(r.ok());
+    PointBatch b;
+    ASSERT_TRUE((*r)->read(b, 1000).ok());
+    EXPECT_FALSE(b.end);
+    EXPECT_EQ(b.size(), kMaxBatchExtraBytes / 1'000'000 + 1);
+    EXPECT_GE(b.extra.size(), kMaxBatchExtraBytes);
+    const std::size_t first = b.size();
+    ASSERT_TRUE((*r)->read(b, 1000).ok());
+    EXPECT_TRUE(b.end);
+    EXPECT_EQ(first + b.size(), 70u);
+    EXPECT_EQ(b.xyz[0], static_cast<double>(first));
+    ::close(fd);
 }
 
 }  // namespace

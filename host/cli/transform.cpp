@@ -339,7 +339,7 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             if (auto st = reader.read(s->batch, want); !st) return fail(st.error());
             s->first = next;
             next += s->batch.size();
-            s->last = s->batch.size() < batch || next == toRead;
+            s->last = s->batch.end || next == toRead;
             readQ.push(s);
             if (s->last) return;
         }

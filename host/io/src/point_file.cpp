@@ -107,6 +107,7 @@ void PointBatch::clear() {
     normals.clear();
     extra.clear();
     extraEnd.clear();
+    end = false;
 }
 
 Status PointReader::skip(std::uint64_t points) {
@@ -114,7 +115,7 @@ Status PointReader::skip(std::uint64_t points) {
     while (points != 0) {
         const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(points, 65536));
         if (auto s = read(b, n); !s) return s;
-        if (b.size() < n) return {};
+        if (b.end) return {};
         points -= n;
     }
     return {};
@@ -328,9 +329,19 @@ class PlyReader final : public PointReader {
             for (int k = 0; k < 3; ++k) b.xyz[3 * i + k] = vals[k];
             if (layout_.normals)
                 for (int k = 0; k < 3; ++k) b.normals[3 * i + k] = vals[3 + k];
-            if (extras) b.extraEnd[i] = b.extra.size();
+            if (extras) {
+                b.extraEnd[i] = b.extra.size();
+                if (b.extra.size() >= kMaxBatchExtraBytes && i + 1 < n) {  // stop early
+                    b.xyz.resize(3 * (i + 1));
+                    if (layout_.normals) b.normals.resize(3 * (i + 1));
+                    b.extraEnd.resize(i + 1);
+                    done_ += i + 1;
+                    return {};
+                }
+            }
         }
         done_ += n;
+        b.end = done_ == v.count;
         return {};
     }
 
@@ -398,6 +409,10 @@ class PlyReader final : public PointReader {
                                                       prop.name + "' has a negative count");
                 items = static_cast<std::size_t>(cnt);
                 extra->insert(extra->end(), c, c + scalarSize(prop.countType));
+                if (layout_.encoding != PlyEncoding::ascii) {
+                    if (auto st = binaryItems(el, index, prop.type, items, *extra); !st) return st;
+                    continue;
+                }
             }
             for (std::size_t k = 0; k < items; ++k) {
                 unsigned char c[8];
@@ -407,6 +422,25 @@ class PlyReader final : public PointReader {
                 else
                     extra->insert(extra->end(), c, c + scalarSize(prop.type));
             }
+        }
+        return {};
+    }
+
+    // A binary list's items appended to out, in blocks (a bad count cannot make it allocate
+    // more than the file holds).
+    Status binaryItems(const PlyElement& el, std::uint64_t index, ScalarType t, std::size_t items,
+                       std::vector<unsigned char>& out) {
+        const std::size_t size = scalarSize(t);
+        while (items != 0) {
+            const std::size_t k = std::min<std::size_t>(items, kBlock / size);
+            const std::size_t at = out.size();
+            out.resize(at + k * size);
+            auto got = in_.read(out.data() + at, k * size);
+            if (!got) return got.error();
+            if (*got < k * size) return truncated(el, index);
+            if (layout_.encoding == PlyEncoding::binary_big_endian && size > 1)
+                for (std::size_t i = 0; i < k; ++i) byteswap(out.data() + at + i * size, size);
+            items -= k;
         }
         return {};
     }
@@ -598,9 +632,13 @@ class XyzReader final : public PointReader {
         b.clear();
         std::string_view line;
         while (b.size() < maxPoints) {
+            if (b.extra.size() >= kMaxBatchExtraBytes) return {};
             auto more = in_.line(line);
             if (!more) return more.error();
-            if (!*more) break;
+            if (!*more) {
+                b.end = true;
+                break;
+            }
             ++lineNo_;
             std::size_t i = 0;
             auto blank = [&](char c) { return c == ' ' || c == '\t'; };
@@ -743,6 +781,8 @@ class RawReader final : public PointReader {
                                          " (truncated)");
                 b.xyzFloat.resize(*got / sizeof(T));
                 done_ += *got / (3 * sizeof(T));
+                b.end =
+                    *got < 3 * maxPoints * sizeof(T) || (layout_.count && done_ == *layout_.count);
                 return {};
             }
         }
@@ -757,6 +797,7 @@ class RawReader final : public PointReader {
         b.xyz.resize(n);
         for (std::size_t i = 0; i < n; ++i) b.xyz[i] = static_cast<double>(buf_[i]);
         done_ += n / 3;
+        b.end = *got < 3 * maxPoints * sizeof(T) || (layout_.count && done_ == *layout_.count);
         return {};
     }
     Status skip(std::uint64_t points) override {

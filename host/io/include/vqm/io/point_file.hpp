@@ -102,16 +102,21 @@ struct PointBatch {
     std::vector<double> normals;  // 3 per point when the layout has normals, else empty
     std::vector<unsigned char> extra;
     std::vector<std::size_t> extraEnd;  // one per point when the source has extras, else empty
+    bool end = false;                   // set by the reader: no points follow this batch
     std::size_t size() const { return (xyz.empty() ? xyzFloat.size() : xyz.size()) / 3; }
     void clear();
 };
+
+inline constexpr std::size_t kMaxBatchExtraBytes = std::size_t(64) << 20;
 
 class PointReader {
   public:
     virtual ~PointReader() = default;
     const PointLayout& layout() const { return layout_; }
-    // Replaces the batch's contents by the next up to `maxPoints` points. Fewer only at the end
-    // of the points (then no more). An error leaves the batch unspecified.
+    // Replaces the batch's contents by the next up to `maxPoints` points, and sets batch.end
+    // when no points follow. Fewer than maxPoints at the end, or when the batch's extras reach
+    // kMaxBatchExtraBytes (long lists or XYZ lines), so that a batch's memory stays bounded
+    // whatever the file holds. An error leaves the batch unspecified.
     virtual Status read(PointBatch& batch, std::size_t maxPoints) = 0;
     // Asks for float coordinates in PointBatch::xyzFloat; true when this reader gives them
     // (.f32 only). Every writer of float coordinates takes such batches.
