@@ -7,6 +7,7 @@
 // The GPU cases (VQM_TEST_GPU) fail, never skip, when there is no Vulkan device.
 #include <dirent.h>
 #include <fcntl.h>
+#include <ftw.h>
 #include <pty.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -17,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <string>
@@ -37,7 +39,16 @@ const std::string kBunny = std::string(VQM_SOURCE_DIR) + "/tests/data/bun_zipper
 const std::string& tempDir() {
     static const std::string dir = [] {
         char t[] = "/tmp/vqm_cli_transform_XXXXXX";
-        return std::string(::mkdtemp(t));
+        const std::string d(::mkdtemp(t));
+        // Removed with everything in it when the test process ends (large files live here).
+        static const std::string removeAtExit = d;
+        std::atexit([] {
+            ::nftw(
+                removeAtExit.c_str(),
+                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
+                FTW_DEPTH | FTW_PHYS);
+        });
+        return d;
     }();
     return dir;
 }
@@ -674,13 +685,14 @@ TEST(cli_transform, LargerThan128MiBOnTheCpuPathInBoundedMemory) {
 
 TEST(cli_transform, ProgressBarOnATerminal) {
     // Standard error on a pseudo-terminal: the bar is drawn (and cleared), then the summary.
+    // The paths are made before the fork: the child only execs.
+    const std::string in = largeF32(), out = tmp("tty_out.f32");
     int master = -1;
     const pid_t pid = ::forkpty(&master, nullptr, nullptr, nullptr);
     ASSERT_GE(pid, 0);
     if (pid == 0) {
-        const std::string out = tmp("tty_out.f32");
-        ::execl(VQM_CLI_PATH, VQM_CLI_PATH, "transform", largeF32().c_str(), out.c_str(),
-                "--device", "cpu", "--precision", "double", static_cast<char*>(nullptr));
+        ::execl(VQM_CLI_PATH, VQM_CLI_PATH, "transform", in.c_str(), out.c_str(), "--device", "cpu",
+                "--precision", "double", static_cast<char*>(nullptr));
         ::_exit(127);
     }
     std::string text;

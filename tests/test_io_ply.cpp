@@ -2,10 +2,13 @@
 // generated files (double x y z, normals, colours, lists, an element before the vertices) read,
 // written in every encoding and read back value for value; every bad input with its message.
 #include <fcntl.h>
+#include <ftw.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -22,7 +25,16 @@ const std::string kBunny = std::string(VQM_SOURCE_DIR) + "/tests/data/bun_zipper
 std::string tempPath(const std::string& name) {
     static const std::string dir = [] {
         char t[] = "/tmp/vqm_io_ply_XXXXXX";
-        return std::string(::mkdtemp(t));
+        const std::string d(::mkdtemp(t));
+        // Removed with everything in it when the test process ends (large files live here).
+        static const std::string removeAtExit = d;
+        std::atexit([] {
+            ::nftw(
+                removeAtExit.c_str(),
+                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
+                FTW_DEPTH | FTW_PHYS);
+        });
+        return d;
     }();
     return dir + "/" + name;
 }

@@ -2,10 +2,13 @@
 // verbatim, NaN and infinities, comments and blank lines, batch boundaries, sizes that are not
 // whole points, and the bad lines with their line numbers.
 #include <fcntl.h>
+#include <ftw.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -20,7 +23,16 @@ namespace {
 std::string tempPath(const std::string& name) {
     static const std::string dir = [] {
         char t[] = "/tmp/vqm_io_xyz_XXXXXX";
-        return std::string(::mkdtemp(t));
+        const std::string d(::mkdtemp(t));
+        // Removed with everything in it when the test process ends (large files live here).
+        static const std::string removeAtExit = d;
+        std::atexit([] {
+            ::nftw(
+                removeAtExit.c_str(),
+                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
+                FTW_DEPTH | FTW_PHYS);
+        });
+        return d;
     }();
     return dir + "/" + name;
 }
