@@ -1,7 +1,7 @@
 // CPU benchmarks: the native path (vqm/native.hpp) beside its roofline and its peers.
 //
-//   Roofline   memcpy, a STREAM-style copy loop (ordinary stores) and a copy with
-//              non-temporal stores, on 1 and 2 threads.
+//   Roofline   memcpy, a STREAM-style copy loop (ordinary stores) and copies with 16- and
+//              64-byte non-temporal stores, on 1 and 2 threads.
 //   Jobs       the reference vqm::TransformPointsJob (one thread, by design) and the native job
 //              on every path this CPU runs, 1 and N threads, cached and streaming stores.
 //   Peers      a hand-written GLM loop (mat3 * vec3 + v, and mat4 * vec4), Eigen's
@@ -38,7 +38,7 @@
 #include <Eigen/Geometry>
 #endif
 #if defined(__x86_64__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace {
@@ -192,6 +192,36 @@ void BM_CopyNT(benchmark::State& state) {
             for (; i < e; ++i) dst[i] = src[i];
             _mm_sfence();
         });
+        benchmark::ClobberMemory();
+    }
+    setCounters(state, state.range(0), 24);
+}
+
+// The same with 64-byte loads and non-temporal stores (AVX-512F), a full cache line per store:
+// the widest copy this CPU can do, and what the native AVX-512 path's stores look like.
+__attribute__((target("avx512f"))) void copyNT512(const float* src, float* dst, std::size_t b,
+                                                  std::size_t e) {
+    std::size_t i = b;
+    for (; i + 32 <= e; i += 32) {
+        const __m512 v0 = _mm512_load_ps(src + i), v1 = _mm512_load_ps(src + i + 16);
+        _mm512_stream_ps(dst + i, v0);
+        _mm512_stream_ps(dst + i + 16, v1);
+    }
+    for (; i < e; ++i) dst[i] = src[i];
+    _mm_sfence();
+}
+
+void BM_CopyNT512(benchmark::State& state) {
+    if (!__builtin_cpu_supports("avx512f")) {
+        state.SkipWithError("no AVX-512 on this CPU");
+        return;
+    }
+    const std::size_t n = static_cast<std::size_t>(state.range(0)), elements = 3 * n;
+    const auto threads = static_cast<unsigned>(state.range(1));
+    auto& a = arrays<float>(elements);
+    for (auto _ : state) {
+        split(elements, threads,
+              [&](std::size_t b, std::size_t e) { copyNT512(a.in->get(), a.out->get(), b, e); });
         benchmark::ClobberMemory();
     }
     setCounters(state, state.range(0), 24);
@@ -481,6 +511,7 @@ void registerAll() {
             reg("stream_copy/" + size + th, BM_StreamCopy)->Args({n, t});
 #if defined(__x86_64__)
             reg("copy_nt/" + size + th, BM_CopyNT)->Args({n, t});
+            reg("copy_nt512/" + size + th, BM_CopyNT512)->Args({n, t});
 #endif
         }
         reg("reference/float/" + size, BM_Reference<float>)->Args({n});
@@ -533,8 +564,8 @@ void registerAll() {
                 BM_NativeVec4)
                 ->Args({16 * kM, std::int64_t(p), t});
     }
-    // Small batches: where splitting starts to pay (kDefaultMinItemsPerThread).
-    for (std::int64_t n : {1024, 8192, 32768, 65536, 262144})
+    // Small batches: where splitting starts to pay (kDefaultMinPointsPerThread).
+    for (std::int64_t n : {1024, 8192, 32768, 65536, 131072, 262144, 524288, 1048576})
         for (std::int64_t t : threadCounts())
             reg("native_small/" + std::to_string(n) + "/threads:" + std::to_string(t),
                 BM_NativeSmall)

@@ -2,8 +2,10 @@
 """Turns vqm_bench_cpu --benchmark_out=x.json (--benchmark_out_format=json) into the markdown
 tables of bench/NOTES.md: median over repetitions, items/s, GB/s (bytes read + written, 1e9), the
 fraction of the 2-thread memcpy row that moves the same bytes, and the fraction of the fastest
-copy row (memcpy, STREAM copy or non-temporal copy, 1 or 2 threads) of the same bytes. Spread is
-(max - min) / median of bytes/s over the repetitions.
+copy row (memcpy, STREAM copy or a non-temporal copy, 1 or 2 threads) of the same bytes. The
+fractions compare best-of-N with best-of-N: on a shared machine other work only ever slows a
+run down, so the best repetition is the one least disturbed (meshoptimizer's best-of-N). Spread
+is (max - min) / median of bytes/s over the repetitions.
 
     python3 bench/report.py results.json [more.json ...]
 """
@@ -31,6 +33,8 @@ def rows(paths):
             "time_ms": statistics.median(b["real_time"] for b in bs) * {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[bs[0]["time_unit"]],
             "items": statistics.median(b["items_per_second"] for b in bs),
             "bytes": statistics.median(b["bytes_per_second"] for b in bs),
+            "best": max(b["bytes_per_second"] for b in bs),
+            "best_items": max(b["items_per_second"] for b in bs),
             "reps": len(bs),
             "spread": (max(b["bytes_per_second"] for b in bs) - min(b["bytes_per_second"] for b in bs))
             / statistics.median(b["bytes_per_second"] for b in bs) if len(bs) > 1 else 0.0,
@@ -52,7 +56,7 @@ def memcpy_row(name, table):
     return table.get("memcpy/" + typ + size + "/threads:2")
 
 
-def best_copy(name, table):
+def best_copy(name, table, key="bytes"):
     """The fastest copy (memcpy, STREAM copy, non-temporal copy; any thread count) of the same bytes."""
     size = size_of(name)
     if not size:
@@ -60,9 +64,9 @@ def best_copy(name, table):
     if "/double/" in name:
         keys = [k for k in table if k.startswith("memcpy/double/" + size + "/")]
     else:
-        keys = [k for k in table if re.match(r"(memcpy|stream_copy|copy_nt)/" + size + "/", k)]
+        keys = [k for k in table if re.match(r"(memcpy|stream_copy|copy_nt|copy_nt512)/" + size + "/", k)]
     rows = [table[k] for k in keys]
-    return max(rows, key=lambda r: r["bytes"]) if rows else None
+    return max(rows, key=lambda r: r[key]) if rows else None
 
 
 def main():
@@ -71,16 +75,16 @@ def main():
         context.get("host_name", "?"), context.get("num_cpus", "?"), context.get("mhz_per_cpu", "?"),
         context.get("load_avg", "?"), context.get("date", "?")))
     print()
-    print("| row | median time (ms) | items/s | GB/s | of memcpy 2T | of best copy | spread | reps |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| row | median ms | items/s (median) | GB/s median | GB/s best | of memcpy 2T | of best copy | spread | reps |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in table.items():
-        roof, best = memcpy_row(name, table), best_copy(name, table)
-        frac = "%.2f" % (r["bytes"] / roof["bytes"]) if roof else ""
-        fbest = "%.2f" % (r["bytes"] / best["bytes"]) if best else ""
+        roof, best = memcpy_row(name, table), best_copy(name, table, "best")
+        frac = "%.2f" % (r["best"] / roof["best"]) if roof else ""
+        fbest = "%.2f" % (r["best"] / best["best"]) if best else ""
         items = r["items"]
         items_s = "%.2f G" % (items / 1e9) if items >= 1e9 else "%.1f M" % (items / 1e6)
-        print("| %s | %.3f | %s | %.1f | %s | %s | %.0f%% | %d |" % (
-            name, r["time_ms"], items_s, r["bytes"] / 1e9, frac, fbest, 100 * r["spread"], r["reps"]))
+        print("| %s | %.3f | %s | %.1f | %.1f | %s | %s | %.0f%% | %d |" % (
+            name, r["time_ms"], items_s, r["bytes"] / 1e9, r["best"] / 1e9, frac, fbest, 100 * r["spread"], r["reps"]))
 
 
 if __name__ == "__main__":

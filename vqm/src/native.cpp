@@ -69,9 +69,9 @@ struct Split {
     std::size_t grain = 0;
 };
 
-Split split(const Options& o, ThreadPool& pool, std::size_t items, std::size_t align) {
-    const std::size_t minItems =
-        o.minItemsPerThread ? o.minItemsPerThread : kDefaultMinItemsPerThread;
+Split split(const Options& o, ThreadPool& pool, std::size_t items, std::size_t align,
+            std::size_t defaultMinItems) {
+    const std::size_t minItems = o.minItemsPerThread ? o.minItemsPerThread : defaultMinItems;
     const unsigned cap =
         o.maxThreads == 0 ? pool.threadCount() : std::min(o.maxThreads, pool.threadCount());
     Split s;
@@ -160,7 +160,7 @@ void runPoints(const Options& o, const detail::Kernels& k, const detail::Affine<
     if (o.maxThreads != 1) {
         pool = &poolOf(o);
         // Pieces of 64 points keep each piece's packed output 64-byte aligned when the first is.
-        s = split(o, *pool, in.count, 64);
+        s = split(o, *pool, in.count, 64, kDefaultMinPointsPerThread);
     }
     if (s.threads <= 1)
         PointsTask<T>::run(&task, 0, in.count);
@@ -319,7 +319,7 @@ Status LocalToModelJob<T>::run() const {
     ThreadPool* pool = nullptr;
     if (options.maxThreads != 1) {
         pool = &poolOf(options);
-        s = split(options, *pool, instances * joints, 1);
+        s = split(options, *pool, instances * joints, 1, kDefaultMinJointsPerThread);
         // The split is in joints; the pool's pieces are whole instances, in multiples of 16 so
         // that every lane group but the last is full.
         s.grain = std::max<std::size_t>((s.grain / joints + 15) / 16 * 16, 16);

@@ -52,13 +52,16 @@ Path bestPath() noexcept;
 // Every concrete path (not `automatic`) that pathSupported() accepts, narrowest first.
 std::vector<Path> supportedPaths();
 
-// How outputs are written.
+// How outputs are written. Streaming (non-temporal) stores skip the read of each destination
+// line that an ordinary store makes, 36 bytes of traffic per packed float point instead of 24,
+// but leave the result out of the cache. They apply to packed x,y,z output (stride 3) only:
+// other layouts, the up to 15 points before the first 64-byte aligned block of each piece, and
+// the tail use ordinary stores. Results are bit-identical either way.
 enum class Stores : std::uint8_t {
-    automatic,  // streaming when the output is larger than kStreamingThresholdBytes and not in
-                // place
+    automatic,  // streaming when the output spans at least kStreamingThresholdBytes and the job
+                // is not in place (in place, the lines are in cache already)
     cached,     // ordinary stores: the output stays in cache for whoever reads it next
-    streaming,  // non-temporal stores where the output is aligned to its element type (always true
-                // for a valid T*); the head and tail of each chunk use ordinary stores
+    streaming,  // streaming wherever the layout allows
 };
 // Above this many output bytes a result cannot stay in the last-level cache of a typical
 // desktop or server part anyway, so reading it in before overwriting it is wasted bandwidth.
@@ -98,14 +101,19 @@ class ThreadPool {
 // first use and joined at exit.
 ThreadPool& defaultPool();
 
-// Below this many points (or instances times joints) per thread, splitting does not pay for
-// waking a worker (about 5 to 50 us on a loaded VM); see bench/NOTES.md.
-inline constexpr std::size_t kDefaultMinItemsPerThread = 32768;
+// A batch is split over min(threads, items / minimum) threads; below two minimums it runs inline
+// on the caller. Points: a thread moves cache-resident points at 60-70 GB/s and the cores share
+// the last-level cache, so on the machine measured a second thread paid only from about 256 Ki
+// points (bench/NOTES.md, native_small). Joints cost about 40 times more each, so a few thousand
+// per thread already outweigh waking a worker (about 5 to 50 us on a loaded VM).
+inline constexpr std::size_t kDefaultMinPointsPerThread = 131072;
+inline constexpr std::size_t kDefaultMinJointsPerThread = 4096;
 
 struct Options {
     ThreadPool* pool = nullptr;         // null: defaultPool()
     unsigned maxThreads = 0;            // 0: every thread of the pool; 1: the calling thread only
-    std::size_t minItemsPerThread = 0;  // 0: kDefaultMinItemsPerThread; fewer items run inline
+    std::size_t minItemsPerThread = 0;  // points or joints; 0: kDefaultMinPointsPerThread or
+                                        // kDefaultMinJointsPerThread
     Path path = Path::automatic;
     Stores stores = Stores::automatic;
 };
