@@ -221,6 +221,33 @@ double worstRatio(const std::vector<double>& in, const std::vector<double>& out,
     return worst;
 }
 
+// The summary's time split "(read R s, transform T s, write W s)": each stage's busy time is
+// non-negative and within the command's wall time (the stages run on three threads inside it;
+// slack for the 3 significant digits printed), so their sum is at most three times the wall
+// time. Returns the sum.
+double expectStageTimes(const std::string& err) {
+    const std::size_t at = err.find(" NaN), ");
+    EXPECT_NE(at, std::string::npos) << err;
+    const std::size_t split = err.find(" precision (read ");
+    EXPECT_NE(split, std::string::npos) << err;
+    if (at == std::string::npos || split == std::string::npos) return -1.0;
+    double wall = -1, read = -1, transform = -1, write = -1;
+    EXPECT_EQ(std::sscanf(err.c_str() + at, " NaN), %lf s,", &wall), 1) << err;
+    EXPECT_EQ(
+        std::sscanf(err.c_str() + split, " precision (read %lf s, transform %lf s, write %lf s)",
+                    &read, &transform, &write),
+        3)
+        << err;
+    const double slack = 0.002 * wall + 0.001;
+    for (const double t : {read, transform, write}) {
+        EXPECT_GE(t, 0.0) << err;
+        EXPECT_LE(t, wall + slack) << err;
+    }
+    const double sum = read + transform + write;
+    EXPECT_LE(sum, 3 * (wall + slack)) << err;
+    return sum;
+}
+
 std::string makeF32(std::size_t n, unsigned seed, float lo = -100.0f, float hi = 100.0f) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> d(lo, hi);
@@ -243,6 +270,7 @@ void bunnyAgainstMatrices(const std::string& device) {
     EXPECT_NE(c.err.find("million points/s"), std::string::npos);
     EXPECT_NE(c.err.find("float precision"), std::string::npos);
     EXPECT_NE(c.err.find("pass) over every point"), std::string::npos) << c.err;
+    expectStageTimes(c.err);
     const Loaded in = load(kBunny), got = load(out);
     EXPECT_LE(worstRatio(in.xyz, got.xyz, oracle(), 0x1p-23, 0x1p-24), 1.0);
     // Every other property and the faces unchanged; the header too.
@@ -656,6 +684,11 @@ void largeFile(const std::string& device) {
     EXPECT_NE(c.err.find("11200000 points"), std::string::npos) << c.err;
     EXPECT_NE(c.err.find("a uniform sample of 5600000 points (1 in 2)"), std::string::npos)
         << c.err;
+    // 134 MB through each stage: every one of them took measurable time.
+    EXPECT_GT(expectStageTimes(c.err), 0.0);
+    EXPECT_EQ(c.err.find("(read 0 s"), std::string::npos) << c.err;
+    EXPECT_EQ(c.err.find(", transform 0 s,"), std::string::npos) << c.err;
+    EXPECT_EQ(c.err.find(", write 0 s)"), std::string::npos) << c.err;
     std::printf("[ measured ] %s: %s", device.c_str(), c.err.c_str());
     std::printf("[ measured ] peak RSS %.1f MiB for a %.1f MiB file\n",
                 static_cast<double>(c.maxRssKiB) / 1024.0, 11.2e6 * 12 / 1048576.0);

@@ -222,10 +222,23 @@ class Progress {
     bool shown_ = false;
 };
 
+// Busy time of each pipeline stage, measured on its own thread around its work only (waits on
+// the queues excluded): where the time goes. The stages overlap, so the sum may exceed the wall
+// time; the largest of the three bounds the wall time from below. transform includes the NaN
+// count, the normals and --verify (all on the engine's thread).
+struct StageTimes {
+    double read = 0.0, transform = 0.0, write = 0.0;
+};
+
+double secondsSince(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
 struct RunResult {
     std::uint64_t points = 0, nan = 0;
     Verification verification;
     std::uint64_t stride = 1;
+    StageTimes times;
 };
 
 // The transform of one batch on the calling thread: coordinates by the engine, normals in
@@ -328,6 +341,7 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
         writeQ.close();
     };
 
+    double readSeconds = 0.0, writeSeconds = 0.0;  // each written by its own thread only
     std::thread readerThread([&] {
         std::uint64_t next = 0;
         while (true) {
@@ -336,7 +350,10 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             if (gSignal != 0) return fail(interrupted());
             const std::size_t want =
                 static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
-            if (auto st = reader.read(s->batch, want); !st) return fail(st.error());
+            const auto t0 = Clock::now();
+            const auto st = reader.read(s->batch, want);
+            readSeconds += secondsSince(t0);
+            if (!st) return fail(st.error());
             s->first = next;
             next += s->batch.size();
             s->last = s->batch.end || next == toRead;
@@ -349,7 +366,10 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             Slot* s = writeQ.pop();
             if (s == nullptr) return;
             if (gSignal != 0) return fail(interrupted());
-            if (auto st = writer.write(s->batch, textFloat); !st) return fail(st.error());
+            const auto t0 = Clock::now();
+            const auto st = writer.write(s->batch, textFloat);
+            writeSeconds += secondsSince(t0);
+            if (!st) return fail(st.error());
             const bool last = s->last;
             freeQ.push(s);
             if (last) return;
@@ -362,9 +382,11 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             fail(interrupted());
             break;
         }
-        if (auto st =
-                transformSlot(*s, engine, chain, precision, normalMatrix, o.verify, r.stride, r);
-            !st) {
+        const auto t0 = Clock::now();
+        const auto st =
+            transformSlot(*s, engine, chain, precision, normalMatrix, o.verify, r.stride, r);
+        r.times.transform += secondsSince(t0);
+        if (!st) {
             fail(
                 makeError(st.error().code, std::string(engine.name()) + ": " + st.error().message));
             break;
@@ -377,6 +399,8 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
     }
     readerThread.join();
     writerThread.join();
+    r.times.read += readSeconds;
+    r.times.write += writeSeconds;
     if (auto e = failure.get()) return *e;
     if (gSignal != 0) return interrupted();
     return {};
@@ -581,7 +605,9 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
                       inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt);
 
     const auto status = [&]() -> Status {
+        auto t0 = Clock::now();
         if (auto s = (*writer)->begin(); !s) return s;
+        result.times.write += secondsSince(t0);
         const bool ply = inLayout.format == io::FileFormat::ply;
         if (ply)
             for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
@@ -598,9 +624,14 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
             if (ply)
                 for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
                     if (auto s = copyElement(**reader, writer->get(), e); !s) return s;
+            t0 = Clock::now();
             if (auto s = (*reader)->finish(); !s) return s;
+            result.times.read += secondsSince(t0);
         }
+        // The writer's last buffer is flushed here, and the header patched: write time too.
+        t0 = Clock::now();
         if (auto s = (*writer)->finish(result.points); !s) return s;
+        result.times.write += secondsSince(t0);
         if (gSignal != 0) return interrupted();
         return temp.commit(o.out);
     }();
@@ -620,7 +651,10 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
             std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
             figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
             " million points/s, " + std::string((*engine)->name()) + ", " +
-            (precision == Precision::float32 ? "float" : "double") + " precision";
+            (precision == Precision::float32 ? "float" : "double") + " precision (read " +
+            figure("%.3g s", result.times.read) + ", transform " +
+            figure("%.3g s", result.times.transform) + ", write " +
+            figure("%.3g s", result.times.write) + ")";
         if (o.verify) {
             line +=
                 ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
