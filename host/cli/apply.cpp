@@ -20,16 +20,6 @@
 namespace vqm::cli {
 namespace {
 
-Error usage(std::string message) {
-    return makeError(Errc::invalid_argument, std::move(message));
-}
-
-bool looksLikeOption(std::string_view arg) {
-    if (arg.size() < 2 || arg[0] != '-') return false;
-    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
-}
-
 class CpuReferenceEngine final : public PointEngine {
   public:
     std::string_view name() const override { return "cpu reference"; }

@@ -8,16 +8,6 @@
 namespace vqm::cli {
 namespace {
 
-Error usage(std::string message) {
-    return makeError(Errc::invalid_argument, std::move(message));
-}
-
-bool looksLikeOption(std::string_view arg) {
-    if (arg.size() < 2 || arg[0] != '-') return false;
-    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
-}
-
 std::string lower(std::string_view s) {
     std::string out(s);
     for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));

@@ -33,16 +33,6 @@ extern "C" void onSignal(int sig) {
     gSignal = sig;
 }
 
-Error usage(std::string message) {
-    return makeError(Errc::invalid_argument, std::move(message));
-}
-
-bool looksLikeOption(std::string_view arg) {
-    if (arg.size() < 2 || arg[0] != '-') return false;
-    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
-}
-
 bool parseCount(std::string_view s, std::uint64_t& v) {
     const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     return ec == std::errc() && p == s.data() + s.size() && !s.empty();

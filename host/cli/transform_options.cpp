@@ -18,10 +18,6 @@ std::string quoted(std::string_view text) {
     return "'" + printable(text) + "'";
 }
 
-Error usage(std::string message) {
-    return makeError(Errc::invalid_argument, std::move(message));
-}
-
 // Splits "--name=value" into name and value; `hasValue` is false without '='.
 struct OptionText {
     std::string_view name;
@@ -32,13 +28,6 @@ OptionText splitOption(std::string_view arg) {
     const std::size_t eq = arg.find('=');
     if (eq == std::string_view::npos) return {arg, {}, false};
     return {arg.substr(0, eq), arg.substr(eq + 1), true};
-}
-
-// True for "--translate", "-h" and the like, false for "-1.5" or "-.5,2,3".
-bool looksLikeOption(std::string_view arg) {
-    if (arg.size() < 2 || arg[0] != '-') return false;
-    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
 }
 
 // Appends the numbers of one argument ("1,2,3", "1 2 3" or "4") to `out`.

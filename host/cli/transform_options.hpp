@@ -25,12 +25,25 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
 
 namespace vqm::cli {
+
+// A bad-usage error (exit code 2): Errc::invalid_argument with the message.
+inline Error usage(std::string message) {
+    return makeError(Errc::invalid_argument, std::move(message));
+}
+
+// True for "--translate", "-h" and the like, false for "-1.5" or "-.5,2,3".
+inline bool looksLikeOption(std::string_view arg) {
+    if (arg.size() < 2 || arg[0] != '-') return false;
+    const char c = arg[1] == '-' && arg.size() > 2 ? arg[2] : arg[1];
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+}
 
 // Process exit codes of every vqm command.
 enum class ExitCode : int {
