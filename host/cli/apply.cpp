@@ -11,6 +11,7 @@
 #include <limits>
 #include <vector>
 
+#include "bench_command.hpp"
 #include "commands.hpp"
 #include "engines.hpp"
 #include "point_text.hpp"
@@ -375,6 +376,7 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
             return writeText(fds, topic == "apply"       ? applyHelp()
                                   : topic == "devices"   ? devicesHelp()
                                   : topic == "transform" ? transformHelp()
+                                  : topic == "bench"     ? benchHelp()
                                                          : vqmHelp());
         }
         if (command == "--version") {
@@ -383,6 +385,7 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         if (command == "apply") return applyCommand(args.subspan(1), fds);
         if (command == "devices") return devicesCommand(args.subspan(1), fds);
         if (command == "transform") return transformCommand(args.subspan(1), fds);
+        if (command == "bench") return benchCommand(args.subspan(1), fds);
         if (looksLikeOption(command))
             reportError(fds.err, "unknown option '" + printable(command) + "' (see vqm --help)");
         else

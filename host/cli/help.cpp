@@ -72,8 +72,9 @@ Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] 
                  < in.xyz > out.xyz
        vqm transform IN OUT [TRANSFORM] [--device D] [--verify] [--quiet] ...
        vqm devices [--device D]
+       vqm bench [--device D|all] [--size N] [--json FILE] [--repetitions K]
        vqm --help | --version
-       vqm help apply | transform | devices
+       vqm help apply | transform | devices | bench
 
 Commands:
   apply      transform "x y z" points from standard input to standard output on the native
@@ -81,6 +82,8 @@ Commands:
   transform  transform a point file (PLY, XYZ text, .f32, .f64) into a new file, streamed,
              keeping every other attribute; vqm transform --help says more
   devices    list the Vulkan devices and say which one --device auto chooses, and why
+  bench      measure VQM throughput on each device beside its copy bandwidth (the
+             roofline); vqm bench --help says more
 
 )";
 

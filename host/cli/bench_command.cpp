@@ -1,0 +1,678 @@
+// `vqm bench`: warm-up runs, then K timed repetitions of every job on every chosen device; the
+// median and spread printed as a table and, with --json, written with the raw times.
+#include "bench_command.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "device_option.hpp"
+#include "engines.hpp"
+#include "vqm/hierarchy.hpp"
+#include "vqm/jobs.hpp"
+#include "vqm/native.hpp"
+#include "vqm/vqm.hpp"
+
+#if VQM_CLI_GPU
+#include "vqm/gpu/buffer.hpp"
+#include "vqm/gpu/compute.hpp"
+#include "vqm/gpu/context.hpp"
+#include "vqm/gpu/local_to_model.hpp"
+#include "vqm/gpu/transform_points.hpp"
+#endif
+
+namespace vqm::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr std::size_t kWarmups = 2;
+constexpr std::size_t kTreeJoints = 64;
+
+bool writeAll(int fd, std::string_view text) {
+    while (!text.empty()) {
+        const ssize_t n = ::write(fd, text.data(), text.size());
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        text.remove_prefix(static_cast<std::size_t>(n));
+    }
+    return true;
+}
+
+double secondsSince(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// One measured row: a job on a device, its K times and what they mean.
+struct Row {
+    std::string device;
+    std::string job;        // copy, memcpy, transform_points, local_to_model
+    std::string layout;     // packed, vec4, tree64, chain, -
+    std::string form;       // quaternion, affine, -
+    std::string timing;     // kernel (GPU timestamps), e2e (host to host, wall), wall (CPU)
+    std::size_t items = 0;  // points, joints or bytes copied
+    std::string unit;       // points, joints, bytes
+    double bytes = 0.0;     // bytes read + written per run
+    std::vector<double> times;
+
+    double median() const {
+        std::vector<double> t = times;
+        std::sort(t.begin(), t.end());
+        const std::size_t n = t.size();
+        return n == 0 ? 0.0 : n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
+    }
+    double minimum() const {
+        return times.empty() ? 0.0 : *std::min_element(times.begin(), times.end());
+    }
+    double maximum() const {
+        return times.empty() ? 0.0 : *std::max_element(times.begin(), times.end());
+    }
+};
+
+struct DeviceReport {
+    std::string name;     // "cpu" or the Vulkan device's name
+    std::string kind;     // cpu, vulkan
+    std::string details;  // driver, path
+    std::string driver;
+    double rooflineBytesPerSecond = 0.0;  // median of the copy row
+    std::vector<Row> rows;
+};
+
+std::string cpuModel() {
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.rfind("model name", 0) == 0) {
+            const auto colon = line.find(':');
+            if (colon != std::string::npos) {
+                std::string s = line.substr(colon + 1);
+                s.erase(0, s.find_first_not_of(' '));
+                return s;
+            }
+        }
+    }
+    return "unknown";
+}
+
+VQM benchTransform() {
+    Mat3<float> M = diagonal(Vec3<float>(1.5f, 0.75f, 2.0f));
+    M[1][0] = 0.25f;
+    return VQM(Vec3<float>(1.0f, -2.0f, 3.0f), quatWXYZ(0.8f, 0.2f, -0.4f, 0.4f), M);
+}
+
+std::vector<float> randomFloats(std::size_t n, std::uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> d(-100.0f, 100.0f);
+    std::vector<float> v(n);
+    for (float& x : v) x = d(rng);
+    return v;
+}
+
+std::vector<std::int32_t> randomTree(std::size_t joints) {
+    std::mt19937 rng(7);
+    std::vector<std::int32_t> parents(joints, -1);
+    for (std::size_t j = 1; j < joints; ++j)
+        parents[j] =
+            static_cast<std::int32_t>(std::uniform_int_distribution<std::size_t>(0, j - 1)(rng));
+    return parents;
+}
+
+std::vector<std::int32_t> chain(std::size_t joints) {
+    std::vector<std::int32_t> parents(joints);
+    for (std::size_t j = 0; j < joints; ++j) parents[j] = static_cast<std::int32_t>(j) - 1;
+    return parents;
+}
+
+std::vector<VQM> randomLocals(std::size_t n) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> d(-1.0f, 1.0f);
+    std::vector<VQM> v;
+    v.reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+        v.emplace_back(Vec3<float>(d(rng), d(rng), d(rng)),
+                       quatWXYZ(1.0f, 0.1f * d(rng), 0.1f * d(rng), 0.1f * d(rng)),
+                       diagonal(Vec3<float>(1.0f + 0.01f * d(rng), 1.0f, 1.0f)));
+    return v;
+}
+
+// A hierarchy case: the parents, the instances and the inputs, shared by every device.
+struct HierarchyCase {
+    std::string layout;
+    std::vector<std::int32_t> parents;
+    HierarchyLevels levels;
+    std::size_t instances = 1;
+    std::vector<VQM> locals;
+    std::vector<VQM> models;
+};
+
+std::vector<HierarchyCase> hierarchyCases(std::size_t size) {
+    std::vector<HierarchyCase> cases(2);
+    cases[0].layout = "tree64";
+    cases[0].parents = randomTree(kTreeJoints);
+    cases[0].instances = std::max<std::size_t>(1, size / kTreeJoints);
+    cases[1].layout = "chain";
+    cases[1].parents = chain(std::min<std::size_t>(size, std::size_t(1) << 20));
+    cases[1].instances = 1;
+    for (auto& c : cases) {
+        c.levels = analyzeHierarchy(c.parents).value();
+        c.locals = randomLocals(c.parents.size() * c.instances);
+        c.models.resize(c.locals.size());
+    }
+    return cases;
+}
+
+// Runs `once` kWarmups times, then `repetitions` times; `once` appends its samples itself.
+Status repeat(std::size_t repetitions, const std::function<Status(bool record)>& once) {
+    for (std::size_t i = 0; i < kWarmups; ++i)
+        if (auto s = once(false); !s) return s;
+    for (std::size_t i = 0; i < repetitions; ++i)
+        if (auto s = once(true); !s) return s;
+    return {};
+}
+
+Row makeRow(const std::string& device, std::string job, std::string layout, std::string form,
+            std::string timing, std::size_t items, std::string unit, double bytes) {
+    Row r;
+    r.device = device;
+    r.job = std::move(job);
+    r.layout = std::move(layout);
+    r.form = std::move(form);
+    r.timing = std::move(timing);
+    r.items = items;
+    r.unit = std::move(unit);
+    r.bytes = bytes;
+    return r;
+}
+
+// The host's memcpy rate: packed points' bytes copied, read + written.
+Result<Row> memcpyRow(const std::string& device, std::size_t size, std::size_t repetitions) {
+    const std::size_t bytes = size * 3 * sizeof(float);
+    std::vector<std::byte> src(bytes, std::byte{1}), dst(bytes, std::byte{0});
+    Row row = makeRow(device, "memcpy", "-", "-", "wall", bytes, "bytes", 2.0 * double(bytes));
+    auto s = repeat(repetitions, [&](bool record) -> Status {
+        const auto t0 = Clock::now();
+        std::memcpy(dst.data(), src.data(), bytes);
+        const double t = secondsSince(t0);
+        if (record) row.times.push_back(t);
+        return {};
+    });
+    if (!s) return s.error();
+    return row;
+}
+
+Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
+                std::vector<HierarchyCase>& hierarchies) {
+    report.name = "cpu";
+    report.kind = "cpu";
+    report.driver = "vqm native";
+    report.details = std::string("native path ") + native::pathName(native::bestPath()) + ", " +
+                     std::to_string(native::defaultPool().threadCount()) + " threads";
+    auto copy = memcpyRow("cpu", size, repetitions);
+    if (!copy) return copy.error();
+    copy->job = "copy";
+    report.rooflineBytesPerSecond = copy->bytes / copy->median();
+    report.rows.push_back(*copy);
+
+    const VQM transform = benchTransform();
+    for (std::size_t stride : {std::size_t(3), std::size_t(4)}) {
+        const std::vector<float> in = randomFloats(size * stride, 3);
+        std::vector<float> out(size * stride, 0.0f);
+        Row row = makeRow("cpu", "transform_points", stride == 3 ? "packed" : "vec4", "-", "wall",
+                          size, "points", 2.0 * double(size * stride * sizeof(float)));
+        native::TransformPointsJob<float> job;
+        job.transform = transform;
+        job.input = {in.data(), size, stride};
+        job.output = {out.data(), size, stride};
+        auto s = repeat(repetitions, [&](bool record) -> Status {
+            const auto t0 = Clock::now();
+            auto r = job.run();
+            const double t = secondsSince(t0);
+            if (!r) return r;
+            if (record) row.times.push_back(t);
+            return {};
+        });
+        if (!s) return s;
+        report.rows.push_back(std::move(row));
+    }
+    for (auto& c : hierarchies) {
+        Row row = makeRow("cpu", "local_to_model", c.layout, "-", "wall", c.locals.size(), "joints",
+                          2.0 * double(c.locals.size() * sizeof(VQM)));
+        native::LocalToModelJob<float> job;
+        job.parents = c.parents;
+        job.levels = &c.levels;
+        job.instances = c.instances;
+        job.locals = c.locals;
+        job.models = c.models;
+        auto s = repeat(repetitions, [&](bool record) -> Status {
+            const auto t0 = Clock::now();
+            auto r = job.run();
+            const double t = secondsSince(t0);
+            if (!r) return r;
+            if (record) row.times.push_back(t);
+            return {};
+        });
+        if (!s) return s;
+        report.rows.push_back(std::move(row));
+    }
+    return {};
+}
+
+#if VQM_CLI_GPU
+// The device's own copy bandwidth: vkCmdCopyBuffer between two device-local buffers, timed by
+// timestamps (wall time of the submission where the queue has none).
+Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::size_t size,
+                          std::size_t repetitions) {
+    const VkDeviceSize bytes = std::max<VkDeviceSize>(size * 4 * sizeof(float), 1 << 16);
+    const VkBufferUsageFlags usage =
+        VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    auto src = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
+    if (!src) return src.error();
+    auto dst = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
+    if (!dst) return dst.error();
+    auto sub = gpu::Submission::create(ctx);
+    if (!sub) return sub.error();
+    auto queries = gpu::TimestampQueries::create(ctx, 2);
+    if (!queries) return queries.error();
+    Row row = makeRow(device, "copy", "-", "-", queries->supported() ? "kernel" : "e2e",
+                      std::size_t(bytes), "bytes", 2.0 * double(bytes));
+    bool filled = false;
+    auto s = repeat(repetitions, [&](bool record) -> Status {
+        const auto t0 = Clock::now();
+        auto cb = sub->begin();
+        if (!cb) return cb.error();
+        if (!filled) {
+            vkCmdFillBuffer(*cb, src->handle(), 0, VK_WHOLE_SIZE, 0x3f800000u);
+            gpu::memoryBarrier(*cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                               VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+            filled = true;
+        }
+        if (queries->supported()) {
+            queries->reset(*cb, 0, 2);
+            queries->write(*cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0);
+        }
+        const VkBufferCopy region{0, 0, bytes};
+        vkCmdCopyBuffer(*cb, src->handle(), dst->handle(), 1, &region);
+        if (queries->supported()) queries->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
+        if (auto r = sub->submit(); !r) return r;
+        if (auto r = sub->wait(); !r) return r;
+        double t = secondsSince(t0);
+        if (queries->supported()) {
+            auto e = queries->elapsedSeconds(0, 1);
+            if (!e) return e.error();
+            t = *e;
+        }
+        if (record) row.times.push_back(t);
+        return {};
+    });
+    if (!s) return s.error();
+    return row;
+}
+
+Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
+                   std::size_t repetitions, std::vector<HierarchyCase>& hierarchies) {
+    const gpu::DeviceInfo& info = ctx.deviceInfo();
+    report.name = info.name;
+    report.kind = "vulkan";
+    report.driver = info.driverName + (info.driverInfo.empty() ? "" : " " + info.driverInfo);
+    report.details = info.describe();
+    const std::string dev = info.name;
+    auto copy = deviceCopyRow(ctx, dev, size, repetitions);
+    if (!copy) return copy.error();
+    report.rooflineBytesPerSecond = copy->bytes / copy->median();
+    report.rows.push_back(*copy);
+
+    const VQM transform = benchTransform();
+    for (std::size_t stride : {std::size_t(3), std::size_t(4)}) {
+        const std::vector<float> in = randomFloats(size * stride, 3);
+        std::vector<float> out(size * stride, 0.0f);
+        for (auto form : {gpu::TransformForm::quaternion, gpu::TransformForm::affine}) {
+            const std::string layout = stride == 3 ? "packed" : "vec4";
+            const std::string formName =
+                form == gpu::TransformForm::quaternion ? "quaternion" : "affine";
+            const double bytes = 2.0 * double(size * stride * sizeof(float));
+            Row kernel =
+                makeRow(dev, "transform_points", layout, formName, "kernel", size, "points", bytes);
+            Row e2e =
+                makeRow(dev, "transform_points", layout, formName, "e2e", size, "points", bytes);
+            gpu::TransformPointsJob job;
+            job.transform = transform;
+            job.input = {in.data(), size, stride};
+            job.output = {out.data(), size, stride};
+            job.form = form;
+            auto s = repeat(repetitions, [&](bool record) -> Status {
+                const auto t0 = Clock::now();
+                auto r = job.run(ctx);
+                const double t = secondsSince(t0);
+                if (!r) return r;
+                if (record) {
+                    e2e.times.push_back(t);
+                    if (ctx.lastRunStats().timed)
+                        kernel.times.push_back(ctx.lastRunStats().kernelSeconds);
+                }
+                return {};
+            });
+            if (!s) return s;
+            if (!kernel.times.empty()) report.rows.push_back(std::move(kernel));
+            report.rows.push_back(std::move(e2e));
+        }
+    }
+    for (auto& c : hierarchies) {
+        const double bytes = 2.0 * double(c.locals.size() * sizeof(VQM));
+        Row kernel = makeRow(dev, "local_to_model", c.layout, "-", "kernel", c.locals.size(),
+                             "joints", bytes);
+        Row e2e =
+            makeRow(dev, "local_to_model", c.layout, "-", "e2e", c.locals.size(), "joints", bytes);
+        gpu::LocalToModelJob job;
+        job.parents = c.parents;
+        job.levels = &c.levels;
+        job.instances = c.instances;
+        job.locals = c.locals;
+        job.models = c.models;
+        auto s = repeat(repetitions, [&](bool record) -> Status {
+            const auto t0 = Clock::now();
+            auto r = job.run(ctx);
+            const double t = secondsSince(t0);
+            if (!r) return r;
+            if (record) {
+                e2e.times.push_back(t);
+                if (ctx.lastRunStats().timed)
+                    kernel.times.push_back(ctx.lastRunStats().kernelSeconds);
+            }
+            return {};
+        });
+        if (!s) return s;
+        if (!kernel.times.empty()) report.rows.push_back(std::move(kernel));
+        report.rows.push_back(std::move(e2e));
+    }
+    return {};
+}
+#endif
+
+std::string formatTable(const std::vector<DeviceReport>& reports, const Row& hostMemcpy,
+                        const std::string& machine) {
+    std::string out = "machine: " + machine + "\n";
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "host memcpy: %.2f GB/s (%zu bytes, median)\n",
+                  hostMemcpy.bytes / hostMemcpy.median() / 1e9, hostMemcpy.items);
+    out += buf;
+    for (const auto& d : reports) {
+        out += "\ndevice: " + d.name + " (" + d.kind + "), driver: " + d.driver + "\n";
+        out += "  " + d.details + "\n";
+        std::snprintf(buf, sizeof buf, "  roofline (device copy, read + written): %.2f GB/s\n",
+                      d.rooflineBytesPerSecond / 1e9);
+        out += buf;
+        std::snprintf(buf, sizeof buf, "  %-17s %-7s %-10s %-6s %10s %11s %11s %11s %12s %8s %6s\n",
+                      "job", "layout", "form", "timing", "size", "median ms", "min ms", "max ms",
+                      "items/s", "GB/s", "roof");
+        out += buf;
+        for (const auto& r : d.rows) {
+            const double m = r.median();
+            const double gbs = r.bytes / m / 1e9;
+            std::snprintf(
+                buf, sizeof buf,
+                "  %-17s %-7s %-10s %-6s %10zu %11.4f %11.4f %11.4f %12.4g %8.2f %6.3f\n",
+                r.job.c_str(), r.layout.c_str(), r.form.c_str(), r.timing.c_str(), r.items, m * 1e3,
+                r.minimum() * 1e3, r.maximum() * 1e3, double(r.items) / m, gbs,
+                d.rooflineBytesPerSecond > 0 ? r.bytes / m / d.rooflineBytesPerSecond : 0.0);
+            out += buf;
+        }
+    }
+    return out;
+}
+
+nlohmann::json rowJson(const Row& r, double roofline) {
+    const double m = r.median();
+    return {{"device", r.device},
+            {"job", r.job},
+            {"layout", r.layout},
+            {"form", r.form},
+            {"timing", r.timing},
+            {"size", r.items},
+            {"unit", r.unit},
+            {"bytes", r.bytes},
+            {"median_s", m},
+            {"min_s", r.minimum()},
+            {"max_s", r.maximum()},
+            {"items_per_s", double(r.items) / m},
+            {"gb_per_s", r.bytes / m / 1e9},
+            {"roofline_fraction", roofline > 0 ? r.bytes / m / roofline : 0.0},
+            {"times_s", r.times}};
+}
+
+Result<std::size_t> parseCount(std::string_view name, std::string_view value, std::size_t max) {
+    std::size_t n = 0;
+    const auto [p, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
+    if (ec != std::errc() || p != value.data() + value.size() || n == 0 || n > max)
+        return makeError(Errc::invalid_argument,
+                         "bench: " + std::string(name) + " wants a whole number from 1 to " +
+                             std::to_string(max) + ", not '" + printable(value) + "'");
+    return n;
+}
+
+}  // namespace
+
+std::string_view benchHelp() {
+    return R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
+
+Measures VQM throughput on the chosen devices: the native CPU path ("cpu") and, with --device
+all (the default), every usable Vulkan device too. For each device: its own copy bandwidth
+(the CPU: memcpy; Vulkan: vkCmdCopyBuffer between device buffers, GPU timestamps; bytes read
+plus written) as the roofline, and the host's memcpy rate; the point transform (packed and vec4
+layouts; on Vulkan both shader forms, quaternion and affine, kernel-only by GPU timestamps and
+end to end, host memory to host memory, wall time); hierarchy concatenation, joints a second
+(instances of a 64-joint tree, and one deep chain). Two warm-up runs first (pipeline
+compilation stays out of the figures), then K repetitions: the table gives the median and the
+spread (min, max), items a second, GB/s and the fraction of the device's roofline.
+
+  --device D         all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)
+  --size N           points per transform run, joints per hierarchy run (default 1048576)
+  --repetitions K    timed repetitions after the warm-up (default 5)
+  --json FILE        also write everything (machine, devices, rows, raw times) as JSON
+  -h, --help         this help
+)";
+}
+
+Result<BenchOptions> parseBenchOptions(std::span<const std::string_view> args) {
+    BenchOptions o;
+    bool seen[4] = {false, false, false, false};
+    for (std::size_t i = 0; i < args.size(); ++i) {
+        std::string_view arg = args[i];
+        if (arg == "-h" || arg == "--help") {
+            o.help = true;
+            continue;
+        }
+        std::string_view name = arg, value;
+        bool hasValue = false;
+        if (const auto eq = arg.find('=');
+            arg.rfind("--", 0) == 0 && eq != std::string_view::npos) {
+            name = arg.substr(0, eq);
+            value = arg.substr(eq + 1);
+            hasValue = true;
+        }
+        const std::string_view names[4] = {"--device", "--size", "--repetitions", "--json"};
+        const auto k = std::find(std::begin(names), std::end(names), name) - std::begin(names);
+        if (k == 4)
+            return makeError(
+                Errc::invalid_argument,
+                "bench: unexpected argument '" + printable(arg) + "' (see vqm bench --help)");
+        if (seen[k])
+            return makeError(Errc::invalid_argument,
+                             "bench: " + std::string(name) + " given twice");
+        seen[k] = true;
+        if (!hasValue) {
+            if (i + 1 >= args.size())
+                return makeError(Errc::invalid_argument,
+                                 "bench: " + std::string(name) + " needs a value");
+            value = args[++i];
+        }
+        if (k == 0) {
+            if (value != "all") {
+                auto c = parseDeviceChoice(value);
+                if (!c) return makeError(Errc::invalid_argument, "bench: " + c.error().message);
+            }
+            o.device = std::string(value);
+        } else if (k == 1) {
+            auto n = parseCount(name, value, std::size_t(1) << 30);
+            if (!n) return n.error();
+            o.size = *n;
+        } else if (k == 2) {
+            auto n = parseCount(name, value, 100000);
+            if (!n) return n.error();
+            o.repetitions = *n;
+        } else {
+            if (value.empty())
+                return makeError(Errc::invalid_argument, "bench: --json needs a file name");
+            o.json = std::string(value);
+        }
+    }
+    return o;
+}
+
+ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    auto options = parseBenchOptions(args);
+    if (!options) {
+        reportError(fds.err, options.error().message);
+        return ExitCode::usage;
+    }
+    if (options->help)
+        return writeAll(fds.out, benchHelp()) ? ExitCode::success : ExitCode::failure;
+
+    // Which devices: "cpu" is the native path; Vulkan devices by index.
+    bool cpu = false;
+    std::vector<std::uint32_t> vulkan;
+    const DeviceInventory inv = probeDevices();
+    if (options->device == "all") {
+        cpu = true;
+        for (const auto& d : inv.devices)
+            if (d.refusal.empty()) vulkan.push_back(d.index);
+    } else {
+        auto choice = parseDeviceChoice(options->device).value();
+        auto plan = chooseDevice(choice, inv);
+        if (!plan) {
+            reportError(fds.err, "bench: " + plan.error().message);
+            return plan.error().code == Errc::invalid_argument ? ExitCode::usage
+                                                               : ExitCode::failure;
+        }
+        if (plan->target == DevicePlan::Target::cpu)
+            cpu = true;
+        else
+            vulkan.push_back(plan->index);
+    }
+
+    const std::string machine =
+        cpuModel() + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+    std::vector<HierarchyCase> hierarchies = hierarchyCases(options->size);
+    auto hostMemcpy = memcpyRow("host", options->size, options->repetitions);
+    if (!hostMemcpy) {
+        reportError(fds.err, "bench: memcpy: " + hostMemcpy.error().message);
+        return ExitCode::failure;
+    }
+    std::vector<DeviceReport> reports;
+    unsigned validationMessages = 0;
+    if (cpu) {
+        DeviceReport r;
+        if (auto s = benchCpu(r, options->size, options->repetitions, hierarchies); !s) {
+            reportError(fds.err, "bench: cpu: " + s.error().message);
+            return ExitCode::failure;
+        }
+        reports.push_back(std::move(r));
+    }
+#if VQM_CLI_GPU
+    for (std::uint32_t index : vulkan) {
+        gpu::ContextOptions o;
+        o.device = gpu::DeviceSelector::byIndex(index);
+        o.pipelineCache = false;
+        auto count = std::make_shared<std::atomic<unsigned>>(0);
+        if (validationRequested()) {
+            o.validation = true;
+            const int errFd = fds.err;
+            o.onValidationMessage = [count, errFd](const gpu::ValidationMessage& m) {
+                count->fetch_add(1);
+                reportError(errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
+                                       printable(m.text, 400));
+            };
+        }
+        {
+            auto ctx = gpu::Context::create(o);
+            if (!ctx) {
+                std::string message = ctx.error().message;
+                for (char& c : message)
+                    if (c == '\n') c = ' ';
+                reportError(fds.err, "bench: cannot open Vulkan device " + std::to_string(index) +
+                                         ": " + message);
+                return ExitCode::failure;
+            }
+            DeviceReport r;
+            if (auto s = benchVulkan(r, *ctx, options->size, options->repetitions, hierarchies);
+                !s) {
+                reportError(fds.err, "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
+                return ExitCode::failure;
+            }
+            reports.push_back(std::move(r));
+        }
+        validationMessages += count->load();
+    }
+#else
+    if (!vulkan.empty()) {
+        reportError(fds.err, "bench: this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+        return ExitCode::failure;
+    }
+#endif
+
+    if (!writeAll(fds.out, formatTable(reports, *hostMemcpy, machine))) {
+        reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
+        return ExitCode::failure;
+    }
+    if (!options->json.empty()) {
+        nlohmann::json j;
+        j["machine"] = {{"cpu", cpuModel()},
+                        {"cores", std::thread::hardware_concurrency()},
+                        {"description", machine}};
+        j["options"] = {{"device", options->device},
+                        {"size", options->size},
+                        {"repetitions", options->repetitions},
+                        {"warmups", kWarmups}};
+        j["host_memcpy"] = rowJson(*hostMemcpy, 0.0);
+        j["devices"] = nlohmann::json::array();
+        j["rows"] = nlohmann::json::array();
+        for (const auto& d : reports) {
+            j["devices"].push_back({{"name", d.name},
+                                    {"kind", d.kind},
+                                    {"driver", d.driver},
+                                    {"details", d.details},
+                                    {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
+            for (const auto& r : d.rows) j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond));
+        }
+        std::ofstream f(options->json);
+        f << j.dump(2) << "\n";
+        f.close();
+        if (!f) {
+            reportError(fds.err, "bench: cannot write " + printable(options->json, 200));
+            return ExitCode::failure;
+        }
+    }
+    if (validationMessages != 0) {
+        reportError(fds.err, "the Vulkan validation layer reported " +
+                                 std::to_string(validationMessages) + " message(s)");
+        return ExitCode::failure;
+    }
+    return ExitCode::success;
+}
+
+}  // namespace vqm::cli

@@ -1,0 +1,13 @@
+# `vqm bench` end to end: the built binary on every device (lavapipe under the validation layer
+# with Vulkan) at a tiny size, its JSON checked for the fields (speed is never asserted), and
+# bad options exiting 2.
+if(TARGET vqm_cli)
+  find_package(nlohmann_json REQUIRED)
+  vqm_add_test(test_cli_bench SOURCES test_cli_bench.cpp LIBS nlohmann_json::nlohmann_json
+    PROPERTIES TIMEOUT 300)
+  target_compile_definitions(test_cli_bench PRIVATE VQM_CLI_PATH="$<TARGET_FILE:vqm_cli>")
+  add_dependencies(test_cli_bench vqm_cli)
+  if(TARGET vqm_gpu)
+    target_compile_definitions(test_cli_bench PRIVATE VQM_TEST_GPU=1)
+  endif()
+endif()
