@@ -522,10 +522,12 @@ void registerAll() {
                                          "/float/" + size + "/threads:" + std::to_string(t);
                 reg(name + "/stores:auto", BM_Native<float>)
                     ->Args({n, std::int64_t(p), t, std::int64_t(Stores::automatic)});
-                // Where automatic streams, show the ordinary stores beside it.
-                if (n * 12 >= std::int64_t(vqm::native::kStreamingThresholdBytes))
-                    reg(name + "/stores:cached", BM_Native<float>)
-                        ->Args({n, std::int64_t(p), t, std::int64_t(Stores::cached)});
+                // Beside automatic, the other kind of store: ordinary where automatic streams,
+                // streaming where it does not.
+                const bool streams = n * 12 >= std::int64_t(vqm::native::kStreamingThresholdBytes);
+                const Stores other = streams ? Stores::cached : Stores::streaming;
+                reg(name + (streams ? "/stores:cached" : "/stores:streaming"), BM_Native<float>)
+                    ->Args({n, std::int64_t(p), t, std::int64_t(other)});
             }
         }
         for (std::int64_t t : threadCounts()) {
