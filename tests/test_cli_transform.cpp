@@ -29,6 +29,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "vqm/io/point_file.hpp"
+#include "vqm_file_test_support.hpp"
 
 namespace {
 
@@ -36,41 +37,16 @@ using Args = std::vector<std::string>;
 
 const std::string kBunny = std::string(VQM_SOURCE_DIR) + "/tests/data/bun_zipper.ply";
 
+using vqm::test::readBytes;
+using vqm::test::writeBytes;
+
 const std::string& tempDir() {
-    static const std::string dir = [] {
-        char t[] = "/tmp/vqm_cli_transform_XXXXXX";
-        const std::string d(::mkdtemp(t));
-        // Removed with everything in it when the test process ends (large files live here).
-        static const std::string removeAtExit = d;
-        std::atexit([] {
-            ::nftw(
-                removeAtExit.c_str(),
-                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
-                FTW_DEPTH | FTW_PHYS);
-        });
-        return d;
-    }();
-    return dir;
+    return vqm::test::tempDir("vqm_cli_transform");
 }
 std::string tmp(const std::string& name) {
     return tempDir() + "/" + name;
 }
 
-std::string readBytes(const std::string& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f == nullptr) return {};
-    std::string s;
-    char buf[1 << 16];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) s.append(buf, n);
-    std::fclose(f);
-    return s;
-}
-void writeBytes(const std::string& path, const std::string& bytes) {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    ASSERT_NE(f, nullptr);
-    ASSERT_EQ(std::fwrite(bytes.data(), 1, bytes.size(), f), bytes.size());
-    std::fclose(f);
-}
 bool exists(const std::string& path) {
     struct stat st {};
     return ::stat(path.c_str(), &st) == 0;

@@ -16,35 +16,22 @@
 #include <gtest/gtest.h>
 
 #include "vqm/io/point_file.hpp"
+#include "vqm_file_test_support.hpp"
 
 namespace vqm::io {
 namespace {
 
-const std::string kBunny = std::string(VQM_SOURCE_DIR) + "/tests/data/bun_zipper.ply";
+using test::readBytes;
+using test::writeBytes;
 
 std::string tempPath(const std::string& name) {
-    static const std::string dir = [] {
-        char t[] = "/tmp/vqm_io_ply_XXXXXX";
-        const std::string d(::mkdtemp(t));
-        // Removed with everything in it when the test process ends (large files live here).
-        static const std::string removeAtExit = d;
-        std::atexit([] {
-            ::nftw(
-                removeAtExit.c_str(),
-                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
-                FTW_DEPTH | FTW_PHYS);
-        });
-        return d;
-    }();
-    return dir + "/" + name;
+    return test::tempDir("vqm_io_ply") + "/" + name;
+}
+void writeText(const std::string& path, const std::string& text) {
+    writeBytes(path, text);
 }
 
-void writeText(const std::string& path, const std::string& text) {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    ASSERT_NE(f, nullptr);
-    std::fwrite(text.data(), 1, text.size(), f);
-    std::fclose(f);
-}
+const std::string kBunny = std::string(VQM_SOURCE_DIR) + "/tests/data/bun_zipper.ply";
 
 // Everything a file holds, as the reader gives it.
 struct Contents {

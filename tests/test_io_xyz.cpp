@@ -16,42 +16,16 @@
 #include <gtest/gtest.h>
 
 #include "vqm/io/point_file.hpp"
+#include "vqm_file_test_support.hpp"
 
 namespace vqm::io {
 namespace {
 
+using test::readBytes;
+using test::writeBytes;
+
 std::string tempPath(const std::string& name) {
-    static const std::string dir = [] {
-        char t[] = "/tmp/vqm_io_xyz_XXXXXX";
-        const std::string d(::mkdtemp(t));
-        // Removed with everything in it when the test process ends (large files live here).
-        static const std::string removeAtExit = d;
-        std::atexit([] {
-            ::nftw(
-                removeAtExit.c_str(),
-                [](const char* path, const struct stat*, int, FTW*) { return ::remove(path); }, 16,
-                FTW_DEPTH | FTW_PHYS);
-        });
-        return d;
-    }();
-    return dir + "/" + name;
-}
-
-void writeBytes(const std::string& path, const std::string& bytes) {
-    std::FILE* f = std::fopen(path.c_str(), "wb");
-    ASSERT_NE(f, nullptr);
-    std::fwrite(bytes.data(), 1, bytes.size(), f);
-    std::fclose(f);
-}
-
-std::string readBytes(const std::string& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f == nullptr) return {};
-    std::string s;
-    char buf[65536];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) s.append(buf, n);
-    std::fclose(f);
-    return s;
+    return test::tempDir("vqm_io_xyz") + "/" + name;
 }
 
 // Reads path in batches and writes every batch to out (in out's format), untransformed.
