@@ -2,10 +2,11 @@
 """Turns vqm_bench_cpu --benchmark_out=x.json (--benchmark_out_format=json) into the markdown
 tables of bench/NOTES.md: median over repetitions, items/s, GB/s (bytes read + written, 1e9), the
 fraction of the 2-thread memcpy row that moves the same bytes, and the fraction of the fastest
-copy row (memcpy, STREAM copy or a non-temporal copy, 1 or 2 threads) of the same bytes. The
-fractions compare best-of-N with best-of-N: on a shared machine other work only ever slows a
-run down, so the best repetition is the one least disturbed (meshoptimizer's best-of-N). Spread
-is (max - min) / median of bytes/s over the repetitions.
+copy row (memcpy, STREAM copy or a non-temporal copy, 1 or 2 threads) of the same bytes, both
+by medians. The best repetition is printed beside the median: on a shared machine other work
+only ever slows a run down, so best-of-N (meshoptimizer's practice) shows the least disturbed
+repetition, but with one or two iterations per repetition it is also the noisiest, so the
+fractions use medians. Spread is (max - min) / median of bytes/s over the repetitions.
 
     python3 bench/report.py results.json [more.json ...]
 """
@@ -78,9 +79,9 @@ def main():
     print("| row | median ms | items/s (median) | GB/s median | GB/s best | of memcpy 2T | of best copy | spread | reps |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in table.items():
-        roof, best = memcpy_row(name, table), best_copy(name, table, "best")
-        frac = "%.2f" % (r["best"] / roof["best"]) if roof else ""
-        fbest = "%.2f" % (r["best"] / best["best"]) if best else ""
+        roof, best = memcpy_row(name, table), best_copy(name, table)
+        frac = "%.2f" % (r["bytes"] / roof["bytes"]) if roof else ""
+        fbest = "%.2f" % (r["bytes"] / best["bytes"]) if best else ""
         items = r["items"]
         items_s = "%.2f G" % (items / 1e9) if items >= 1e9 else "%.1f M" % (items / 1e6)
         print("| %s | %.3f | %s | %.1f | %.1f | %s | %s | %.0f%% | %d |" % (

@@ -103,9 +103,10 @@ ThreadPool& defaultPool();
 
 // A batch is split over min(threads, items / minimum) threads; below two minimums it runs inline
 // on the caller. Points: a thread moves cache-resident points at 50-70 GB/s and the cores share
-// the last-level cache, so on the machine measured a second thread paid only from about 512 Ki
-// to 1 Mi points (bench/NOTES.md, native_small). Joints cost about 40 times more each, so a few
-// thousand per thread already outweigh waking a worker (about 5 to 50 us on a loaded VM).
+// the last-level cache, so on the machine measured a second thread paid only from 256 Ki points
+// when it was quiet and from 512 Ki to 1 Mi under load (bench/NOTES.md, native_small). Joints cost
+// about 40 times more each, so a few thousand per thread already outweigh waking a worker (about 5
+// to 50 us on a loaded VM).
 inline constexpr std::size_t kDefaultMinPointsPerThread = 262144;
 inline constexpr std::size_t kDefaultMinJointsPerThread = 4096;
 
