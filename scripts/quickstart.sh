@@ -47,3 +47,17 @@ print(f"   inverse chain round trip: {len(a)} points, largest error {err:.3g}")
 # (16 * 2^-23 * ||M||_F * 0.15 is about 7e-7 at worst); the inverse is double.
 sys.exit(0 if err < 1e-6 else 1)
 PY
+
+# Throughput needs more than 397 points: 4 million generated points (a fixed-seed cloud in a
+# 100 m cube) as a packed float32 file, streamed through `vqm transform` on the Vulkan device,
+# every point checked against the CPU reference in double.
+python3 - "$work/cloud.f32" <<'PY'
+import array, random, sys
+random.seed(7)
+a = array.array("f", (random.uniform(-50.0, 50.0) for _ in range(3 * 4_000_000)))
+with open(sys.argv[1], "wb") as f:
+    a.tofile(f)
+PY
+echo "== vqm transform: 4,000,000 generated points (.f32, $(($(stat -c %s "$work/cloud.f32") / 1000000)) MB)"
+"$vqm" transform "$work/cloud.f32" "$work/cloud_out.f32" "${chain[@]}" --device gpu --verify 2>&1 \
+  | sed "s/^/   /"
