@@ -30,6 +30,7 @@
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
+#include "bench_tree.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/native.hpp"
 #include "vqm/vqm.hpp"
@@ -374,41 +375,15 @@ void BM_EigenAffine(benchmark::State& state) {
 // ---------------------------------------------------------------------------------------------
 // Hierarchy: 10,000 instances of one 64-joint random tree.
 
-constexpr std::size_t kInstances = 10000;
-constexpr std::size_t kJoints = 64;
+constexpr std::size_t kInstances = vqm::bench::kTreeInstances;
+constexpr std::size_t kJoints = vqm::bench::kTreeJoints;
 
-struct HierarchyData {
-    std::vector<std::int32_t> parents;
-    vqm::HierarchyLevels levels;
-    std::vector<vqm::VQM> locals, models;
+// The shared tree (bench_tree.hpp) and this file's outputs.
+struct HierarchyData : vqm::bench::BenchTree {
+    std::vector<vqm::VQM> models;
     std::vector<glm::mat4> localMatrices, modelMatrices;
 
     HierarchyData() {
-        std::mt19937 gen(777);
-        std::uniform_real_distribution<double> u(0, 1);
-        // A random tree, parents before children, then shuffled so that the order is the
-        // levels' (breadth-first), as a loaded skeleton would be in no particular order.
-        std::vector<std::int32_t> topo(kJoints);
-        for (std::size_t k = 0; k < kJoints; ++k)
-            topo[k] = k == 0 ? -1
-                             : static_cast<std::int32_t>(
-                                   std::uniform_int_distribution<std::size_t>(0, k - 1)(gen));
-        std::vector<std::int32_t> perm(kJoints);
-        std::iota(perm.begin(), perm.end(), 0);
-        std::shuffle(perm.begin() + 1, perm.end(), gen);
-        parents.assign(kJoints, -1);
-        for (std::size_t k = 0; k < kJoints; ++k)
-            parents[perm[k]] = topo[k] < 0 ? -1 : perm[topo[k]];
-        levels = vqm::analyzeHierarchy(parents).value();
-        locals.resize(kInstances * kJoints);
-        for (auto& l : locals) {
-            const vqm::Vec3<double> axis(u(gen) - 0.5, u(gen) - 0.5, u(gen) - 0.5 + 1e-3);
-            const auto q = vqm::quatAxisAngle(axis, 6.0 * u(gen)).value();
-            vqm::Mat3<double> M =
-                vqm::diagonal(vqm::Vec3<double>(0.7 + u(gen), 0.7 + u(gen), 0.7 + u(gen)));
-            M[1][0] = 0.2 * (u(gen) - 0.5);
-            l = vqm::VQMd(vqm::Vec3<double>(u(gen), u(gen), u(gen)), q, M).cast<float>();
-        }
         models.resize(locals.size());
         localMatrices.resize(locals.size());
         for (std::size_t i = 0; i < locals.size(); ++i) localMatrices[i] = vqm::toMatrix(locals[i]);
