@@ -16,10 +16,15 @@
 #include "commands.hpp"
 #include "point_text.hpp"
 #include "transform_options.hpp"
+#include "vqm_cli_test_support.hpp"
 #include "vqm_test_support.hpp"
 
 namespace vqm::cli {
 namespace {
+
+using vqm::test::runTool;
+using vqm::test::TempFile;
+using vqm::test::ToolRun;
 
 using Args = std::vector<std::string_view>;
 
@@ -435,33 +440,6 @@ TEST(cli_apply_options, FloatOverflowIsAFailure) {
 // ---------------------------------------------------------------------------------------------
 // Point text, through temporary files.
 
-class TempFile {
-  public:
-    explicit TempFile(std::string_view contents = {}) : f_(std::tmpfile()) {
-        if (f_ == nullptr) throw std::runtime_error("tmpfile failed");
-        if (!contents.empty()) std::fwrite(contents.data(), 1, contents.size(), f_);
-        std::fflush(f_);
-        rewind();
-    }
-    ~TempFile() { std::fclose(f_); }
-    TempFile(const TempFile&) = delete;
-    TempFile& operator=(const TempFile&) = delete;
-
-    int fd() const { return fileno(f_); }
-    void rewind() const { ::lseek(fd(), 0, SEEK_SET); }
-    std::string contents() const {
-        std::string s;
-        char buf[65536];
-        ::lseek(fd(), 0, SEEK_SET);
-        for (ssize_t n; (n = ::read(fd(), buf, sizeof buf)) > 0;)
-            s.append(buf, static_cast<std::size_t>(n));
-        return s;
-    }
-
-  private:
-    std::FILE* f_;
-};
-
 template <typename T>
 std::vector<T> readAll(std::string_view text, std::size_t block, std::size_t batch,
                        std::optional<Error>* err, std::size_t* calls = nullptr) {
@@ -640,17 +618,6 @@ TEST(cli_point_text, WriteErrorIsIoAndSticks) {
 
 // ---------------------------------------------------------------------------------------------
 // The commands in process: exit codes, streams, and the engine seam.
-
-struct ToolRun {
-    ExitCode code;
-    std::string out, err;
-};
-
-ToolRun runTool(const Args& args, std::string_view input) {
-    TempFile in(input), out, err;
-    const ExitCode code = runVqm(args, StreamFds{in.fd(), out.fd(), err.fd()});
-    return {code, out.contents(), err.contents()};
-}
 
 // One "vqm: ..." line.
 void expectOneErrorLine(const ToolRun& r) {

@@ -20,49 +20,18 @@
 #include "commands.hpp"
 #include "device_option.hpp"
 #include "engines.hpp"
+#include "vqm_cli_test_support.hpp"
 #include "vqm_test_support.hpp"
 
 namespace vqm::cli {
 namespace {
 
+using vqm::test::runTool;
+using vqm::test::TempFile;
+using vqm::test::ToolRun;
+
 using Args = std::vector<std::string_view>;
 using Type = DeviceCandidate::Type;
-
-class TempFile {
-  public:
-    explicit TempFile(std::string_view contents = {}) : f_(std::tmpfile()) {
-        if (f_ == nullptr) throw std::runtime_error("tmpfile failed");
-        if (!contents.empty()) std::fwrite(contents.data(), 1, contents.size(), f_);
-        std::fflush(f_);
-        ::lseek(fd(), 0, SEEK_SET);
-    }
-    ~TempFile() { std::fclose(f_); }
-    TempFile(const TempFile&) = delete;
-    TempFile& operator=(const TempFile&) = delete;
-    int fd() const { return fileno(f_); }
-    std::string contents() const {
-        std::string s;
-        char buf[65536];
-        ::lseek(fd(), 0, SEEK_SET);
-        for (ssize_t n; (n = ::read(fd(), buf, sizeof buf)) > 0;)
-            s.append(buf, static_cast<std::size_t>(n));
-        return s;
-    }
-
-  private:
-    std::FILE* f_;
-};
-
-struct ToolRun {
-    ExitCode code;
-    std::string out, err;
-};
-
-ToolRun runTool(const Args& args, std::string_view input = {}) {
-    TempFile in(input), out, err;
-    const ExitCode code = runVqm(args, StreamFds{in.fd(), out.fd(), err.fd()});
-    return {code, out.contents(), err.contents()};
-}
 
 std::size_t lines(const std::string& s) {
     return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
