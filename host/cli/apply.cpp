@@ -220,10 +220,7 @@ Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
     DeviceOptionParser device;
     bool precisionSeen = false;
     for (std::size_t i = 0; i < args.size();) {
-        auto matched = transforms.consume(args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-        matched = device.consume(args, i);
+        const auto matched = consumeSharedOptions(transforms, device, args, i);
         if (!matched) return matched.error();
         if (*matched == Matched::yes) continue;
 

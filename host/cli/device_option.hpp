@@ -57,6 +57,17 @@ class DeviceOptionParser {
     bool given_ = false;
 };
 
+// The options every command shares, offered in turn: the transform options, then --device.
+// Matched::yes (i moved past them) or Matched::no (i unchanged); errors as each parser's.
+inline Result<Matched> consumeSharedOptions(TransformOptionParser& transforms,
+                                            DeviceOptionParser& device,
+                                            std::span<const std::string_view> args,
+                                            std::size_t& i) {
+    auto matched = transforms.consume(args, i);
+    if (!matched || *matched == Matched::yes) return matched;
+    return device.consume(args, i);
+}
+
 // The paragraph of --help that describes --device, shared by every command.
 std::string_view deviceOptionHelp();
 

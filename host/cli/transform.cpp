@@ -411,10 +411,7 @@ Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::stri
     bool precisionSeen = false;
     std::vector<std::string_view> positional;
     for (std::size_t i = 0; i < args.size();) {
-        auto matched = transforms.consume(args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-        matched = device.consume(args, i);
+        const auto matched = consumeSharedOptions(transforms, device, args, i);
         if (!matched) return matched.error();
         if (*matched == Matched::yes) continue;
 
