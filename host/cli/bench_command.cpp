@@ -324,6 +324,28 @@ Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::siz
     return row;
 }
 
+// Runs a GPU job `repetitions` times (after the warm-ups): wall time into the end-to-end row,
+// GPU timestamps into the kernel row; the kernel row is kept only when the queue has timestamps.
+template <typename Job>
+Status timeGpuJob(DeviceReport& report, gpu::Context& ctx, const Job& job, std::size_t repetitions,
+                  Row kernel, Row e2e) {
+    auto s = repeat(repetitions, [&](bool record) -> Status {
+        const auto t0 = Clock::now();
+        auto r = job.run(ctx);
+        const double t = secondsSince(t0);
+        if (!r) return r;
+        if (record) {
+            e2e.times.push_back(t);
+            if (ctx.lastRunStats().timed) kernel.times.push_back(ctx.lastRunStats().kernelSeconds);
+        }
+        return {};
+    });
+    if (!s) return s;
+    if (!kernel.times.empty()) report.rows.push_back(std::move(kernel));
+    report.rows.push_back(std::move(e2e));
+    return {};
+}
+
 Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
                    std::size_t repetitions, std::vector<HierarchyCase>& hierarchies) {
     const gpu::DeviceInfo& info = ctx.deviceInfo();
@@ -355,21 +377,10 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
             job.input = {in.data(), size, stride};
             job.output = {out.data(), size, stride};
             job.form = form;
-            auto s = repeat(repetitions, [&](bool record) -> Status {
-                const auto t0 = Clock::now();
-                auto r = job.run(ctx);
-                const double t = secondsSince(t0);
-                if (!r) return r;
-                if (record) {
-                    e2e.times.push_back(t);
-                    if (ctx.lastRunStats().timed)
-                        kernel.times.push_back(ctx.lastRunStats().kernelSeconds);
-                }
-                return {};
-            });
-            if (!s) return s;
-            if (!kernel.times.empty()) report.rows.push_back(std::move(kernel));
-            report.rows.push_back(std::move(e2e));
+            if (auto s =
+                    timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
+                !s)
+                return s;
         }
     }
     for (auto& c : hierarchies) {
@@ -384,21 +395,9 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
-        auto s = repeat(repetitions, [&](bool record) -> Status {
-            const auto t0 = Clock::now();
-            auto r = job.run(ctx);
-            const double t = secondsSince(t0);
-            if (!r) return r;
-            if (record) {
-                e2e.times.push_back(t);
-                if (ctx.lastRunStats().timed)
-                    kernel.times.push_back(ctx.lastRunStats().kernelSeconds);
-            }
-            return {};
-        });
-        if (!s) return s;
-        if (!kernel.times.empty()) report.rows.push_back(std::move(kernel));
-        report.rows.push_back(std::move(e2e));
+        if (auto s = timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
+            !s)
+            return s;
     }
     return {};
 }
