@@ -1,0 +1,98 @@
+// Linear blend skinning (glTF 2.0, Skins): the joint palette and the CPU reference skinning job
+// that the GPU job (host/include/vqm/gpu/skinning.hpp) is tested against.
+//
+// The joint matrix of joint j is global(j) * inverseBind(j); the transform of the skinned mesh's
+// own node is ignored, as the glTF specification requires, so skinned output is in the space of
+// the joint globals (scene space). A palette entry holds that matrix as a 3x4 affine and, for
+// normals, the inverse transpose of its 3x3 part. Every vertex blends the entries of its joints
+// with its weights divided by their sum:
+//   position' = (sum_i w_i A_i) (position, 1)
+//   normal'   = normalize((sum_i w_i N_i) normal)        N_i = inverse transpose of A_i's 3x3
+//   tangent'  = (normalize((sum_i w_i A3_i) tangent.xyz), tangent.w)   (w, the handedness, kept)
+// Exact under non-uniform and negative scale for a vertex bound to one joint (normals stay
+// perpendicular to the surface); a blend of different joints is the usual LBS approximation.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "vqm/result.hpp"
+#include "vqm/vqm.hpp"
+
+namespace vqm {
+
+// The most joints one vertex may blend (JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1 of glTF).
+inline constexpr std::uint32_t kMaxSkinInfluences = 8;
+
+// A skinned mesh in bind (rest) space. Nothing is owned; the spans must outlive the job.
+// Vertex v uses joints[v * influencesPerVertex + k] with weights[v * influencesPerVertex + k],
+// k < influencesPerVertex. Weights are used divided by their sum, so they need not add up to 1;
+// a vertex whose weights are negative, non-finite or all zero, or that names a joint index
+// >= jointCount (zero-weight slots included), is refused by validate() with its index.
+struct SkinnedMeshView {
+    std::size_t vertexCount = 0;
+    std::span<const glm::vec3> positions;   // vertexCount
+    std::span<const glm::vec3> normals;     // empty or vertexCount
+    std::span<const glm::vec4> tangents;    // empty or vertexCount; w is the handedness, kept
+    std::uint32_t influencesPerVertex = 4;  // 1..kMaxSkinInfluences
+    std::span<const std::uint32_t> joints;  // vertexCount * influencesPerVertex
+    std::span<const float> weights;         // vertexCount * influencesPerVertex
+
+    // The checks of SkinningJob::validate() that concern the mesh alone.
+    Status validate(std::size_t jointCount) const;
+};
+
+// std430 mirror of shaders' `struct SkinJoint { vec4 affine[3]; vec4 normal[3]; }`:
+// affine[r] = row r of the joint matrix's top 3x4 (rotation-scale | translation), normal[r] =
+// row r of the inverse transpose of its 3x3 (w = 0). A singular joint matrix (|det| at or below
+// epsilon times the product of its column lengths, e.g. a joint scaled to zero to hide a part)
+// gets an all-zero normal matrix: it adds nothing to a vertex's blended normal, and a vertex
+// whose blended normal is zero gets the normal (0, 0, 0) rather than NaN.
+struct alignas(16) SkinPaletteStd430 {
+    float affine[3][4];  // offset 0
+    float normal[3][4];  // offset 48
+};
+static_assert(sizeof(SkinPaletteStd430) == 96);
+static_assert(alignof(SkinPaletteStd430) == 16);
+static_assert(offsetof(SkinPaletteStd430, affine) == 0);
+static_assert(offsetof(SkinPaletteStd430, normal) == 48);
+
+// One palette entry from a joint matrix (an affine 4x4, bottom row (0,0,0,1)), computed in T and
+// stored as float. Fails on a projective or non-finite matrix, or one whose float form overflows.
+template <typename T>
+Result<SkinPaletteStd430> makeSkinPaletteEntry(const glm::mat<4, 4, T, glm::defaultp>& joint);
+
+// The palettes of `instances` poses of one skin: out[i * J + j] = entry(toMatrix(jointGlobals[i *
+// J + j]) * inverseBindMatrices[j]) with J = inverseBindMatrices.size(). jointGlobals is
+// instance-major (J * instances). On failure (size mismatch, a projective inverse bind matrix, a
+// non-finite entry: the message names the joint and instance) `out` is left untouched.
+template <typename T>
+Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
+                       std::span<const glm::mat<4, 4, T, glm::defaultp>> inverseBindMatrices,
+                       std::size_t instances, std::span<SkinPaletteStd430> out);
+
+// Linear blend skinning of `instances` poses of one mesh, computed in T. Instance i reads
+// palette[i * jointCount ..] and writes positions/normals/tangents[i * vertexCount ..]. Output
+// normals (tangents) may be empty to skip them; when given they need normals (tangents) in the
+// mesh and instances * vertexCount entries. Outputs must not overlap the mesh or one another;
+// run() validates first and leaves the outputs untouched on failure. Non-finite positions pass
+// through as NaN/inf; a normal or tangent that skins to zero is written as zero.
+template <typename T>
+struct SkinningJob {
+    SkinnedMeshView mesh;
+    std::size_t jointCount = 0;
+    std::size_t instances = 1;
+    std::span<const SkinPaletteStd430> palette;  // jointCount * instances
+    std::span<glm::vec3> positions;              // instances * vertexCount
+    std::span<glm::vec3> normals;                // empty, or instances * vertexCount
+    std::span<glm::vec4> tangents;               // empty, or instances * vertexCount
+
+    Status validate() const;
+    Status run() const;
+};
+
+extern template struct SkinningJob<float>;
+extern template struct SkinningJob<double>;
+
+}  // namespace vqm
