@@ -2,6 +2,7 @@ add_library(vqm_core
   src/result.cpp
   src/hierarchy.cpp
   src/jobs.cpp
+  src/skinning.cpp
   src/std430.cpp
   src/native.cpp
   src/native_pool.cpp

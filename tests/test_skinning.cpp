@@ -1,0 +1,418 @@
+// Tests for skinning.hpp, the CPU reference for linear blend skinning: makeSkinPalette and
+// SkinningJob against independent double 4x4 matrices from the glTF formulas (random palettes
+// with non-uniform and negative scale, 1..8 influences, many instances), normals perpendicular to
+// skinned tangents under non-uniform scale, the bind pose skinning to the rest mesh, singular
+// joints, and every refusal of validate() (outputs untouched).
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "vqm/skinning.hpp"
+#include "vqm/vqm.hpp"
+#include "vqm_skinning_test_support.hpp"
+#include "vqm_test_support.hpp"
+
+namespace vqm::test {
+namespace {
+
+template <typename T>
+class Skinning : public ::testing::Test {};
+TYPED_TEST_SUITE(Skinning, Scalars, ScalarNames);
+
+template <typename T>
+std::vector<SkinPaletteStd430> paletteOf(const TestSkinPose<T>& pose, std::size_t instances) {
+    std::vector<SkinPaletteStd430> pal(pose.globals.size());
+    const Status s = makeSkinPalette<T>(pose.globals, pose.inverseBinds, instances, pal);
+    EXPECT_TRUE(s.ok()) << (s.ok() ? "" : s.error().message);
+    return pal;
+}
+
+struct SkinOutputs {
+    std::vector<glm::vec3> positions, normals;
+    std::vector<glm::vec4> tangents;
+    explicit SkinOutputs(std::size_t n)
+        : positions(n, glm::vec3(-7)), normals(n, glm::vec3(-7)), tangents(n, glm::vec4(-7)) {}
+};
+
+template <typename T>
+SkinningJob<T> jobFor(const TestSkinMesh& mesh, std::size_t joints, std::size_t instances,
+                      const std::vector<SkinPaletteStd430>& pal, SkinOutputs& out) {
+    SkinningJob<T> job;
+    job.mesh = mesh.view();
+    job.jointCount = joints;
+    job.instances = instances;
+    job.palette = pal;
+    job.positions = out.positions;
+    job.normals = out.normals;
+    job.tangents = out.tangents;
+    return job;
+}
+
+TYPED_TEST(Skinning, PaletteIsGlobalTimesInverseBind) {
+    using T = TypeParam;
+    Random rng(11);
+    const std::size_t J = 9, I = 3;
+    const auto pose = randomSkinPose<T>(rng, J, I);
+    const auto pal = paletteOf(pose, I);
+    for (std::size_t i = 0; i < I; ++i) {
+        for (std::size_t j = 0; j < J; ++j) {
+            const glm::dmat4 A = oracleJointMatrix(pose.globals[i * J + j], pose.inverseBinds[j]);
+            const glm::dmat3 N = glm::transpose(glm::inverse(glm::dmat3(A)));
+            const SkinPaletteStd430& e = pal[i * J + j];
+            for (int r = 0; r < 3; ++r) {
+                for (int c = 0; c < 4; ++c)
+                    EXPECT_NEAR(e.affine[r][c], A[c][r], 1e-4 * std::max(1.0, std::abs(A[c][r])))
+                        << "affine row " << r << " col " << c;
+                for (int c = 0; c < 3; ++c)
+                    EXPECT_NEAR(e.normal[r][c], N[c][r], 2e-3 * std::max(1.0, std::abs(N[c][r])))
+                        << "normal row " << r << " col " << c;
+                EXPECT_EQ(e.normal[r][3], 0.0f);
+            }
+        }
+    }
+}
+
+TYPED_TEST(Skinning, MatchesDoubleMatrixOracle) {
+    using T = TypeParam;
+    Random rng(23);
+    const std::size_t J = 7, V = 97;
+    for (std::uint32_t K = 1; K <= kMaxSkinInfluences; ++K) {
+        const std::size_t I = 1 + K % 4;
+        const auto mesh = randomSkinMesh(rng, V, K, J);
+        const auto pose = randomSkinPose<T>(rng, J, I);
+        const auto pal = paletteOf(pose, I);
+        SkinOutputs out(I * V);
+        const Status s = jobFor<T>(mesh, J, I, pal, out).run();
+        ASSERT_TRUE(s.ok()) << s.error().message;
+        for (std::size_t i = 0; i < I; ++i) {
+            for (std::size_t v = 0; v < V; ++v) {
+                const OracleVertex o = oracleSkinVertex(mesh, v, pose, i);
+                const std::size_t at = i * V + v;
+                const double eP = glm::length(Vec3<double>(out.positions[at]) - o.position);
+                const double eN = glm::length(Vec3<double>(out.normals[at]) - o.normal);
+                const double eT =
+                    glm::length(Vec3<double>(glm::vec3(out.tangents[at])) - o.tangent);
+                EXPECT_LE(eP, o.positionTol) << "K " << K << " instance " << i << " vertex " << v;
+                EXPECT_LE(eN, o.normalTol) << "K " << K << " instance " << i << " vertex " << v;
+                EXPECT_LE(eT, o.tangentTol) << "K " << K << " instance " << i << " vertex " << v;
+                EXPECT_EQ(out.tangents[at].w, mesh.tangents[v].w);
+            }
+        }
+    }
+}
+
+TYPED_TEST(Skinning, WeightsAreDividedByTheirSum) {
+    using T = TypeParam;
+    Random rng(5);
+    const std::size_t J = 4, V = 31;
+    auto mesh = randomSkinMesh(rng, V, 4, J);
+    const auto pose = randomSkinPose<T>(rng, J, 1);
+    const auto pal = paletteOf(pose, 1);
+    SkinOutputs a(V), b(V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, 1, pal, a).run().ok());
+    for (float& w : mesh.weights) w *= 8.0f;  // a power of two: the quotients are exact
+    ASSERT_TRUE(jobFor<T>(mesh, J, 1, pal, b).run().ok());
+    for (std::size_t v = 0; v < V; ++v) {
+        EXPECT_EQ(a.positions[v], b.positions[v]) << v;
+        EXPECT_EQ(a.normals[v], b.normals[v]) << v;
+    }
+}
+
+// Under non-uniform scale the inverse transpose keeps normals perpendicular to the surface: a
+// vertex whose influences all name joints with one matrix is transformed rigidly by it, so the
+// skinned normal is perpendicular to the skinned tangent. The affine 3x3 applied to normals (the
+// common mistake) is not, which shows the check can fail.
+TYPED_TEST(Skinning, NormalsStayPerpendicularToTangentsUnderNonUniformScale) {
+    using T = TypeParam;
+    Random rng(41);
+    const std::size_t J = 6, V = 200, I = 4;
+    auto mesh = randomSkinMesh(rng, V, 4, J);
+    // Joints 2k and 2k+1 share a matrix; each vertex uses one such pair.
+    for (std::size_t v = 0; v < V; ++v)
+        for (std::uint32_t k = 0; k < 4; ++k)
+            mesh.joints[v * 4 + k] = std::uint32_t(2 * (v % (J / 2)) + (k % 2));
+    TestSkinPose<T> pose;
+    for (std::size_t j = 0; j < J; ++j)
+        pose.inverseBinds.push_back(Mat4<T>(oracleMatrix(rng.vqm(false))));
+    for (std::size_t i = 0; i < I; ++i) {
+        for (std::size_t j = 0; j < J; j += 2) {
+            // Strongly non-uniform, one axis negative: scale (0.2, 3, -1.5) under a rotation.
+            const Mat3<double> S = diagonal(Vec3<double>(0.2, 3.0, -1.5));
+            const VQMd g(rng.vec(-3, 3), rng.unitQuat(), S);
+            pose.globals.push_back(g.template cast<T>());
+            // Joint j+1's global is chosen so that its joint matrix equals joint j's.
+            const glm::dmat4 Aj = oracleJointMatrix(pose.globals.back(), pose.inverseBinds[j]);
+            const glm::dmat4 Gj1 = Aj * affineInverse(glm::dmat4(pose.inverseBinds[j + 1]));
+            pose.globals.push_back(fromMatrix(Mat4<T>(Gj1)).value());
+        }
+    }
+    const auto pal = paletteOf(pose, I);
+    SkinOutputs out(I * V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, out).run().ok());
+    double naiveWorst = 0;
+    for (std::size_t i = 0; i < I; ++i) {
+        for (std::size_t v = 0; v < V; ++v) {
+            const glm::vec3 n = out.normals[i * V + v];
+            const glm::vec3 t = glm::vec3(out.tangents[i * V + v]);
+            EXPECT_NEAR(glm::length(n), 1.0f, 1e-5f);
+            EXPECT_NEAR(glm::length(t), 1.0f, 1e-5f);
+            EXPECT_LE(std::abs(glm::dot(n, t)), 2e-4f) << "instance " << i << " vertex " << v;
+            const glm::dmat3 A3(oracleJointMatrix(pose.globals[i * J + mesh.joints[v * 4]],
+                                                  pose.inverseBinds[mesh.joints[v * 4]]));
+            const Vec3<double> naive = glm::normalize(A3 * Vec3<double>(mesh.normals[v]));
+            naiveWorst = std::max(naiveWorst, std::abs(glm::dot(naive, Vec3<double>(t))));
+        }
+    }
+    EXPECT_GT(naiveWorst, 0.1) << "the pose does not distinguish inverse transpose from affine";
+}
+
+// Bind pose: global(j) = inverse(inverseBind(j)) makes every joint matrix the identity, so the
+// mesh skins to its rest positions, normals and tangents, for any weights.
+TYPED_TEST(Skinning, BindPoseSkinsToRestPositions) {
+    using T = TypeParam;
+    Random rng(3);
+    const std::size_t J = 19, V = 300, I = 2;
+    const auto mesh = randomSkinMesh(rng, V, 8, J);
+    TestSkinPose<T> pose;
+    for (std::size_t j = 0; j < J; ++j)
+        pose.inverseBinds.push_back(Mat4<T>(oracleMatrix(rng.vqm(j % 2 == 0))));
+    for (std::size_t i = 0; i < I; ++i)
+        for (std::size_t j = 0; j < J; ++j)
+            pose.globals.push_back(fromMatrix(affineInverse(pose.inverseBinds[j])).value());
+    const auto pal = paletteOf(pose, I);
+    SkinOutputs out(I * V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, out).run().ok());
+    // The joint matrices are the identity to within float rounding of products of entries up to
+    // ~10 (from the random inverse binds): positions up to 2 then move by well under 1e-4.
+    const float tol = std::is_same_v<T, float> ? 2e-3f : 2e-4f;
+    for (std::size_t i = 0; i < I; ++i) {
+        for (std::size_t v = 0; v < V; ++v) {
+            const std::size_t at = i * V + v;
+            EXPECT_LE(glm::length(out.positions[at] - mesh.positions[v]), tol) << v;
+            EXPECT_LE(glm::length(out.normals[at] - mesh.normals[v]), tol) << v;
+            EXPECT_LE(glm::length(out.tangents[at] - mesh.tangents[v]), tol) << v;
+        }
+    }
+}
+
+// A joint scaled to zero (glTF's way to hide a part) has no inverse transpose: its normal rows are
+// zero, a vertex bound to it alone gets normal (0,0,0) instead of NaN, and a vertex that also has
+// a regular joint takes that joint's normal.
+TYPED_TEST(Skinning, SingularJointAddsNothingToNormals) {
+    using T = TypeParam;
+    TestSkinMesh mesh;
+    mesh.vertexCount = 2;
+    mesh.influences = 2;
+    mesh.positions = {glm::vec3(1, 2, 3), glm::vec3(-1, 0, 2)};
+    mesh.normals = {glm::vec3(0, 0, 1), glm::vec3(0, 0, 1)};
+    mesh.tangents = {glm::vec4(1, 0, 0, 1), glm::vec4(1, 0, 0, -1)};
+    mesh.joints = {0, 0, 0, 1};
+    mesh.weights = {1, 0, 0.5f, 0.5f};
+    TestSkinPose<T> pose;
+    pose.inverseBinds = {Mat4<T>(1), Mat4<T>(1)};
+    pose.globals = {BasicVQM<T>(Vec3<T>(1, 0, 0), Quat<T>(1, 0, 0, 0), Mat3<T>(0)),
+                    BasicVQM<T>(Vec3<T>(0, 0, 0), Quat<T>(1, 0, 0, 0), diagonal(Vec3<T>(2, 1, 1)))};
+    const auto pal = paletteOf(pose, 1);
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) EXPECT_EQ(pal[0].normal[r][c], 0.0f);
+    SkinOutputs out(2);
+    ASSERT_TRUE(jobFor<T>(mesh, 2, 1, pal, out).run().ok());
+    EXPECT_EQ(out.positions[0], glm::vec3(1, 0, 0));
+    EXPECT_EQ(out.normals[0], glm::vec3(0));
+    EXPECT_EQ(out.tangents[0], glm::vec4(0, 0, 0, 1));
+    EXPECT_EQ(out.positions[1], glm::vec3(0.5f * 1 + -1.0f, 0, 1));  // 0.5*(1,0,0) + 0.5*(-2,0,2)
+    EXPECT_EQ(out.normals[1], glm::vec3(0, 0, 1));
+}
+
+TYPED_TEST(Skinning, EmptyMeshAndZeroInstancesAreValid) {
+    using T = TypeParam;
+    TestSkinMesh mesh;
+    SkinningJob<T> job;
+    job.mesh = mesh.view();
+    job.jointCount = 3;
+    job.instances = 0;
+    EXPECT_TRUE(job.run().ok());
+    job.instances = 5;
+    std::vector<SkinPaletteStd430> pal(15);
+    job.palette = pal;
+    EXPECT_TRUE(job.run().ok());
+}
+
+// Every refusal of validate(): run() returns it and leaves the outputs untouched.
+TYPED_TEST(Skinning, ValidateRefusesEveryBadInput) {
+    using T = TypeParam;
+    Random rng(77);
+    const std::size_t J = 5, V = 12, I = 2;
+    const auto good = randomSkinMesh(rng, V, 4, J);
+    const auto pose = randomSkinPose<T>(rng, J, I);
+    const auto pal = paletteOf(pose, I);
+
+    struct Case {
+        const char* name;
+        Errc code;
+        const char* says;  // a fragment the message must contain
+        std::function<void(TestSkinMesh&, SkinningJob<T>&, SkinOutputs&)> spoil;
+    };
+    std::vector<SkinPaletteStd430> shortPalette(pal.begin(), pal.end() - 1);
+    const std::vector<Case> cases = {
+        {"zero influences", Errc::invalid_argument, "influences",
+         [](auto& m, auto&, auto&) { m.influences = 0; }},
+        {"nine influences", Errc::invalid_argument, "influences",
+         [](auto& m, auto&, auto&) {
+             m.influences = 9;
+             m.joints.resize(m.vertexCount * 9, 0);
+             m.weights.resize(m.vertexCount * 9, 1.f);
+         }},
+        {"short positions", Errc::size_mismatch, "mesh positions",
+         [](auto& m, auto&, auto&) { m.positions.pop_back(); }},
+        {"short normals", Errc::size_mismatch, "mesh normals",
+         [](auto& m, auto&, auto&) { m.normals.pop_back(); }},
+        {"short tangents", Errc::size_mismatch, "mesh tangents",
+         [](auto& m, auto&, auto&) { m.tangents.pop_back(); }},
+        {"short joints", Errc::size_mismatch, "joint indices",
+         [](auto& m, auto&, auto&) { m.joints.pop_back(); }},
+        {"long weights", Errc::size_mismatch, "weights",
+         [](auto& m, auto&, auto&) { m.weights.push_back(1.f); }},
+        {"joint index = count", Errc::index_out_of_range, "vertex 5",
+         [](auto& m, auto&, auto&) { m.joints[5 * 4 + 2] = 5; }},
+        {"joint index with zero weight", Errc::index_out_of_range, "vertex 6",
+         [](auto& m, auto&, auto&) {
+             m.joints[6 * 4 + 3] = 1000;
+             m.weights[6 * 4 + 3] = 0.f;
+         }},
+        {"negative weight", Errc::invalid_argument, "vertex 7",
+         [](auto& m, auto&, auto&) { m.weights[7 * 4 + 1] = -0.25f; }},
+        {"NaN weight", Errc::non_finite, "vertex 8",
+         [](auto& m, auto&, auto&) { m.weights[8 * 4] = std::nanf(""); }},
+        {"infinite weight", Errc::non_finite, "vertex 9",
+         [](auto& m, auto&, auto&) { m.weights[9 * 4] = INFINITY; }},
+        {"all weights zero", Errc::invalid_argument, "vertex 10",
+         [](auto& m, auto&, auto&) {
+             for (int k = 0; k < 4; ++k) m.weights[10 * 4 + k] = 0.f;
+         }},
+        {"weight sum overflows", Errc::non_finite, "vertex 11",
+         [](auto& m, auto&, auto&) {
+             for (int k = 0; k < 4; ++k) m.weights[11 * 4 + k] = FLT_MAX;
+         }},
+        {"short palette", Errc::size_mismatch, "palette",
+         [&](auto&, auto& job, auto&) { job.palette = shortPalette; }},
+        {"palette for another joint count", Errc::size_mismatch, "palette",
+         [](auto&, auto& job, auto&) { job.jointCount = 6; }},
+        {"short position output", Errc::size_mismatch, "output positions",
+         [](auto&, auto& job, auto&) { job.positions = job.positions.first(V * I - 1); }},
+        {"short normal output", Errc::size_mismatch, "output normals",
+         [](auto&, auto& job, auto&) { job.normals = job.normals.first(V); }},
+        {"short tangent output", Errc::size_mismatch, "output tangents",
+         [](auto&, auto& job, auto&) { job.tangents = job.tangents.subspan(1); }},
+        {"normal output without mesh normals", Errc::invalid_argument, "no normals",
+         [](auto& m, auto&, auto&) { m.normals.clear(); }},
+        {"tangent output without mesh tangents", Errc::invalid_argument, "no tangents",
+         [](auto& m, auto&, auto&) { m.tangents.clear(); }},
+        {"outputs overlap", Errc::invalid_argument, "overlap",
+         [](auto&, auto& job, auto& o) {
+             job.normals = std::span<glm::vec3>(o.positions).subspan(0);
+         }},
+        {"output over the palette", Errc::invalid_argument, "overlap",
+         [](auto&, auto& job, auto&) {
+             job.tangents = std::span<glm::vec4>(
+                 reinterpret_cast<glm::vec4*>(const_cast<SkinPaletteStd430*>(job.palette.data())),
+                 V * I);
+         }},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.name);
+        TestSkinMesh mesh = good;
+        SkinOutputs out(V * I);
+        SkinOutputs before = out;
+        // The overlap-with-palette case writes nothing either: keep a copy of the palette.
+        std::vector<SkinPaletteStd430> palCopy = pal;
+        SkinningJob<T> job = jobFor<T>(mesh, J, I, palCopy, out);
+        c.spoil(mesh, job, out);
+        job.mesh = mesh.view();
+        // A size-changing spoil on the mesh must keep the view's vertex count.
+        job.mesh.vertexCount = V;
+        const Status s = job.run();
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, c.code) << s.error().message;
+        EXPECT_NE(s.error().message.find(c.says), std::string::npos) << s.error().message;
+        EXPECT_EQ(out.positions, before.positions);
+        EXPECT_EQ(out.normals, before.normals);
+        EXPECT_EQ(out.tangents, before.tangents);
+        EXPECT_EQ(0, std::memcmp(palCopy.data(), pal.data(), pal.size() * sizeof(pal[0])));
+    }
+}
+
+TYPED_TEST(Skinning, MakeSkinPaletteRefusesBadInput) {
+    using T = TypeParam;
+    Random rng(8);
+    const std::size_t J = 3, I = 2;
+    auto pose = randomSkinPose<T>(rng, J, I);
+    std::vector<SkinPaletteStd430> out(J * I);
+    for (auto& e : out) e.affine[0][0] = 42.f;
+    const auto untouched = [&] {
+        for (const auto& e : out)
+            if (e.affine[0][0] != 42.f) return false;
+        return true;
+    };
+    const auto call = [&](const TestSkinPose<T>& p, std::size_t instances,
+                          std::span<SkinPaletteStd430> o) {
+        return makeSkinPalette<T>(p.globals, p.inverseBinds, instances, o);
+    };
+    {
+        const Status s = call(pose, I + 1, out);
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::size_mismatch);
+    }
+    {
+        const Status s = call(pose, I, std::span(out).first(J));
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::size_mismatch);
+    }
+    {
+        auto p = pose;
+        p.inverseBinds[1][2][3] = T(0.5);  // bottom row (0, 0, 0.5, 1)
+        const Status s = call(p, I, out);
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::projective_matrix);
+        EXPECT_NE(s.error().message.find("joint 1"), std::string::npos) << s.error().message;
+    }
+    {
+        auto p = pose;
+        p.inverseBinds[2][3][0] = std::numeric_limits<T>::quiet_NaN();
+        const Status s = call(p, I, out);
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::non_finite);
+    }
+    {
+        auto p = pose;
+        p.globals[J + 2] = BasicVQM<T>(typename BasicVQM<T>::Unchecked{},
+                                       Vec3<T>(std::numeric_limits<T>::infinity(), 0, 0),
+                                       Quat<T>(1, 0, 0, 0), Mat3<T>(1));
+        const Status s = call(p, I, out);
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::non_finite);
+        EXPECT_NE(s.error().message.find("joint 2 of instance 1"), std::string::npos)
+            << s.error().message;
+    }
+    if constexpr (std::is_same_v<T, double>) {
+        auto p = pose;
+        p.globals[1] = BasicVQM<T>(Vec3<T>(0), Quat<T>(1, 0, 0, 0), Mat3<T>(1e30));
+        p.inverseBinds[1] = Mat4<T>(1e30);
+        p.inverseBinds[1][3][3] = 1;
+        const Status s = call(p, I, out);
+        ASSERT_FALSE(s.ok());
+        EXPECT_EQ(s.error().code, Errc::non_finite);
+        EXPECT_NE(s.error().message.find("float"), std::string::npos) << s.error().message;
+    }
+    EXPECT_TRUE(untouched());
+}
+
+}  // namespace
+}  // namespace vqm::test
