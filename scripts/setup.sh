@@ -17,7 +17,9 @@ packages=(
   libeigen3-dev                   # a peer in the benchmarks
   libfast-float-dev               # number parsing in the readers
   libcli11-dev nlohmann-json3-dev libtinygltf-dev
+  liblzf-dev                      # LZF of PCD's binary_compressed
   python3
+  python3-matplotlib              # bench/chart.py (for /usr/bin/python3)
 )
 
 missing=()

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <charconv>
@@ -21,6 +22,7 @@
 
 #include "engines.hpp"
 #include "transform_command.hpp"
+#include "vqm/io/las.hpp"
 
 namespace vqm::cli {
 namespace {
@@ -550,6 +552,34 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         precision = Precision::float64;
     auto chain = resolveForApply(o.chain, precision);
     if (!chain) return failWith(chain.error());
+    // LAS: an offset under which the transformed header box fits int32 (the input's where it
+    // does), and what the summary says of the offset and a coordinate system record.
+    std::vector<std::string> notes;
+    if (outLayout->format == io::FileFormat::las) {
+        const auto& b = inLayout.las->bounds;
+        std::array<double, 3> lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+        for (int c = 0; c < 8; ++c) {
+            const Vec3<double> p =
+                chain->transform *
+                Vec3<double>(b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]);
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = std::min(lo[k], p[k]);
+                hi[k] = std::max(hi[k], p[k]);
+            }
+        }
+        if (auto s = io::fitLasOffset(*outLayout, lo, hi); !s)
+            return failWith(makeError(s.error().code, o.out + ": " + s.error().message));
+        const io::LasInfo& li = *outLayout->las;
+        if (li.offsetChanged)
+            notes.push_back("LAS offset changed to " + figure("%.17g", li.offset[0]) + ", " +
+                            figure("%.17g", li.offset[1]) + ", " + figure("%.17g", li.offset[2]) +
+                            " (the transformed coordinates overflow int32 at the input's; "
+                            "scale kept)");
+        if (li.coordinateSystem && chain->transform.toMatrix() != Mat4<double>(1.0))
+            notes.push_back("the coordinate system record (" + li.coordinateSystemWhat +
+                            ") is kept as it was: the transformed coordinates may no longer "
+                            "match it");
+    }
     std::optional<Mat3<double>> normalMatrix;
     if (inLayout.normals) {
         auto nm = vqm::normalMatrix(chain->transform);
@@ -595,7 +625,8 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         auto t0 = Clock::now();
         if (auto s = (*writer)->begin(); !s) return s;
         result.times.write += secondsSince(t0);
-        const bool ply = inLayout.format == io::FileFormat::ply;
+        // PLY's other elements and LAS's bytes after the points are copied around the points.
+        const bool ply = !inLayout.elements.empty();
         if (ply)
             for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
                 if (auto s = copyElement(**reader, shard ? nullptr : writer->get(), e); !s)
@@ -652,6 +683,7 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
                                           " points (1 in " + std::to_string(result.stride) + ")");
         }
         if (o.device.by == DeviceChoice::By::automatic) line += "; " + plan->why;
+        for (const auto& n : notes) line += "; " + n;
         reportError(fds.err, line);
     }
     if (v.beyond != 0) {

@@ -1,5 +1,6 @@
 // PLY, XYZ text and raw .f32/.f64 readers and writers (point_file.hpp).
 #include "vqm/io/point_file.hpp"
+#include "vqm/io/pcd.hpp"
 
 #include <sys/stat.h>
 
@@ -10,6 +11,7 @@
 #include <cstring>
 
 #include "byte_stream.hpp"
+#include "formats.hpp"
 
 namespace vqm::io {
 
@@ -47,12 +49,22 @@ const char* formatName(FileFormat f, PlyEncoding e) noexcept {
             return "f32";
         case FileFormat::f64:
             return "f64";
+        case FileFormat::las:
+            return "las";
+        case FileFormat::pcd:
+            return "pcd";
         case FileFormat::ply:
             break;
     }
     return e == PlyEncoding::ascii                  ? "ply-ascii"
            : e == PlyEncoding::binary_little_endian ? "ply-binary"
                                                     : "ply-binary-be";
+}
+
+const char* pcdEncodingName(PcdEncoding e) noexcept {
+    return e == PcdEncoding::ascii    ? "ascii"
+           : e == PcdEncoding::binary ? "binary"
+                                      : "binary_compressed";
 }
 
 Result<FileSpec> specFromName(std::string_view name) {
@@ -71,10 +83,24 @@ Result<FileSpec> specFromName(std::string_view name) {
         s.format = FileFormat::f32;
     } else if (name == "f64") {
         s.format = FileFormat::f64;
+    } else if (name == "las") {
+        s.format = FileFormat::las;
+    } else if (name == "laz") {
+        return makeError(Errc::unsupported,
+                         "LAZ (compressed LAS) is not supported: decompress it to LAS first");
+    } else if (name == "pcd") {
+        s.format = FileFormat::pcd;
+    } else if (name == "pcd-ascii" || name == "pcd-binary" || name == "pcd-binary-compressed") {
+        s.format = FileFormat::pcd;
+        s.encodingGiven = true;
+        s.pcdEncoding = name == "pcd-ascii"    ? PcdEncoding::ascii
+                        : name == "pcd-binary" ? PcdEncoding::binary
+                                               : PcdEncoding::binary_compressed;
     } else {
         return makeError(Errc::invalid_argument,
                          "unknown format '" + std::string(name) +
-                             "' (ply, ply-ascii, ply-binary, ply-binary-be, xyz, f32, f64)");
+                             "' (ply, ply-ascii, ply-binary, ply-binary-be, xyz, f32, f64, las, "
+                             "pcd, pcd-ascii, pcd-binary, pcd-binary-compressed)");
     }
     return s;
 }
@@ -85,15 +111,24 @@ Result<FileSpec> specFromPath(std::string_view path) {
     const std::size_t dot = base.rfind('.');
     std::string ext = dot == std::string_view::npos ? "" : std::string(base.substr(dot + 1));
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext == "ply" || ext == "xyz" || ext == "f32" || ext == "f64") return specFromName(ext);
+    if (ext == "ply" || ext == "xyz" || ext == "f32" || ext == "f64" || ext == "las" ||
+        ext == "pcd")
+        return specFromName(ext);
     if (ext == "txt" || ext == "pts") return specFromName("xyz");
+    if (ext == "laz")
+        return makeError(Errc::unsupported,
+                         std::string(path) +
+                             ": LAZ (compressed LAS) is not supported: decompress it to LAS first "
+                             "(laszip -i IN.laz -o IN.las)");
     return makeError(Errc::invalid_argument,
                      std::string(path) + ": unknown extension '" + (ext.empty() ? "" : ".") + ext +
-                         "' (.ply, .xyz, .txt, .pts, .f32, .f64; or --in-format/--out-format)");
+                         "' (.ply, .xyz, .txt, .pts, .f32, .f64, .las, .pcd; or "
+                         "--in-format/--out-format)");
 }
 
 bool PointLayout::vertexExtras() const {
-    if (format == FileFormat::xyz) return false;
+    if (format == FileFormat::las) return true;  // every record holds more than X Y Z
+    if (format == FileFormat::pcd) return !pcd || pcd->fields.size() != (normals ? 6u : 3u);
     if (format != FileFormat::ply) return false;
     return elements[vertexElement].properties.size() != (normals ? 6u : 3u);
 }
@@ -863,6 +898,10 @@ Result<std::unique_ptr<PointReader>> openPointReader(int fd, std::string name, F
             if (auto s = r->open(); !s) return s.error();
             return std::unique_ptr<PointReader>(std::move(r));
         }
+        case FileFormat::las:
+            return openLasReader(fd, std::move(name));
+        case FileFormat::pcd:
+            return openPcdReader(fd, std::move(name));
     }
     return makeError(Errc::invalid_argument, "unknown format");
 }
@@ -872,6 +911,20 @@ Result<PointLayout> outputLayout(const PointLayout& in, FileSpec out,
     PointLayout l;
     l.format = out.format;
     l.count = count ? count : in.count;
+    const bool lasOrPcd = in.format == FileFormat::las || in.format == FileFormat::pcd;
+    if (lasOrPcd || out.format == FileFormat::las || out.format == FileFormat::pcd) {
+        if (shard)
+            return makeError(Errc::unsupported,
+                             "--points shards of LAS and PCD files are not supported (their "
+                             "headers describe the whole file)");
+        if (out.format == FileFormat::las) return lasOutputLayout(in);
+        if (out.format == FileFormat::pcd) return pcdOutputLayout(in, out);
+        return makeError(Errc::unsupported, std::string("a ") + formatName(in.format, in.encoding) +
+                                                " input is written as " +
+                                                formatName(in.format, in.encoding) +
+                                                " only (its attributes would be lost in " +
+                                                formatName(out.format, out.encoding) + ")");
+    }
     const std::string inName = formatName(in.format, in.encoding);
     if (out.format == FileFormat::ply) {
         if (in.format == FileFormat::ply) {
@@ -928,6 +981,10 @@ Result<std::unique_ptr<PointWriter>> openPointWriter(int fd, std::string name,
         case FileFormat::f64:
             return std::unique_ptr<PointWriter>(
                 std::make_unique<RawWriter<double>>(fd, std::move(name)));
+        case FileFormat::las:
+            return makeLasWriter(fd, std::move(name), layout);
+        case FileFormat::pcd:
+            return makePcdWriter(fd, std::move(name), layout);
     }
     return makeError(Errc::invalid_argument, "unknown format");
 }

@@ -1,5 +1,6 @@
 // Streaming readers and writers of point files: PLY (ascii, binary_little_endian,
-// binary_big_endian), XYZ text and raw packed float32 / float64 x,y,z (.f32, .f64).
+// binary_big_endian), XYZ text, raw packed float32 / float64 x,y,z (.f32, .f64), LAS 1.0-1.4
+// (las.hpp) and PCD (ascii, binary, binary_compressed; pcd.hpp).
 //
 // Hand-written because Debian packages no PLY library; kept small and strict so that they can be
 // fuzzed. Nothing here knows of transforms or Vulkan: a reader hands out batches of points as
@@ -24,8 +25,9 @@
 
 namespace vqm::io {
 
-enum class FileFormat { ply, xyz, f32, f64 };
+enum class FileFormat { ply, xyz, f32, f64, las, pcd };
 enum class PlyEncoding { ascii, binary_little_endian, binary_big_endian };
+enum class PcdEncoding { ascii, binary, binary_compressed };
 // The PLY scalar types (both spellings are read: char/int8, uchar/uint8, ..., double/float64).
 enum class ScalarType : std::uint8_t {
     int8,
@@ -41,6 +43,10 @@ enum class ScalarType : std::uint8_t {
 std::size_t scalarSize(ScalarType t) noexcept;
 const char* scalarName(ScalarType t) noexcept;  // the PLY 1.0 name: "char", ..., "double"
 const char* formatName(FileFormat f, PlyEncoding e) noexcept;  // "ply-ascii", "xyz", ...
+const char* pcdEncodingName(PcdEncoding e) noexcept;           // "ascii", "binary", ...
+
+struct LasInfo;  // las.hpp
+struct PcdInfo;  // pcd.hpp
 
 struct FileSpec {
     FileFormat format = FileFormat::xyz;
@@ -48,12 +54,14 @@ struct FileSpec {
     // follows the input (binary_little_endian from a non-PLY input).
     PlyEncoding encoding = PlyEncoding::binary_little_endian;
     bool encodingGiven = false;
+    PcdEncoding pcdEncoding = PcdEncoding::binary;  // PCD only, as `encoding` for PLY
 };
 
-// By extension, case-insensitive: .ply, .xyz (.txt, .pts also read as x y z text), .f32, .f64.
+// By extension, case-insensitive: .ply, .xyz (.txt, .pts also read as x y z text), .f32, .f64,
+// .las, .pcd (.laz: an error naming LAZ, which is not supported).
 Result<FileSpec> specFromPath(std::string_view path);
 // By name, for --in-format/--out-format: ply, ply-ascii, ply-binary (little endian),
-// ply-binary-be, xyz, f32, f64.
+// ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed.
 Result<FileSpec> specFromName(std::string_view name);
 
 struct PlyProperty {
@@ -83,6 +91,12 @@ struct PointLayout {
     std::size_t vertexElement = 0;
     std::size_t xyzIndex[3] = {0, 1, 2};
     std::size_t normalIndex[3] = {0, 0, 0};
+    // LAS: its header, VLRs and the output's scale and offset; elements[0] is the point
+    // records, elements[1] (when present) the bytes after them (EVLRs), copied by
+    // readRecords/writeRecords one byte a record. PCD: its header and fields.
+    std::shared_ptr<LasInfo> las;
+    std::shared_ptr<PcdInfo> pcd;
+    PcdEncoding pcdEncoding = PcdEncoding::binary;
 
     // Whether a point carries values other than x y z (and normals), or the file holds other
     // elements (faces). XYZ text: false until a line with more columns has been read.
