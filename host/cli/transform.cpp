@@ -733,7 +733,7 @@ TRANSFORM: the transform options of vqm apply (--translate, --rotate, --quat, --
 --then, --invert; see vqm apply --help).
 
 Formats, by extension or by --in-format/--out-format (ply, ply-ascii, ply-binary,
-ply-binary-be, xyz, f32, f64):
+ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed):
   .ply        ascii, binary_little_endian or binary_big_endian; x y z float or double; nx ny nz
               transformed as normals (by R M^-T, renormalised, in double); every other vertex
               property (lists too), the other elements (faces) and the comments kept as they
@@ -741,7 +741,17 @@ ply-binary-be, xyz, f32, f64):
   .xyz .txt .pts  text, "x y z" and any further columns (kept verbatim); '#' and blank lines
               are skipped
   .f32 .f64   packed float32 / float64 x y z
-A conversion that would drop data (a PLY with faces or colours to .f32) is refused.
+  .las        LAS 1.0 to 1.4, point formats 0 to 10: X Y Z decoded in double, transformed,
+              encoded with IN's scale (and offset, unless a coordinate would overflow int32:
+              then a new offset, said in the summary); every other byte of every record, every
+              VLR and EVLR kept; bounds and counts set. A coordinate system record is kept as it
+              is (the summary says the points may no longer match it). LAZ is refused.
+  .pcd        PCD v0.7 and v.5, DATA ascii, binary or binary_compressed (written in IN's
+              unless --out-format says another): every field and header line (VIEWPOINT,
+              WIDTH x HEIGHT) kept; normal_x normal_y normal_z transformed as normals.
+              binary_compressed is held in memory whole (one LZF block, stored by field).
+LAS and PCD are written from their own format only. A conversion that would drop data (a PLY
+with faces or colours to .f32) is refused.
 
 Options:
   --precision auto|float|double  auto: double when IN or OUT stores doubles, else float.
@@ -756,7 +766,7 @@ Options:
               vqm exits 1 when one exceeds the bound of the mode
   --quiet     no progress bar (drawn on standard error when it is a terminal) and no summary
   --points FIRST:COUNT  transform points FIRST .. FIRST+COUNT-1 only and write only them (a
-              shard; a PLY shard keeps only its vertex element)
+              shard; a PLY shard keeps only its vertex element; not for LAS or PCD)
   --device D  as for vqm apply (auto, cpu, gpu, INDEX, NAME)
 
 Safety: OUT is written to a temporary file beside it and renamed into place only when
