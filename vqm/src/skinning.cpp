@@ -133,6 +133,21 @@ Result<SkinPaletteStd430> makeSkinPaletteEntry(const Mat4<T>& A) {
 }
 
 template <typename T>
+Status validateInverseBindMatrices(std::span<const Mat4<T>> matrices) {
+    for (std::size_t j = 0; j < matrices.size(); ++j) {
+        const Mat4<T>& B = matrices[j];
+        if (!detail::finite(B))
+            return makeError(Errc::non_finite, "inverse bind matrix of joint " + std::to_string(j) +
+                                                   " has a NaN or infinite entry");
+        if (!affine(B))
+            return makeError(Errc::projective_matrix,
+                             "inverse bind matrix of joint " + std::to_string(j) +
+                                 " is projective (bottom row is not 0 0 0 1)");
+    }
+    return {};
+}
+
+template <typename T>
 Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
                        std::span<const Mat4<T>> inverseBindMatrices, std::size_t instances,
                        std::span<SkinPaletteStd430> out) {
@@ -142,16 +157,7 @@ Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
         return makeError(Errc::invalid_argument, "joint count times instances overflows");
     if (jointGlobals.size() != n) return sizeError("joint globals", jointGlobals.size(), n);
     if (out.size() != n) return sizeError("palette", out.size(), n);
-    for (std::size_t j = 0; j < J; ++j) {
-        const Mat4<T>& B = inverseBindMatrices[j];
-        if (!detail::finite(B))
-            return makeError(Errc::non_finite, "inverse bind matrix of joint " + std::to_string(j) +
-                                                   " has a NaN or infinite entry");
-        if (!affine(B))
-            return makeError(Errc::projective_matrix,
-                             "inverse bind matrix of joint " + std::to_string(j) +
-                                 " is projective (bottom row is not 0 0 0 1)");
-    }
+    if (auto st = validateInverseBindMatrices(inverseBindMatrices); !st) return st;
     // Validate everything before writing anything: `out` stays untouched on failure.
     for (int pass = 0; pass < 2; ++pass) {
         for (std::size_t i = 0; i < instances; ++i) {
@@ -171,11 +177,22 @@ Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
 
 template <typename T>
 Status SkinningJob<T>::validate() const {
-    if (auto s = mesh.validate(jointCount); !s) return s;
-    std::size_t nPalette = 0, nOut = 0;
-    if (!mulFits(jointCount, instances, nPalette) || !mulFits(mesh.vertexCount, instances, nOut))
-        return makeError(Errc::invalid_argument, "instances times joints or vertices overflows");
+    if (auto s = validateWithoutPalette(); !s) return s;
+    std::size_t nPalette = 0;
+    if (!mulFits(jointCount, instances, nPalette))
+        return makeError(Errc::invalid_argument, "instances times joints overflows");
     if (palette.size() != nPalette) return sizeError("palette", palette.size(), nPalette);
+    if (overlaps(positions, palette) || overlaps(normals, palette) || overlaps(tangents, palette))
+        return makeError(Errc::invalid_argument, "an output overlaps the palette");
+    return {};
+}
+
+template <typename T>
+Status SkinningJob<T>::validateWithoutPalette() const {
+    if (auto s = mesh.validate(jointCount); !s) return s;
+    std::size_t nOut = 0;
+    if (!mulFits(mesh.vertexCount, instances, nOut))
+        return makeError(Errc::invalid_argument, "instances times vertices overflows");
     if (positions.size() != nOut) return sizeError("output positions", positions.size(), nOut);
     if (!normals.empty()) {
         if (mesh.normals.empty() && nOut != 0)
@@ -192,10 +209,10 @@ Status SkinningJob<T>::validate() const {
     const auto inputOverlap = [&](auto out) {
         return overlaps(out, mesh.positions) || overlaps(out, mesh.normals) ||
                overlaps(out, mesh.tangents) || overlaps(out, mesh.joints) ||
-               overlaps(out, mesh.weights) || overlaps(out, palette);
+               overlaps(out, mesh.weights);
     };
     if (inputOverlap(positions) || inputOverlap(normals) || inputOverlap(tangents))
-        return makeError(Errc::invalid_argument, "an output overlaps the mesh or the palette");
+        return makeError(Errc::invalid_argument, "an output overlaps the mesh");
     if (overlaps(positions, normals) || overlaps(positions, tangents) ||
         overlaps(normals, tangents))
         return makeError(Errc::invalid_argument, "skinning outputs overlap one another");
@@ -249,6 +266,8 @@ Status SkinningJob<T>::run() const {
 
 template Result<SkinPaletteStd430> makeSkinPaletteEntry<float>(const Mat4<float>&);
 template Result<SkinPaletteStd430> makeSkinPaletteEntry<double>(const Mat4<double>&);
+template Status validateInverseBindMatrices<float>(std::span<const Mat4<float>>);
+template Status validateInverseBindMatrices<double>(std::span<const Mat4<double>>);
 template Status makeSkinPalette<float>(std::span<const BasicVQM<float>>,
                                        std::span<const Mat4<float>>, std::size_t,
                                        std::span<SkinPaletteStd430>);

@@ -63,6 +63,11 @@ static_assert(offsetof(SkinPaletteStd430, normal) == 48);
 template <typename T>
 Result<SkinPaletteStd430> makeSkinPaletteEntry(const glm::mat<4, 4, T, glm::defaultp>& joint);
 
+// The checks makeSkinPalette makes on its inverse bind matrices: each finite and affine (bottom
+// row exactly 0 0 0 1); the message names the joint.
+template <typename T>
+Status validateInverseBindMatrices(std::span<const glm::mat<4, 4, T, glm::defaultp>> matrices);
+
 // The palettes of `instances` poses of one skin: out[i * J + j] = entry(toMatrix(jointGlobals[i *
 // J + j]) * inverseBindMatrices[j]) with J = inverseBindMatrices.size(). jointGlobals is
 // instance-major (J * instances). On failure (size mismatch, a projective inverse bind matrix, a
@@ -90,6 +95,9 @@ struct SkinningJob {
 
     Status validate() const;
     Status run() const;
+    // Every check of validate() except the palette's (its size, outputs overlapping it): for the
+    // GPU twin, which may compute the palette on the device instead.
+    Status validateWithoutPalette() const;
 };
 
 extern template struct SkinningJob<float>;
