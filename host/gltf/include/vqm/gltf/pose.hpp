@@ -1,0 +1,70 @@
+// Sampling glTF animations into local transforms, and posing: local to model space with the CPU
+// reference hierarchy job (vqm::LocalToModelJob), joint globals and joint matrices of a skin.
+// The GPU twin of the posing step for many instances is in vqm/gltf/gpu_pose.hpp.
+//
+// Sampling follows glTF 2.0 (Animations, Appendix C): before the first key a sampler holds its
+// first value and after the last its last; LINEAR interpolates translation and scale linearly
+// and rotation by shortest-arc slerp; STEP holds the previous key; CUBICSPLINE is the Hermite
+// spline of the keys' in- and out-tangents scaled by the key interval, a rotation normalised
+// afterwards. Every node that no channel animates keeps its rest transform (a matrix node its
+// polar-decomposed matrix), and an animated node's untouched parts keep their rest values.
+// Sampling is in double; the float overloads round the double result once.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "vqm/gltf/model.hpp"
+#include "vqm/result.hpp"
+#include "vqm/vqm.hpp"
+
+namespace vqm::gltf {
+
+enum class TimeMode {
+    clamp,  // times before the clip's start or after its end hold the first or last pose
+    loop,   // time wraps into [start, end) of the clip (start + ((t - start) mod length))
+};
+
+// The time in seconds at which `animation` is sampled for a requested `time`.
+double clipTime(const Animation& animation, double time, TimeMode mode);
+
+// One pose request: animation index (-1: the rest pose, no animation) and time in seconds.
+struct PoseRequest {
+    std::int32_t animation = -1;
+    double time = 0.0;
+};
+
+// Local transforms of every node for each request: locals[i * nodes + n] for request i, node n.
+// Errors (locals untouched): Errc::size_mismatch when locals.size() != requests.size() * nodes,
+// Errc::index_out_of_range for an animation index outside the model, Errc::zero_quaternion or
+// Errc::non_finite when a sampled rotation cannot be normalised (a CUBICSPLINE through zero).
+Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
+                    std::span<VQMd> locals);
+Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
+                    std::span<VQM> locals);
+
+// The model-space transform of every node for one request, on the CPU (LocalToModelJob<double>).
+struct NodePose {
+    std::vector<VQMd> locals;  // per node
+    std::vector<VQMd> models;  // per node: parents first composed with the local, roots = local
+};
+Result<NodePose> poseNodes(const Model& model, PoseRequest request, TimeMode mode);
+
+// Picks the joints of skin `skin` out of node transforms of `instances` instances
+// (nodeModels[i * nodes + n]) into jointGlobals[i * joints + j]. Errors: size_mismatch,
+// index_out_of_range (no such skin).
+template <typename T>
+Status gatherJointGlobals(const Model& model, std::int32_t skin,
+                          std::span<const BasicVQM<T>> nodeModels, std::size_t instances,
+                          std::span<BasicVQM<T>> jointGlobals);
+
+// The joint matrix of glTF: toMatrix(global(joint)) * inverseBindMatrix(joint), in double.
+Mat4<double> jointMatrix(const Model& model, std::int32_t skin, std::size_t joint,
+                         const VQMd& jointGlobal);
+
+// All skins and primitives: validates `skin` as an index of model.skins.
+Status checkSkin(const Model& model, std::int32_t skin);
+
+}  // namespace vqm::gltf

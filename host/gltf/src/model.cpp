@@ -1,0 +1,738 @@
+#include "vqm/gltf/model.hpp"
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <optional>
+
+#include "vqm/hierarchy.hpp"
+
+namespace vqm::gltf {
+
+const char* pathName(Path p) noexcept {
+    switch (p) {
+        case Path::translation:
+            return "translation";
+        case Path::rotation:
+            return "rotation";
+        case Path::scale:
+            return "scale";
+    }
+    return "?";
+}
+
+const char* interpolationName(Interpolation i) noexcept {
+    switch (i) {
+        case Interpolation::linear:
+            return "LINEAR";
+        case Interpolation::step:
+            return "STEP";
+        case Interpolation::cubicSpline:
+            return "CUBICSPLINE";
+    }
+    return "?";
+}
+
+std::vector<std::int32_t> Model::parents() const {
+    std::vector<std::int32_t> p(nodes.size());
+    for (std::size_t i = 0; i < nodes.size(); ++i) p[i] = nodes[i].parent;
+    return p;
+}
+
+std::vector<VQMd> Model::restLocals() const {
+    std::vector<VQMd> l(nodes.size());
+    for (std::size_t i = 0; i < nodes.size(); ++i) l[i] = nodes[i].local;
+    return l;
+}
+
+namespace {
+
+// One line: tinygltf's messages may hold several.
+std::string oneLine(std::string s) {
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
+    for (char& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    return s;
+}
+
+// Images are not needed for skinning: keep them undecoded (and never fail on them).
+bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+               const unsigned char*, int, void*) {
+    return true;
+}
+
+std::uint32_t componentSize(int componentType) {
+    switch (componentType) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE:
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            return 1;
+        case TINYGLTF_COMPONENT_TYPE_SHORT:
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+            return 2;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+        case TINYGLTF_COMPONENT_TYPE_FLOAT:
+            return 4;
+        default:
+            return 0;
+    }
+}
+
+std::uint32_t componentCount(int type) {
+    switch (type) {
+        case TINYGLTF_TYPE_SCALAR:
+            return 1;
+        case TINYGLTF_TYPE_VEC2:
+            return 2;
+        case TINYGLTF_TYPE_VEC3:
+            return 3;
+        case TINYGLTF_TYPE_VEC4:
+            return 4;
+        case TINYGLTF_TYPE_MAT4:
+            return 16;  // MAT2/MAT3 need column padding; no vqm use reads them
+        default:
+            return 0;
+    }
+}
+
+const char* componentTypeName(int componentType) {
+    switch (componentType) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE:
+            return "byte";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            return "unsigned byte";
+        case TINYGLTF_COMPONENT_TYPE_SHORT:
+            return "short";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+            return "unsigned short";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+            return "unsigned int";
+        case TINYGLTF_COMPONENT_TYPE_FLOAT:
+            return "float";
+        default:
+            return "unknown";
+    }
+}
+
+// An integer component; normalized: c / max, at least -1 for signed types (glTF 2.0, 3.11).
+template <typename I>
+double readInteger(const unsigned char* p, bool normalized) {
+    I v;
+    std::memcpy(&v, p, sizeof v);
+    if (!normalized) return static_cast<double>(v);
+    return std::max(static_cast<double>(v) / static_cast<double>(std::numeric_limits<I>::max()),
+                    -1.0);
+}
+
+double readComponent(const unsigned char* p, int componentType, bool normalized) {
+    switch (componentType) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE:
+            return readInteger<std::int8_t>(p, normalized);
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            return readInteger<std::uint8_t>(p, normalized);
+        case TINYGLTF_COMPONENT_TYPE_SHORT:
+            return readInteger<std::int16_t>(p, normalized);
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+            return readInteger<std::uint16_t>(p, normalized);
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+            return readInteger<std::uint32_t>(p, false);
+        default: {
+            float v;
+            std::memcpy(&v, p, 4);
+            return v;
+        }
+    }
+}
+
+// A decoded accessor: count elements of `components` values each, as double (exact for every
+// component type glTF allows).
+struct Decoded {
+    std::size_t count = 0;
+    std::uint32_t components = 0;
+    int componentType = 0;
+    bool normalized = false;
+    std::vector<double> values;
+    double at(std::size_t i, std::uint32_t c) const { return values[i * components + c]; }
+};
+
+class Reader {
+  public:
+    Reader(const tinygltf::Model& m, std::string name) : m_(m), name_(std::move(name)) {}
+
+    Error fail(Errc code, const std::string& what) const {
+        return makeError(code, name_ + ": " + what);
+    }
+
+    // The byte range [offset, offset + length) of buffer view `index`, checked against its
+    // buffer's bytes. `what` names the user for the message.
+    Result<std::span<const unsigned char>> view(int index, const std::string& what) const {
+        if (index < 0 || static_cast<std::size_t>(index) >= m_.bufferViews.size())
+            return fail(Errc::index_out_of_range, what + ": buffer view " + std::to_string(index) +
+                                                      " does not exist (the file has " +
+                                                      std::to_string(m_.bufferViews.size()) + ")");
+        const tinygltf::BufferView& bv = m_.bufferViews[static_cast<std::size_t>(index)];
+        const std::string bvName = "buffer view " + std::to_string(index);
+        if (bv.buffer < 0 || static_cast<std::size_t>(bv.buffer) >= m_.buffers.size())
+            return fail(Errc::index_out_of_range, what + ": " + bvName + " names buffer " +
+                                                      std::to_string(bv.buffer) +
+                                                      ", which does not exist (the file has " +
+                                                      std::to_string(m_.buffers.size()) + ")");
+        const tinygltf::Buffer& b = m_.buffers[static_cast<std::size_t>(bv.buffer)];
+        if (b.data.empty() && bv.byteLength > 0)
+            return fail(Errc::parse, what + ": buffer " + std::to_string(bv.buffer) +
+                                         " is missing (no data was loaded for it)");
+        const std::uint64_t offset = bv.byteOffset, length = bv.byteLength;
+        if (offset > b.data.size() || length > b.data.size() - offset)
+            return fail(Errc::index_out_of_range,
+                        what + ": " + bvName + " (bytes " + std::to_string(offset) + ".." +
+                            std::to_string(offset + length) + ") lies outside buffer " +
+                            std::to_string(bv.buffer) + " (" + std::to_string(b.data.size()) +
+                            " bytes)");
+        return std::span<const unsigned char>(b.data.data() + offset,
+                                              static_cast<std::size_t>(length));
+    }
+
+    // Decodes accessor `index`, every range checked here (tinygltf's checks are not relied on).
+    Result<Decoded> accessor(int index, const std::string& what) const {
+        if (index < 0 || static_cast<std::size_t>(index) >= m_.accessors.size())
+            return fail(Errc::index_out_of_range, what + ": accessor " + std::to_string(index) +
+                                                      " does not exist (the file has " +
+                                                      std::to_string(m_.accessors.size()) + ")");
+        const tinygltf::Accessor& a = m_.accessors[static_cast<std::size_t>(index)];
+        const std::string accName = what + ": accessor " + std::to_string(index);
+        Decoded d;
+        d.components = componentCount(a.type);
+        const std::uint32_t cs = componentSize(a.componentType);
+        if (d.components == 0 || cs == 0)
+            return fail(Errc::unsupported, accName + " has an unsupported type or component type");
+        d.count = static_cast<std::size_t>(a.count);
+        d.componentType = a.componentType;
+        d.normalized = a.normalized;
+        const std::uint64_t elementBytes = std::uint64_t(d.components) * cs;
+        if (d.count > (std::uint64_t(1) << 32) / elementBytes)
+            return fail(Errc::invalid_argument, accName + " is too large");
+        d.values.assign(d.count * d.components, 0.0);
+
+        if (a.bufferView >= 0) {
+            auto bytes = view(a.bufferView, accName);
+            if (!bytes) return bytes.error();
+            const tinygltf::BufferView& bv = m_.bufferViews[static_cast<std::size_t>(a.bufferView)];
+            const std::uint64_t stride = bv.byteStride == 0 ? elementBytes : bv.byteStride;
+            if (stride < elementBytes)
+                return fail(Errc::invalid_argument, accName + ": byte stride " +
+                                                        std::to_string(stride) +
+                                                        " is smaller than one element (" +
+                                                        std::to_string(elementBytes) + " bytes)");
+            const std::uint64_t offset = a.byteOffset;
+            if (d.count > 0) {
+                const std::uint64_t end = offset + (d.count - 1) * stride + elementBytes;
+                if (offset > bytes->size() || end > bytes->size())
+                    return fail(Errc::index_out_of_range,
+                                accName + " (" + std::to_string(d.count) + " elements, bytes " +
+                                    std::to_string(offset) + ".." + std::to_string(end) +
+                                    ") lies outside its buffer view " +
+                                    std::to_string(a.bufferView) + " (" +
+                                    std::to_string(bytes->size()) + " bytes)");
+            }
+            for (std::size_t i = 0; i < d.count; ++i) {
+                const unsigned char* p = bytes->data() + offset + i * stride;
+                for (std::uint32_t c = 0; c < d.components; ++c)
+                    d.values[i * d.components + c] =
+                        readComponent(p + c * cs, a.componentType, a.normalized);
+            }
+        }
+        if (a.sparse.isSparse) {
+            const std::string sp = accName + " (sparse)";
+            if (a.sparse.count < 0 || static_cast<std::size_t>(a.sparse.count) > d.count)
+                return fail(Errc::index_out_of_range, sp + ": " + std::to_string(a.sparse.count) +
+                                                          " substitutions for " +
+                                                          std::to_string(d.count) + " elements");
+            const std::size_t n = static_cast<std::size_t>(a.sparse.count);
+            const int ict = a.sparse.indices.componentType;
+            if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+                ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+                return fail(Errc::unsupported, sp + ": indices must be unsigned integers");
+            const std::uint32_t ics = componentSize(ict);
+            auto ib = view(a.sparse.indices.bufferView, sp + " indices");
+            if (!ib) return ib.error();
+            auto vb = view(a.sparse.values.bufferView, sp + " values");
+            if (!vb) return vb.error();
+            const std::uint64_t io = std::uint64_t(std::max(0, a.sparse.indices.byteOffset));
+            const std::uint64_t vo = std::uint64_t(std::max(0, a.sparse.values.byteOffset));
+            if (io > ib->size() || n * ics > ib->size() - io)
+                return fail(Errc::index_out_of_range,
+                            sp + ": the indices lie outside buffer view " +
+                                std::to_string(a.sparse.indices.bufferView));
+            if (vo > vb->size() || n * elementBytes > vb->size() - vo)
+                return fail(Errc::index_out_of_range,
+                            sp + ": the values lie outside buffer view " +
+                                std::to_string(a.sparse.values.bufferView));
+            for (std::size_t k = 0; k < n; ++k) {
+                const double target = readComponent(ib->data() + io + k * ics, ict, false);
+                if (!(target < static_cast<double>(d.count)))
+                    return fail(Errc::index_out_of_range,
+                                sp + ": substitution " + std::to_string(k) + " targets element " +
+                                    std::to_string(static_cast<std::uint64_t>(target)) + " of " +
+                                    std::to_string(d.count));
+                const std::size_t i = static_cast<std::size_t>(target);
+                for (std::uint32_t c = 0; c < d.components; ++c)
+                    d.values[i * d.components + c] = readComponent(
+                        vb->data() + vo + k * elementBytes + c * cs, a.componentType, a.normalized);
+            }
+        }
+        return d;
+    }
+
+    // An accessor of `components` components of one of `types`, with `count` elements when
+    // count is given.
+    Result<Decoded> accessor(int index, const std::string& what, std::uint32_t components,
+                             std::initializer_list<int> types, bool allowNormalized,
+                             std::optional<std::size_t> count = std::nullopt) const {
+        auto d = accessor(index, what);
+        if (!d) return d;
+        if (d->components != components)
+            return fail(Errc::invalid_argument, what + ": accessor " + std::to_string(index) +
+                                                    " has " + std::to_string(d->components) +
+                                                    " components, expected " +
+                                                    std::to_string(components));
+        const bool typeOk = std::find(types.begin(), types.end(), d->componentType) != types.end();
+        const bool normOk = d->componentType == TINYGLTF_COMPONENT_TYPE_FLOAT ||
+                            (allowNormalized ? d->normalized : !d->normalized);
+        if (!typeOk || (!normOk && allowNormalized))
+            return fail(Errc::unsupported, what + ": accessor " + std::to_string(index) +
+                                               " has component type " +
+                                               componentTypeName(d->componentType) +
+                                               (d->normalized ? " (normalized)" : "") +
+                                               ", which glTF does not allow here");
+        if (count && d->count != *count)
+            return fail(Errc::size_mismatch, what + ": accessor " + std::to_string(index) +
+                                                 " has " + std::to_string(d->count) +
+                                                 " elements, expected " + std::to_string(*count));
+        for (double v : d->values)
+            if (!std::isfinite(v))
+                return fail(Errc::non_finite, what + ": accessor " + std::to_string(index) +
+                                                  " holds a NaN or infinite value");
+        return d;
+    }
+
+  private:
+    const tinygltf::Model& m_;
+    std::string name_;
+};
+
+constexpr int kFloat = TINYGLTF_COMPONENT_TYPE_FLOAT;
+constexpr int kU8 = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+constexpr int kU16 = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+constexpr int kU32 = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+constexpr int kI8 = TINYGLTF_COMPONENT_TYPE_BYTE;
+constexpr int kI16 = TINYGLTF_COMPONENT_TYPE_SHORT;
+
+Mat4<double> matrixAt(const Decoded& d, std::size_t i) {
+    Mat4<double> m(1.0);
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) m[c][r] = d.at(i, static_cast<std::uint32_t>(4 * c + r));
+    return m;
+}
+
+Status readNodes(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    const std::size_t n = g.nodes.size();
+    out.nodes.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const tinygltf::Node& s = g.nodes[i];
+        Node& d = out.nodes[i];
+        const std::string what = "node " + std::to_string(i);
+        d.name = s.name;
+        if (s.mesh >= 0 && static_cast<std::size_t>(s.mesh) >= g.meshes.size())
+            return rd.fail(
+                Errc::index_out_of_range,
+                what + " names mesh " + std::to_string(s.mesh) + ", which does not exist");
+        if (s.skin >= 0 && static_cast<std::size_t>(s.skin) >= g.skins.size())
+            return rd.fail(
+                Errc::index_out_of_range,
+                what + " names skin " + std::to_string(s.skin) + ", which does not exist");
+        d.mesh = s.mesh < 0 ? -1 : s.mesh;
+        d.skin = s.skin < 0 ? -1 : s.skin;
+        if (!s.matrix.empty()) {
+            if (s.matrix.size() != 16)
+                return rd.fail(Errc::parse, what + ": matrix must have 16 numbers");
+            Mat4<double> m;
+            for (int c = 0; c < 4; ++c)
+                for (int r = 0; r < 4; ++r) m[c][r] = s.matrix[static_cast<std::size_t>(4 * c + r)];
+            auto v = vqm::fromMatrix(m);
+            if (!v) return rd.fail(v.error().code, what + ": matrix: " + v.error().message);
+            d.local = *v;
+            d.fromMatrix = true;
+            d.matrix = m;
+            d.translation = v->v();
+            d.rotation = v->q();
+            d.scale = Vec3<double>(v->M()[0][0], v->M()[1][1], v->M()[2][2]);
+            continue;
+        }
+        if (!s.translation.empty()) {
+            if (s.translation.size() != 3)
+                return rd.fail(Errc::parse, what + ": translation must have 3 numbers");
+            d.translation = Vec3<double>(s.translation[0], s.translation[1], s.translation[2]);
+        }
+        if (!s.rotation.empty()) {
+            if (s.rotation.size() != 4)
+                return rd.fail(Errc::parse, what + ": rotation must have 4 numbers");
+            d.rotation = quatWXYZ(s.rotation[3], s.rotation[0], s.rotation[1], s.rotation[2]);
+        }
+        if (!s.scale.empty()) {
+            if (s.scale.size() != 3)
+                return rd.fail(Errc::parse, what + ": scale must have 3 numbers");
+            d.scale = Vec3<double>(s.scale[0], s.scale[1], s.scale[2]);
+        }
+        auto v = VQMd::fromTRS(d.translation, d.rotation, d.scale);
+        if (!v) return rd.fail(v.error().code, what + ": " + v.error().message);
+        d.local = *v;
+        d.rotation = v->q();
+    }
+    // Parents from the children lists: each node at most one parent, and a forest.
+    for (std::size_t i = 0; i < n; ++i) {
+        for (int c : g.nodes[i].children) {
+            if (c < 0 || static_cast<std::size_t>(c) >= n)
+                return rd.fail(Errc::index_out_of_range, "node " + std::to_string(i) +
+                                                             " has child " + std::to_string(c) +
+                                                             ", which does not exist");
+            Node& child = out.nodes[static_cast<std::size_t>(c)];
+            if (static_cast<std::size_t>(c) == i)
+                return rd.fail(Errc::hierarchy_cycle,
+                               "node " + std::to_string(i) + " is its own child (a cycle)");
+            if (child.parent >= 0)
+                return rd.fail(Errc::hierarchy_cycle,
+                               "node " + std::to_string(c) + " is a child of both node " +
+                                   std::to_string(child.parent) + " and node " + std::to_string(i) +
+                                   " (the node tree must be a forest)");
+            child.parent = static_cast<std::int32_t>(i);
+            out.nodes[i].children.push_back(c);
+        }
+    }
+    const std::vector<std::int32_t> parents = out.parents();
+    if (auto levels = analyzeHierarchy(parents); !levels)
+        return rd.fail(levels.error().code, "the node tree: " + levels.error().message);
+    return {};
+}
+
+Status readSkins(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    for (std::size_t k = 0; k < g.skins.size(); ++k) {
+        const tinygltf::Skin& s = g.skins[k];
+        const std::string what = "skin " + std::to_string(k);
+        Skin d;
+        d.name = s.name;
+        if (s.joints.empty()) return rd.fail(Errc::invalid_argument, what + " has no joints");
+        for (int j : s.joints) {
+            if (j < 0 || static_cast<std::size_t>(j) >= out.nodes.size())
+                return rd.fail(Errc::index_out_of_range,
+                               what + " names joint node " + std::to_string(j) +
+                                   ", which does not exist (the file has " +
+                                   std::to_string(out.nodes.size()) + " nodes)");
+            d.joints.push_back(j);
+        }
+        if (s.skeleton >= 0 && static_cast<std::size_t>(s.skeleton) >= out.nodes.size())
+            return rd.fail(Errc::index_out_of_range, what + " names skeleton node " +
+                                                         std::to_string(s.skeleton) +
+                                                         ", which does not exist");
+        d.skeleton = s.skeleton < 0 ? -1 : s.skeleton;
+        d.inverseBindMatrices.assign(d.joints.size(), Mat4<double>(1.0));
+        if (s.inverseBindMatrices >= 0) {
+            auto m = rd.accessor(s.inverseBindMatrices, what + " inverseBindMatrices", 16, {kFloat},
+                                 false);
+            if (!m) return m.error();
+            if (m->count < d.joints.size())
+                return rd.fail(Errc::size_mismatch, what + ": " + std::to_string(m->count) +
+                                                        " inverse bind matrices for " +
+                                                        std::to_string(d.joints.size()) +
+                                                        " joints");
+            for (std::size_t j = 0; j < d.joints.size(); ++j) {
+                Mat4<double> ibm = matrixAt(*m, j);
+                if (ibm[0][3] != 0.0 || ibm[1][3] != 0.0 || ibm[2][3] != 0.0 || ibm[3][3] != 1.0)
+                    return rd.fail(Errc::projective_matrix,
+                                   what + ": inverse bind matrix " + std::to_string(j) +
+                                       " is not affine (its last row is not 0 0 0 1)");
+                d.inverseBindMatrices[j] = ibm;
+            }
+        }
+        for (const auto& m : d.inverseBindMatrices) d.inverseBindMatricesFloat.emplace_back(m);
+        out.skins.push_back(std::move(d));
+    }
+    return {};
+}
+
+Status readAnimations(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    for (std::size_t k = 0; k < g.animations.size(); ++k) {
+        const tinygltf::Animation& s = g.animations[k];
+        const std::string what = "animation " + std::to_string(k) +
+                                 (s.name.empty() ? std::string() : " '" + s.name + "'");
+        Animation d;
+        d.name = s.name;
+        d.samplers.resize(s.samplers.size());
+        std::vector<std::optional<Path>> samplerPath(s.samplers.size());
+        for (std::size_t c = 0; c < s.channels.size(); ++c) {
+            const tinygltf::AnimationChannel& ch = s.channels[c];
+            const std::string cw = what + " channel " + std::to_string(c);
+            if (ch.sampler < 0 || static_cast<std::size_t>(ch.sampler) >= s.samplers.size())
+                return rd.fail(
+                    Errc::index_out_of_range,
+                    cw + " names sampler " + std::to_string(ch.sampler) + ", which does not exist");
+            if (ch.target_node < 0) continue;  // no target node: ignored (glTF 2.0, 5.8)
+            if (static_cast<std::size_t>(ch.target_node) >= out.nodes.size())
+                return rd.fail(Errc::index_out_of_range,
+                               cw + " targets node " + std::to_string(ch.target_node) +
+                                   ", which does not exist (the file has " +
+                                   std::to_string(out.nodes.size()) + " nodes)");
+            if (out.nodes[static_cast<std::size_t>(ch.target_node)].fromMatrix &&
+                ch.target_path != "weights")
+                return rd.fail(Errc::invalid_argument,
+                               cw + " targets node " + std::to_string(ch.target_node) +
+                                   ", which has a matrix (an animated node must use TRS)");
+            Path path;
+            if (ch.target_path == "translation")
+                path = Path::translation;
+            else if (ch.target_path == "rotation")
+                path = Path::rotation;
+            else if (ch.target_path == "scale")
+                path = Path::scale;
+            else if (ch.target_path == "weights") {
+                out.warnings.push_back(cw + ": morph target weights are not supported; ignored");
+                continue;
+            } else
+                return rd.fail(Errc::unsupported,
+                               cw + ": unsupported target path '" + ch.target_path + "'");
+            const std::size_t si = static_cast<std::size_t>(ch.sampler);
+            if (samplerPath[si] &&
+                ((*samplerPath[si] == Path::rotation) != (path == Path::rotation)))
+                return rd.fail(Errc::invalid_argument, cw + ": sampler " + std::to_string(si) +
+                                                           " drives both rotation and a vec3 path");
+            d.channels.push_back({ch.target_node, path, ch.sampler});
+            if (samplerPath[si]) continue;
+            samplerPath[si] = path;
+
+            const tinygltf::AnimationSampler& ss = s.samplers[si];
+            const std::string sw = what + " sampler " + std::to_string(si);
+            Sampler& sd = d.samplers[si];
+            if (ss.interpolation == "LINEAR" || ss.interpolation.empty())
+                sd.interpolation = Interpolation::linear;
+            else if (ss.interpolation == "STEP")
+                sd.interpolation = Interpolation::step;
+            else if (ss.interpolation == "CUBICSPLINE")
+                sd.interpolation = Interpolation::cubicSpline;
+            else
+                return rd.fail(Errc::unsupported, sw + ": unsupported interpolation '" +
+                                                      ss.interpolation +
+                                                      "' (LINEAR, STEP and CUBICSPLINE are)");
+            auto in = rd.accessor(ss.input, sw + " input", 1, {kFloat}, false);
+            if (!in) return in.error();
+            if (in->count == 0) return rd.fail(Errc::invalid_argument, sw + " has no keys");
+            for (std::size_t i = 0; i < in->count; ++i) {
+                if (i > 0 && !(in->values[i] > in->values[i - 1]))
+                    return rd.fail(Errc::invalid_argument,
+                                   sw + ": key times are not strictly increasing (key " +
+                                       std::to_string(i) + ")");
+                sd.times.push_back(static_cast<float>(in->values[i]));
+            }
+            sd.components = path == Path::rotation ? 4 : 3;
+            const std::size_t perKey = sd.interpolation == Interpolation::cubicSpline ? 3 : 1;
+            auto outAcc = path == Path::rotation ? rd.accessor(ss.output, sw + " output", 4,
+                                                               {kFloat, kI8, kU8, kI16, kU16}, true,
+                                                               in->count * perKey)
+                                                 : rd.accessor(ss.output, sw + " output", 3,
+                                                               {kFloat}, false, in->count * perKey);
+            if (!outAcc) return outAcc.error();
+            for (double v : outAcc->values) sd.values.push_back(static_cast<float>(v));
+            d.start = d.channels.size() == 1 ? sd.times.front()
+                                             : std::min<double>(d.start, sd.times.front());
+            d.end =
+                d.channels.size() == 1 ? sd.times.back() : std::max<double>(d.end, sd.times.back());
+        }
+        out.animations.push_back(std::move(d));
+    }
+    return {};
+}
+
+Status readPrimitives(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    for (std::size_t ni = 0; ni < out.nodes.size(); ++ni) {
+        const Node& node = out.nodes[ni];
+        if (node.mesh < 0) continue;
+        const tinygltf::Mesh& mesh = g.meshes[static_cast<std::size_t>(node.mesh)];
+        for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+            const tinygltf::Primitive& p = mesh.primitives[pi];
+            const auto attr = [&](const char* name) {
+                auto it = p.attributes.find(name);
+                return it == p.attributes.end() ? -1 : it->second;
+            };
+            const std::string what =
+                "mesh " + std::to_string(node.mesh) + " primitive " + std::to_string(pi);
+            if (attr("JOINTS_0") < 0 || attr("WEIGHTS_0") < 0) continue;
+            if (node.skin < 0) {
+                out.warnings.push_back(what + " has joints and weights but node " +
+                                       std::to_string(ni) + " has no skin; not skinned");
+                continue;
+            }
+            const Skin& skin = out.skins[static_cast<std::size_t>(node.skin)];
+            SkinnedPrimitive d;
+            d.node = static_cast<std::int32_t>(ni);
+            d.mesh = node.mesh;
+            d.primitive = static_cast<std::int32_t>(pi);
+            d.skin = node.skin;
+            d.meshName = mesh.name;
+            d.mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
+            if (attr("POSITION") < 0)
+                return rd.fail(Errc::invalid_argument, what + " has no POSITION");
+            auto pos = rd.accessor(attr("POSITION"), what + " POSITION", 3, {kFloat}, false);
+            if (!pos) return pos.error();
+            d.vertexCount = pos->count;
+            const std::size_t n = d.vertexCount;
+            for (std::size_t i = 0; i < n; ++i)
+                d.positions.emplace_back(pos->at(i, 0), pos->at(i, 1), pos->at(i, 2));
+            if (attr("NORMAL") >= 0) {
+                auto a = rd.accessor(attr("NORMAL"), what + " NORMAL", 3, {kFloat}, false, n);
+                if (!a) return a.error();
+                for (std::size_t i = 0; i < n; ++i)
+                    d.normals.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2));
+            }
+            if (attr("TANGENT") >= 0) {
+                auto a = rd.accessor(attr("TANGENT"), what + " TANGENT", 4, {kFloat}, false, n);
+                if (!a) return a.error();
+                for (std::size_t i = 0; i < n; ++i)
+                    d.tangents.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2), a->at(i, 3));
+            }
+            const int sets = attr("JOINTS_1") >= 0 && attr("WEIGHTS_1") >= 0 ? 2 : 1;
+            if ((attr("JOINTS_1") >= 0) != (attr("WEIGHTS_1") >= 0))
+                return rd.fail(Errc::invalid_argument,
+                               what + " has only one of JOINTS_1 and WEIGHTS_1");
+            if (attr("JOINTS_2") >= 0 || attr("WEIGHTS_2") >= 0)
+                out.warnings.push_back(what +
+                                       ": JOINTS_2/WEIGHTS_2 and above are not supported "
+                                       "(at most 8 influences); ignored");
+            d.influencesPerVertex = 4u * static_cast<std::uint32_t>(sets);
+            const std::size_t slots = d.influencesPerVertex;
+            d.joints.assign(n * slots, 0);
+            d.weights.assign(n * slots, 0.0f);
+            for (int set = 0; set < sets; ++set) {
+                const std::string js = "JOINTS_" + std::to_string(set);
+                const std::string ws = "WEIGHTS_" + std::to_string(set);
+                auto j = rd.accessor(attr(js.c_str()), what + " " + js, 4, {kU8, kU16}, false, n);
+                if (!j) return j.error();
+                auto w =
+                    rd.accessor(attr(ws.c_str()), what + " " + ws, 4, {kFloat, kU8, kU16}, true, n);
+                if (!w) return w.error();
+                for (std::size_t i = 0; i < n; ++i)
+                    for (std::uint32_t c = 0; c < 4; ++c) {
+                        const double ji = j->at(i, c), wi = w->at(i, c);
+                        if (ji >= static_cast<double>(skin.joints.size()))
+                            return rd.fail(Errc::index_out_of_range,
+                                           what + " vertex " + std::to_string(i) + ": " + js +
+                                               " names joint " +
+                                               std::to_string(static_cast<std::uint64_t>(ji)) +
+                                               ", but skin " + std::to_string(d.skin) + " has " +
+                                               std::to_string(skin.joints.size()) + " joints");
+                        if (wi < 0.0)
+                            return rd.fail(Errc::invalid_argument,
+                                           what + " vertex " + std::to_string(i) + ": " + ws +
+                                               " has a negative weight");
+                        d.joints[i * slots + 4u * static_cast<std::uint32_t>(set) + c] =
+                            static_cast<std::uint32_t>(ji);
+                        d.weights[i * slots + 4u * static_cast<std::uint32_t>(set) + c] =
+                            static_cast<float>(wi);
+                    }
+            }
+            for (std::size_t i = 0; i < n; ++i) {
+                float sum = 0.0f;
+                for (std::size_t c = 0; c < slots; ++c) sum += d.weights[i * slots + c];
+                if (!(sum > 0.0f))
+                    return rd.fail(Errc::invalid_argument, what + " vertex " + std::to_string(i) +
+                                                               ": all weights are zero");
+            }
+            if (d.mode == TINYGLTF_MODE_TRIANGLES) {
+                if (p.indices >= 0) {
+                    auto ix =
+                        rd.accessor(p.indices, what + " indices", 1, {kU8, kU16, kU32}, false);
+                    if (!ix) return ix.error();
+                    if (ix->count % 3 != 0)
+                        return rd.fail(Errc::invalid_argument,
+                                       what + ": " + std::to_string(ix->count) +
+                                           " triangle indices, not a multiple of 3");
+                    for (double v : ix->values) {
+                        if (v >= static_cast<double>(n))
+                            return rd.fail(Errc::index_out_of_range,
+                                           what + ": index " +
+                                               std::to_string(static_cast<std::uint64_t>(v)) +
+                                               " is beyond its " + std::to_string(n) + " vertices");
+                        d.indices.push_back(static_cast<std::uint32_t>(v));
+                    }
+                } else {
+                    if (n % 3 != 0)
+                        return rd.fail(Errc::invalid_argument,
+                                       what + ": " + std::to_string(n) +
+                                           " unindexed vertices, not a multiple of 3");
+                    for (std::size_t i = 0; i < n; ++i)
+                        d.indices.push_back(static_cast<std::uint32_t>(i));
+                }
+            } else {
+                out.warnings.push_back(what + ": mode " + std::to_string(d.mode) +
+                                       " is not a triangle list; skinned without faces");
+            }
+            if (!p.targets.empty())
+                out.warnings.push_back(what + ": morph targets are not supported; ignored");
+            out.primitives.push_back(std::move(d));
+        }
+    }
+    return {};
+}
+
+}  // namespace
+
+Result<Model> loadFromMemory(std::span<const unsigned char> bytes, const std::string& name,
+                             const std::filesystem::path& baseDir) {
+    if (bytes.size() > std::numeric_limits<unsigned int>::max())
+        return makeError(Errc::unsupported, name + ": file too large");
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(skipImage, nullptr);
+    tinygltf::Model g;
+    std::string err, warn;
+    const bool glb = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+    const auto size = static_cast<unsigned int>(bytes.size());
+    bool ok = false;
+    try {
+        ok =
+            glb ? loader.LoadBinaryFromMemory(&g, &err, &warn, bytes.data(), size, baseDir.string())
+                : loader.LoadASCIIFromString(&g, &err, &warn,
+                                             reinterpret_cast<const char*>(bytes.data()), size,
+                                             baseDir.string());
+    } catch (const std::exception& e) {
+        return makeError(Errc::parse, name + ": " + oneLine(e.what()));
+    }
+    if (!ok)
+        return makeError(
+            Errc::parse,
+            name + ": " + (err.empty() ? std::string("not a valid glTF file") : oneLine(err)));
+    for (const std::string& ext : g.extensionsRequired)
+        return makeError(Errc::unsupported,
+                         name + ": requires extension " + ext + ", which vqm does not support");
+    Reader rd(g, name);
+    Model model;
+    if (auto s = readNodes(g, rd, model); !s) return s.error();
+    if (auto s = readSkins(g, rd, model); !s) return s.error();
+    if (auto s = readAnimations(g, rd, model); !s) return s.error();
+    if (auto s = readPrimitives(g, rd, model); !s) return s.error();
+    if (!warn.empty()) model.warnings.push_back(oneLine(warn));
+    return model;
+}
+
+Result<Model> load(const std::filesystem::path& file) {
+    const std::string name = file.string();
+    std::ifstream in(file, std::ios::binary);
+    if (!in) return makeError(Errc::io, name + ": cannot open: " + std::strerror(errno));
+    std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                     std::istreambuf_iterator<char>());
+    if (in.bad()) return makeError(Errc::io, name + ": read failed");
+    return loadFromMemory(bytes, name, file.parent_path());
+}
+
+}  // namespace vqm::gltf

@@ -1,0 +1,7 @@
+# glTF models (vqm_gltf): the loader on tests/data's sample models and on broken models the tests
+# write, sampling and posing against double 4x4 matrix code, skinning with the CPU reference
+# (test_gltf, suites gltf_*); with Vulkan, poses and skinned vertices on the device against the
+# CPU (test_gltf_gpu, suite gltf_gpu, on lavapipe in CI; it fails, never skips, without a device).
+find_package(nlohmann_json REQUIRED)
+vqm_add_test(test_gltf SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_gltf.cpp
+  LIBS vqm::gltf nlohmann_json::nlohmann_json PROPERTIES TIMEOUT 300)

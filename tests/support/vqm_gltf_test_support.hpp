@@ -1,0 +1,152 @@
+// Writing small glTF files for tests: a builder of buffer views and accessors over one binary
+// buffer, written as .gltf (the buffer as a data URI or an external .bin) or .glb, and a skinned
+// triangle whose parts the invalid-model tests break one at a time. Tests only.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace vqm::test {
+
+inline std::string base64(const std::string& bytes) {
+    static const char* abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const auto at = [&bytes](std::size_t k) -> unsigned {
+        return k < bytes.size() ? static_cast<unsigned char>(bytes[k]) : 0u;
+    };
+    std::string out;
+    for (std::size_t i = 0; i < bytes.size(); i += 3) {
+        const unsigned v = at(i) << 16 | at(i + 1) << 8 | at(i + 2);
+        out += abc[v >> 18];
+        out += abc[(v >> 12) & 63];
+        out += i + 1 < bytes.size() ? abc[(v >> 6) & 63] : '=';
+        out += i + 2 < bytes.size() ? abc[v & 63] : '=';
+    }
+    return out;
+}
+
+class GltfBuilder {
+  public:
+    nlohmann::json json = {{"asset", {{"version", "2.0"}}}};
+    std::string bin;
+
+    // A buffer view over `bytes` (4-byte aligned in the buffer); stride 0 leaves it out.
+    int view(const std::string& bytes, int stride = 0) {
+        while (bin.size() % 4 != 0) bin.push_back('\0');
+        nlohmann::json v = {
+            {"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", bytes.size()}};
+        if (stride != 0) v["byteStride"] = stride;
+        bin += bytes;
+        json["bufferViews"].push_back(v);
+        return static_cast<int>(json["bufferViews"].size()) - 1;
+    }
+    template <typename T>
+    static std::string bytesOf(const std::vector<T>& v) {
+        return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    }
+    // An accessor over a new view holding `values` tightly packed.
+    template <typename T>
+    int accessor(const std::vector<T>& values, int componentType, const char* type,
+                 std::size_t components, bool normalized = false) {
+        nlohmann::json a = {{"bufferView", view(bytesOf(values))},
+                            {"componentType", componentType},
+                            {"count", values.size() / components},
+                            {"type", type}};
+        if (normalized) a["normalized"] = true;
+        json["accessors"].push_back(a);
+        return static_cast<int>(json["accessors"].size()) - 1;
+    }
+    int floats(const std::vector<float>& v, const char* type, std::size_t components) {
+        return accessor(v, 5126, type, components);
+    }
+
+    // The JSON with buffer 0 as a data URI (uri empty) or naming `uri`.
+    std::string gltf(const std::string& uri = {}) const {
+        nlohmann::json j = json;
+        if (bin.empty()) return j.dump();
+        j["buffers"] = nlohmann::json::array(
+            {{{"byteLength", bin.size()},
+              {"uri", uri.empty() ? "data:application/octet-stream;base64," + base64(bin) : uri}}});
+        return j.dump();
+    }
+    std::string glb() const {
+        nlohmann::json j = json;
+        j["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()}}});
+        std::string js = j.dump(), b = bin;
+        while (js.size() % 4 != 0) js.push_back(' ');
+        while (b.size() % 4 != 0) b.push_back('\0');
+        std::string out = "glTF";
+        const auto u32 = [&out](std::uint32_t v) {
+            out.append(reinterpret_cast<const char*>(&v), 4);
+        };
+        u32(2);
+        u32(static_cast<std::uint32_t>(12 + 8 + js.size() + 8 + b.size()));
+        u32(static_cast<std::uint32_t>(js.size()));
+        u32(0x4E4F534A);
+        out += js;
+        u32(static_cast<std::uint32_t>(b.size()));
+        u32(0x004E4942);
+        out += b;
+        return out;
+    }
+};
+
+// A triangle skinned to a two-joint chain: node 0 (root joint, translated), node 1 (child joint,
+// rotated 90 degrees about z, at (1, 0, 0)), node 2 the mesh node (its own transform, a large
+// translation, must be ignored). Vertex 0 is bound to joint 0, vertex 1 to joint 1, vertex 2
+// half and half. The inverse bind matrices are the inverses of the rest globals, so the rest
+// pose and the clip at t = 0 skin to the rest positions. One animation: node 1's rotation,
+// `interpolation`, keys at 0 and 1 s (identity-ish rest rotation, then 90 degrees more).
+struct SkinnedTriangle {
+    std::vector<float> positions{0, 0, 0, 1, 1, 0, 1, 0, 0.5f};
+    std::vector<std::uint8_t> joints{0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0};
+    std::vector<float> weights{1, 0, 0, 0, 1, 0, 0, 0, 0.5f, 0.5f, 0, 0};
+    std::string interpolation = "LINEAR";
+    int channelNode = 1;
+
+    GltfBuilder build() const {
+        GltfBuilder g;
+        const float s = 0.70710678118654752f;
+        g.json["nodes"] = nlohmann::json::array(
+            {{{"name", "root"}, {"translation", {0.0, 0.5, 0.0}}, {"children", {1}}},
+             {{"name", "child"}, {"translation", {1.0, 0.0, 0.0}}, {"rotation", {0.0, 0.0, s, s}}},
+             {{"name", "mesh"}, {"mesh", 0}, {"skin", 0}, {"translation", {100.0, 0.0, 0.0}}}});
+        g.json["scenes"] = nlohmann::json::array({{{"nodes", {0, 2}}}});
+        const int pos = g.floats(positions, "VEC3", 3);
+        const int jn = g.accessor(joints, 5121, "VEC4", 4);
+        const int wt = g.floats(weights, "VEC4", 4);
+        const std::vector<std::uint16_t> idx{0, 1, 2};
+        const int ix = g.accessor(idx, 5123, "SCALAR", 1);
+        g.json["meshes"] = nlohmann::json::array(
+            {{{"name", "tri"},
+              {"primitives",
+               {{{"attributes", {{"POSITION", pos}, {"JOINTS_0", jn}, {"WEIGHTS_0", wt}}},
+                 {"indices", ix}}}}}});
+        // Rest globals: root = T(0, .5, 0); child = T(0, .5, 0) T(1, 0, 0) Rz(90).
+        // Inverses, column-major.
+        const std::vector<float> ibm{1, 0,  0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0,     -0.5f, 0, 1,
+                                     0, -1, 0, 0, 1, 0, 0, 0, 0, 0, 1, 0, -0.5f, 1,     0, 1};
+        const int ib = g.floats(ibm, "MAT4", 16);
+        g.json["skins"] = nlohmann::json::array({{{"name", "chain"},
+                                                  {"joints", {0, 1}},
+                                                  {"inverseBindMatrices", ib},
+                                                  {"skeleton", 0}}});
+        const int in = g.floats({0.0f, 1.0f}, "SCALAR", 1);
+        const std::vector<float> rot = interpolation == "CUBICSPLINE"
+                                           ? std::vector<float>{0, 0, 0, 0, 0, 0, s, s, 0, 0, 0, 0,
+                                                                0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0}
+                                           : std::vector<float>{0, 0, s, s, 0, 0, 1, 0};
+        const int out = g.floats(rot, "VEC4", 4);
+        g.json["animations"] = nlohmann::json::array(
+            {{{"name", "bend"},
+              {"samplers", {{{"input", in}, {"output", out}, {"interpolation", interpolation}}}},
+              {"channels",
+               {{{"sampler", 0}, {"target", {{"node", channelNode}, {"path", "rotation"}}}}}}}});
+        return g;
+    }
+};
+
+}  // namespace vqm::test
