@@ -5,7 +5,8 @@
 //   Jobs       the reference vqm::TransformPointsJob (one thread, by design) and the native job
 //              on every path this CPU runs, 1 and N threads, cached and streaming stores.
 //   Peers      a hand-written GLM loop (mat3 * vec3 + v, and mat4 * vec4), Eigen's
-//              Affine3f * Matrix3Xf.
+//              Affine3f * Matrix3Xf, and PCL's transformPointCloud where PCL is found
+//              (bench_pcl.cpp).
 //   Hierarchy  10,000 instances of one 64-joint random tree: reference, native, and a loop over
 //              4x4 matrices.
 //
@@ -37,6 +38,9 @@
 
 #if VQM_BENCH_HAVE_EIGEN
 #include <Eigen/Geometry>
+#endif
+#if VQM_BENCH_HAVE_PCL
+#include "bench_pcl.hpp"
 #endif
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -514,6 +518,9 @@ void registerAll() {
 #endif
         }
     }
+#if VQM_BENCH_HAVE_PCL
+    vqm::bench::registerPclBenchmarks(kSizes, threadCounts(), pool());
+#endif
     // Double: memcpy of the same bytes, the reference, and the portable and best paths.
     for (std::int64_t n : {kM, 16 * kM}) {
         const std::string size = std::to_string(n / kM) + "M";

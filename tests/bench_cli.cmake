@@ -11,3 +11,16 @@ if(TARGET vqm_cli)
     target_compile_definitions(test_cli_bench PRIVATE VQM_TEST_GPU=1)
   endif()
 endif()
+# bench/chart.py (run by its #!/usr/bin/python3, which needs python3-matplotlib) on the JSON of
+# `vqm bench` and, with the benchmark suite, of a short vqm_bench_cpu run.
+if(TARGET vqm_cli)
+  vqm_add_test(test_bench_chart SOURCES test_bench_chart.cpp
+    LIBS nlohmann_json::nlohmann_json PROPERTIES TIMEOUT 300)
+  target_compile_definitions(test_bench_chart PRIVATE VQM_CLI_PATH="$<TARGET_FILE:vqm_cli>")
+  add_dependencies(test_bench_chart vqm_cli)
+  if(VQM_BUILD_BENCH)
+    target_compile_definitions(test_bench_chart PRIVATE
+      VQM_BENCH_CPU_PATH="$<TARGET_FILE:vqm_bench_cpu>")
+    add_dependencies(test_bench_chart vqm_bench_cpu)
+  endif()
+endif()

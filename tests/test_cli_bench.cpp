@@ -1,8 +1,6 @@
 // `vqm bench` run as a process: a smoke test of the JSON fields on every device of this machine
 // (lavapipe under VQM_VALIDATION=1), and usage errors. Speed is never asserted.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,28 +12,18 @@
 #include <set>
 #include <string>
 
+#include "vqm_process_test_support.hpp"
+
 namespace {
 
 #ifndef VQM_TEST_GPU
 #define VQM_TEST_GPU 0
 #endif
 
-struct Outcome {
-    int code = -1;
-    std::string out;
-};
+using Outcome = vqm::test::CommandRun;
 
 Outcome runVqm(const std::string& args) {
-    const std::string command = std::string(VQM_CLI_PATH) + " " + args + " 2>&1";
-    Outcome r;
-    FILE* p = ::popen(command.c_str(), "r");
-    if (p == nullptr) return r;
-    char buf[4096];
-    std::size_t n = 0;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-    const int status = ::pclose(p);
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
+    return vqm::test::runCommand(std::string(VQM_CLI_PATH) + " " + args);
 }
 
 std::filesystem::path tempJson() {
@@ -50,6 +38,9 @@ TEST(cli_bench, AllDevicesWriteEveryField) {
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("machine: "), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("median ms"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("load average"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("2 warm-up, then 1 timed"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("driver: "), std::string::npos) << r.out;
 
     std::ifstream in(file);
     ASSERT_TRUE(in) << file;
@@ -59,6 +50,11 @@ TEST(cli_bench, AllDevicesWriteEveryField) {
     ASSERT_TRUE(j.contains("machine"));
     EXPECT_TRUE(j["machine"]["cpu"].is_string());
     EXPECT_GE(j["machine"]["cores"].get<int>(), 1);
+    EXPECT_GT(j["machine"]["memory_gib"].get<double>(), 0.0);
+    for (const char* key : {"kernel", "load_average", "date", "description"})
+        EXPECT_FALSE(j["machine"][key].get<std::string>().empty()) << key;
+    EXPECT_GE(j["options"]["warmups"].get<int>(), 1);
+    EXPECT_GE(j["host_memcpy"]["threads"].get<int>(), 1);
     EXPECT_EQ(j["options"]["size"].get<int>(), 4096);
     EXPECT_EQ(j["options"]["repetitions"].get<int>(), 1);
     EXPECT_EQ(j["host_memcpy"]["job"], "memcpy");
@@ -80,7 +76,7 @@ TEST(cli_bench, AllDevicesWriteEveryField) {
         for (const char* key : {"device", "job", "layout", "form", "timing", "unit"})
             EXPECT_TRUE(row[key].is_string()) << key;
         for (const char* key : {"size", "bytes", "median_s", "min_s", "max_s", "items_per_s",
-                                "gb_per_s", "roofline_fraction"})
+                                "gb_per_s", "roofline_fraction", "memcpy_fraction"})
             EXPECT_TRUE(row[key].is_number()) << key;
         EXPECT_EQ(row["times_s"].size(), 1u);
         EXPECT_LE(row["min_s"].get<double>(), row["median_s"].get<double>());
@@ -88,9 +84,9 @@ TEST(cli_bench, AllDevicesWriteEveryField) {
         seen.insert(row["job"].get<std::string>() + "/" + row["layout"].get<std::string>() + "/" +
                     row["form"].get<std::string>() + "/" + row["timing"].get<std::string>());
     }
-    for (const char* key :
-         {"copy/-/-/wall", "transform_points/packed/-/wall", "transform_points/vec4/-/wall",
-          "local_to_model/tree64/-/wall", "local_to_model/chain/-/wall"})
+    for (const char* key : {"copy/-/-/wall", "transform_points/packed/-/wall",
+                            "transform_points/vec4/-/wall", "local_to_model/tree64/-/wall",
+                            "local_to_model/chain/-/wall", "skinning/lbs4/reference/wall"})
         EXPECT_TRUE(seen.count(key)) << key;
     if (VQM_TEST_GPU) {
         for (const char* layout : {"packed", "vec4"})

@@ -3,6 +3,7 @@
 #include "bench_command.hpp"
 
 #include <fcntl.h>
+#include <sys/utsname.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -27,6 +29,7 @@
 #include "vqm/hierarchy.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/native.hpp"
+#include "vqm/skinning.hpp"
 #include "vqm/vqm.hpp"
 
 #if VQM_CLI_GPU
@@ -94,21 +97,57 @@ struct DeviceReport {
     std::vector<Row> rows;
 };
 
-std::string cpuModel() {
-    std::ifstream in("/proc/cpuinfo");
+// The first line of /proc/<file> whose text starts with `key`, after the colon (trimmed).
+std::string procField(const char* file, std::string_view key) {
+    std::ifstream in(file);
     std::string line;
     while (std::getline(in, line)) {
-        if (line.rfind("model name", 0) == 0) {
+        if (line.rfind(key, 0) == 0) {
             const auto colon = line.find(':');
             if (colon != std::string::npos) {
                 std::string s = line.substr(colon + 1);
-                s.erase(0, s.find_first_not_of(' '));
+                s.erase(0, s.find_first_not_of(" \t"));
                 return s;
             }
         }
     }
-    return "unknown";
+    return {};
 }
+
+// What the figures depend on beside the devices: the CPU, its cores, the memory, the kernel, the
+// load from other work while the benchmark starts, and when.
+struct Machine {
+    std::string cpu = "unknown";
+    unsigned cores = 0;
+    double memoryGiB = 0.0;
+    std::string kernel;
+    std::string load;  // /proc/loadavg's 1, 5 and 15 minute averages
+    std::string date;  // UTC, ISO 8601
+
+    static Machine probe() {
+        Machine m;
+        if (auto c = procField("/proc/cpuinfo", "model name"); !c.empty()) m.cpu = c;
+        m.cores = std::thread::hardware_concurrency();
+        m.memoryGiB = std::strtod(procField("/proc/meminfo", "MemTotal").c_str(), nullptr) /
+                      (1024.0 * 1024.0);  // kB
+        utsname u{};
+        if (::uname(&u) == 0) m.kernel = std::string(u.sysname) + " " + u.release;
+        std::ifstream avg("/proc/loadavg");
+        std::string a, b, c;
+        if (avg >> a >> b >> c) m.load = a + " " + b + " " + c;
+        const std::time_t now = std::time(nullptr);
+        std::tm tm{};
+        char buf[32];
+        if (::gmtime_r(&now, &tm) && std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm))
+            m.date = buf;
+        return m;
+    }
+    std::string describe() const {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.1f GiB", memoryGiB);
+        return cpu + ", " + std::to_string(cores) + " cores, " + buf + ", " + kernel;
+    }
+};
 
 VQM benchTransform() {
     Mat3<float> M = diagonal(Vec3<float>(1.5f, 0.75f, 2.0f));
@@ -200,14 +239,26 @@ Row makeRow(const std::string& device, std::string job, std::string layout, std:
     return r;
 }
 
-// The host's memcpy rate: packed points' bytes copied, read + written.
+// The host's memcpy rate: packed points' bytes copied, read + written, split over every thread
+// of the native path's pool (as the native jobs are), in one contiguous piece per thread.
 Result<Row> memcpyRow(const std::string& device, std::size_t size, std::size_t repetitions) {
     const std::size_t bytes = size * 3 * sizeof(float);
     std::vector<std::byte> src(bytes, std::byte{1}), dst(bytes, std::byte{0});
     Row row = makeRow(device, "memcpy", "-", "-", "wall", bytes, "bytes", 2.0 * double(bytes));
+    native::ThreadPool& pool = native::defaultPool();
+    const unsigned threads = pool.threadCount();
+    const std::size_t grain = ((bytes + threads - 1) / threads + 63) / 64 * 64;
+    struct Copy {
+        const std::byte* src;
+        std::byte* dst;
+        static void piece(void* c, std::size_t b, std::size_t e) noexcept {
+            const auto* x = static_cast<const Copy*>(c);
+            std::memcpy(x->dst + b, x->src + b, e - b);
+        }
+    } copy{src.data(), dst.data()};
     auto s = repeat(repetitions, [&](bool record) -> Status {
         const auto t0 = Clock::now();
-        std::memcpy(dst.data(), src.data(), bytes);
+        pool.parallelFor(bytes, std::max<std::size_t>(grain, 64), threads, &Copy::piece, &copy);
         const double t = secondsSince(t0);
         if (record) row.times.push_back(t);
         return {};
@@ -216,8 +267,66 @@ Result<Row> memcpyRow(const std::string& device, std::size_t size, std::size_t r
     return row;
 }
 
+// Linear blend skinning input: `vertices` vertices with positions and normals, 4 influences
+// each over a 64-joint skin, one instance; the palette made once (outside the timing).
+struct SkinningCase {
+    static constexpr std::uint32_t kInfluences = 4;
+    std::vector<glm::vec3> positions, normals, outPositions, outNormals;
+    std::vector<std::uint32_t> joints;
+    std::vector<float> weights;
+    std::vector<SkinPaletteStd430> palette;
+
+    static Result<SkinningCase> make(std::size_t vertices) {
+        SkinningCase c;
+        std::mt19937 rng(13);
+        std::uniform_real_distribution<float> d(-1.0f, 1.0f), w(0.05f, 1.0f);
+        std::uniform_int_distribution<std::uint32_t> j(0, kTreeJoints - 1);
+        c.positions.resize(vertices);
+        c.normals.resize(vertices);
+        for (std::size_t v = 0; v < vertices; ++v) {
+            c.positions[v] = glm::vec3(d(rng), d(rng), d(rng)) * 50.0f;
+            c.normals[v] = glm::normalize(glm::vec3(d(rng), d(rng), 1.5f));
+        }
+        c.joints.resize(vertices * kInfluences);
+        c.weights.resize(vertices * kInfluences);
+        for (auto& x : c.joints) x = j(rng);
+        for (auto& x : c.weights) x = w(rng);
+        const std::vector<VQM> globals = randomLocals(kTreeJoints);
+        const std::vector<glm::mat4> inverseBind(kTreeJoints, glm::mat4(1.0f));
+        c.palette.resize(kTreeJoints);
+        if (auto s = makeSkinPalette<float>(globals, inverseBind, 1, c.palette); !s)
+            return s.error();
+        c.outPositions.resize(vertices);
+        c.outNormals.resize(vertices);
+        return c;
+    }
+    SkinnedMeshView mesh() const {
+        return {positions.size(), positions, normals, {}, kInfluences, joints, weights};
+    }
+    // Bytes read + written per vertex: position and normal in and out, joints and weights.
+    static constexpr double bytesPerVertex() {
+        return 4.0 * sizeof(glm::vec3) + kInfluences * (sizeof(std::uint32_t) + sizeof(float));
+    }
+};
+
+// Runs a CPU job `repetitions` times (after the warm-ups), wall time, into `row`.
+template <typename Job>
+Status timeCpuJob(DeviceReport& report, const Job& job, std::size_t repetitions, Row row) {
+    auto s = repeat(repetitions, [&](bool record) -> Status {
+        const auto t0 = Clock::now();
+        auto r = job.run();
+        const double t = secondsSince(t0);
+        if (!r) return r;
+        if (record) row.times.push_back(t);
+        return {};
+    });
+    if (!s) return s;
+    report.rows.push_back(std::move(row));
+    return {};
+}
+
 Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
-                std::vector<HierarchyCase>& hierarchies) {
+                std::vector<HierarchyCase>& hierarchies, SkinningCase* skinning) {
     report.name = "cpu";
     report.kind = "cpu";
     report.driver = "vqm native";
@@ -239,16 +348,7 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
         job.transform = transform;
         job.input = {in.data(), size, stride};
         job.output = {out.data(), size, stride};
-        auto s = repeat(repetitions, [&](bool record) -> Status {
-            const auto t0 = Clock::now();
-            auto r = job.run();
-            const double t = secondsSince(t0);
-            if (!r) return r;
-            if (record) row.times.push_back(t);
-            return {};
-        });
-        if (!s) return s;
-        report.rows.push_back(std::move(row));
+        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
     }
     for (auto& c : hierarchies) {
         Row row = makeRow("cpu", "local_to_model", c.layout, "-", "wall", c.locals.size(), "joints",
@@ -259,16 +359,19 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
-        auto s = repeat(repetitions, [&](bool record) -> Status {
-            const auto t0 = Clock::now();
-            auto r = job.run();
-            const double t = secondsSince(t0);
-            if (!r) return r;
-            if (record) row.times.push_back(t);
-            return {};
-        });
-        if (!s) return s;
-        report.rows.push_back(std::move(row));
+        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
+    }
+    // Skinning: the CPU reference (one thread; there is no native skinning path yet).
+    if (skinning) {
+        Row row = makeRow("cpu", "skinning", "lbs4", "reference", "wall", size, "vertices",
+                          double(size) * SkinningCase::bytesPerVertex());
+        SkinningJob<float> job;
+        job.mesh = skinning->mesh();
+        job.jointCount = kTreeJoints;
+        job.palette = skinning->palette;
+        job.positions = skinning->outPositions;
+        job.normals = skinning->outNormals;
+        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
     }
     return {};
 }
@@ -404,11 +507,18 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
 #endif
 
 std::string formatTable(const std::vector<DeviceReport>& reports, const Row& hostMemcpy,
-                        const std::string& machine) {
-    std::string out = "machine: " + machine + "\n";
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "host memcpy: %.2f GB/s (%zu bytes, median)\n",
-                  hostMemcpy.bytes / hostMemcpy.median() / 1e9, hostMemcpy.items);
+                        const Machine& machine, std::size_t repetitions) {
+    const double memcpyRate = hostMemcpy.bytes / hostMemcpy.median();
+    std::string out = "machine: " + machine.describe() + "\n";
+    out += "date: " + machine.date + ", load average " + machine.load + "\n";
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "runs: %zu warm-up, then %zu timed; median, min and max of the timed runs\n",
+                  kWarmups, repetitions);
+    out += buf;
+    std::snprintf(buf, sizeof buf,
+                  "host memcpy: %.2f GB/s (%zu bytes, %u threads, median, read + written)\n",
+                  memcpyRate / 1e9, hostMemcpy.items, native::defaultPool().threadCount());
     out += buf;
     for (const auto& d : reports) {
         out += "\ndevice: " + d.name + " (" + d.kind + "), driver: " + d.driver + "\n";
@@ -416,26 +526,28 @@ std::string formatTable(const std::vector<DeviceReport>& reports, const Row& hos
         std::snprintf(buf, sizeof buf, "  roofline (device copy, read + written): %.2f GB/s\n",
                       d.rooflineBytesPerSecond / 1e9);
         out += buf;
-        std::snprintf(buf, sizeof buf, "  %-17s %-7s %-10s %-6s %10s %11s %11s %11s %12s %8s %6s\n",
-                      "job", "layout", "form", "timing", "size", "median ms", "min ms", "max ms",
-                      "items/s", "GB/s", "roof");
+        std::snprintf(buf, sizeof buf,
+                      "  %-17s %-7s %-10s %-6s %10s %11s %11s %11s %12s %8s %6s %6s\n", "job",
+                      "layout", "form", "timing", "size", "median ms", "min ms", "max ms",
+                      "items/s", "GB/s", "roof", "memcpy");
         out += buf;
         for (const auto& r : d.rows) {
             const double m = r.median();
-            const double gbs = r.bytes / m / 1e9;
+            const double rate = r.bytes / m;
             std::snprintf(
                 buf, sizeof buf,
-                "  %-17s %-7s %-10s %-6s %10zu %11.4f %11.4f %11.4f %12.4g %8.2f %6.3f\n",
+                "  %-17s %-7s %-10s %-6s %10zu %11.4f %11.4f %11.4f %12.4g %8.2f %6.3f %6.3f\n",
                 r.job.c_str(), r.layout.c_str(), r.form.c_str(), r.timing.c_str(), r.items, m * 1e3,
-                r.minimum() * 1e3, r.maximum() * 1e3, double(r.items) / m, gbs,
-                d.rooflineBytesPerSecond > 0 ? r.bytes / m / d.rooflineBytesPerSecond : 0.0);
+                r.minimum() * 1e3, r.maximum() * 1e3, double(r.items) / m, rate / 1e9,
+                d.rooflineBytesPerSecond > 0 ? rate / d.rooflineBytesPerSecond : 0.0,
+                rate / memcpyRate);
             out += buf;
         }
     }
     return out;
 }
 
-nlohmann::json rowJson(const Row& r, double roofline) {
+nlohmann::json rowJson(const Row& r, double roofline, double memcpyRate) {
     const double m = r.median();
     return {{"device", r.device},
             {"job", r.job},
@@ -451,6 +563,7 @@ nlohmann::json rowJson(const Row& r, double roofline) {
             {"items_per_s", double(r.items) / m},
             {"gb_per_s", r.bytes / m / 1e9},
             {"roofline_fraction", roofline > 0 ? r.bytes / m / roofline : 0.0},
+            {"memcpy_fraction", memcpyRate > 0 ? r.bytes / m / memcpyRate : 0.0},
             {"times_s", r.times}};
 }
 
@@ -475,12 +588,16 @@ all (the default), every usable Vulkan device too. For each device: its own copy
 plus written) as the roofline, and the host's memcpy rate; the point transform (packed and vec4
 layouts; on Vulkan both shader forms, quaternion and affine, kernel-only by GPU timestamps and
 end to end, host memory to host memory, wall time); hierarchy concatenation, joints a second
-(instances of a 64-joint tree, and one deep chain). Two warm-up runs first (pipeline
-compilation stays out of the figures), then K repetitions: the table gives the median and the
-spread (min, max), items a second, GB/s and the fraction of the device's roofline.
+(instances of a 64-joint tree, and one deep chain); linear blend skinning, vertices a second
+(4 influences, positions and normals; the CPU reference). The machine (CPU, cores, memory,
+kernel, load average, date) and each device's driver come first. Two warm-up runs first
+(pipeline compilation stays out of the figures), then K repetitions: the table gives the
+median and the spread (min, max), items a second, GB/s, and the fraction of the device's
+roofline and of the host's memcpy (on all threads).
 
   --device D         all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)
-  --size N           points per transform run, joints per hierarchy run (default 1048576)
+  --size N           points per transform run, joints per hierarchy run, vertices per
+                     skinning run (default 1048576)
   --repetitions K    timed repetitions after the warm-up (default 5)
   --json FILE        also write everything (machine, devices, rows, raw times) as JSON
   -h, --help         this help
@@ -574,9 +691,13 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
             vulkan.push_back(plan->index);
     }
 
-    const std::string machine =
-        cpuModel() + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+    const Machine machine = Machine::probe();
     std::vector<HierarchyCase> hierarchies = hierarchyCases(options->size);
+    auto skinning = SkinningCase::make(options->size);
+    if (!skinning) {
+        reportError(fds.err, "bench: skinning input: " + skinning.error().message);
+        return ExitCode::failure;
+    }
     auto hostMemcpy = memcpyRow("host", options->size, options->repetitions);
     if (!hostMemcpy) {
         reportError(fds.err, "bench: memcpy: " + hostMemcpy.error().message);
@@ -586,7 +707,8 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
     unsigned validationMessages = 0;
     if (cpu) {
         DeviceReport r;
-        if (auto s = benchCpu(r, options->size, options->repetitions, hierarchies); !s) {
+        if (auto s = benchCpu(r, options->size, options->repetitions, hierarchies, &*skinning);
+            !s) {
             reportError(fds.err, "bench: cpu: " + s.error().message);
             return ExitCode::failure;
         }
@@ -634,20 +756,26 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
     }
 #endif
 
-    if (!writeAll(fds.out, formatTable(reports, *hostMemcpy, machine))) {
+    if (!writeAll(fds.out, formatTable(reports, *hostMemcpy, machine, options->repetitions))) {
         reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
         return ExitCode::failure;
     }
     if (!options->json.empty()) {
         nlohmann::json j;
-        j["machine"] = {{"cpu", cpuModel()},
-                        {"cores", std::thread::hardware_concurrency()},
-                        {"description", machine}};
+        const double memcpyRate = hostMemcpy->bytes / hostMemcpy->median();
+        j["machine"] = {{"cpu", machine.cpu},
+                        {"cores", machine.cores},
+                        {"memory_gib", machine.memoryGiB},
+                        {"kernel", machine.kernel},
+                        {"load_average", machine.load},
+                        {"date", machine.date},
+                        {"description", machine.describe()}};
         j["options"] = {{"device", options->device},
                         {"size", options->size},
                         {"repetitions", options->repetitions},
                         {"warmups", kWarmups}};
-        j["host_memcpy"] = rowJson(*hostMemcpy, 0.0);
+        j["host_memcpy"] = rowJson(*hostMemcpy, 0.0, memcpyRate);
+        j["host_memcpy"]["threads"] = native::defaultPool().threadCount();
         j["devices"] = nlohmann::json::array();
         j["rows"] = nlohmann::json::array();
         for (const auto& d : reports) {
@@ -656,7 +784,8 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
                                     {"driver", d.driver},
                                     {"details", d.details},
                                     {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
-            for (const auto& r : d.rows) j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond));
+            for (const auto& r : d.rows)
+                j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond, memcpyRate));
         }
         std::ofstream f(options->json);
         f << j.dump(2) << "\n";
