@@ -11,7 +11,8 @@ add_library(vqm_gpu
   src/compute.cpp
   src/shaders.cpp
   src/transform_points.cpp
-  src/local_to_model.cpp)
+  src/local_to_model.cpp
+  src/skinning.cpp)
 add_library(vqm::gpu ALIAS vqm_gpu)
 set_target_properties(vqm_gpu PROPERTIES EXPORT_NAME gpu OUTPUT_NAME vqm_gpu POSITION_INDEPENDENT_CODE ON)
 target_compile_features(vqm_gpu PUBLIC cxx_std_20)

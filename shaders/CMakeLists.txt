@@ -39,6 +39,8 @@ endfunction()
 
 vqm_add_shader(transform_points)
 vqm_add_shader(local_to_model)
+vqm_add_shader(skin_palette)
+vqm_add_shader(skin)
 
 add_custom_target(vqm_shaders_generate DEPENDS ${vqm_shader_headers})
 add_library(vqm_shaders INTERFACE)

@@ -5,6 +5,8 @@
 #include "shaders.hpp"
 
 #include "vqm/shaders/local_to_model.h"
+#include "vqm/shaders/skin.h"
+#include "vqm/shaders/skin_palette.h"
 #include "vqm/shaders/transform_points.h"
 
 namespace vqm::gpu::shaders {
@@ -15,6 +17,14 @@ std::span<const std::uint32_t> transformPoints() noexcept {
 
 std::span<const std::uint32_t> localToModel() noexcept {
     return k_local_to_model;
+}
+
+std::span<const std::uint32_t> skinPalette() noexcept {
+    return k_skin_palette;
+}
+
+std::span<const std::uint32_t> skin() noexcept {
+    return k_skin;
 }
 
 }  // namespace vqm::gpu::shaders

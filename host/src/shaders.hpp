@@ -12,5 +12,9 @@ namespace vqm::gpu::shaders {
 std::span<const std::uint32_t> transformPoints() noexcept;
 // shaders/local_to_model.comp: hierarchy concatenation, by levels or by pointer jumping.
 std::span<const std::uint32_t> localToModel() noexcept;
+// shaders/skin_palette.comp: skinning palettes, one per joint per instance.
+std::span<const std::uint32_t> skinPalette() noexcept;
+// shaders/skin.comp: linear blend skinning of positions, normals and tangents.
+std::span<const std::uint32_t> skin() noexcept;
 
 }  // namespace vqm::gpu::shaders

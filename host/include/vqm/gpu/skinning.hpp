@@ -1,0 +1,131 @@
+// Linear blend skinning on a Vulkan device: the GPU twin of vqm::SkinningJob<float>
+// (vqm/skinning.hpp) for host arrays, and a device-resident API for a renderer (a mesh uploaded
+// once, skinned into buffers that stay on the device).
+//
+// Per run, the device first computes the palette once per joint per instance from the joint
+// globals (skin_palette.comp: toMatrix(global) * inverseBind, and the inverse transpose for
+// normals, as vqm::makeSkinPalette), then skins every vertex of every instance
+// (skin.comp), in one submission for all instances. Posing (local to model space) is
+// gpu::LocalToModelJob's work: run it first and pass its model transforms as jointGlobals.
+//
+// Limits: any vertex and instance count (chunked at maxStorageBufferRange and
+// maxComputeWorkGroupCount, ContextOptions::maxBindingBytes / maxGroupsPerDispatch lower them for
+// tests); up to kMaxSkinInfluences influences a vertex; one instance's palette (96 bytes a joint)
+// and the inverse bind matrices (48 bytes a joint) must each fit one storage binding (1.3 million
+// joints on lavapipe), otherwise Errc::unsupported. Everything else is bounded by device memory.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "vqm/gpu/buffer.hpp"
+#include "vqm/gpu/context.hpp"
+#include "vqm/gpu/vk.hpp"
+#include "vqm/result.hpp"
+#include "vqm/skinning.hpp"
+#include "vqm/vqm.hpp"
+
+namespace vqm::gpu {
+
+// A skinned mesh (and its skin's inverse bind matrices) uploaded to the device once. Validated
+// on creation exactly as vqm::SkinningJob validates a mesh (joint indices, weights), so skinning
+// it later checks nothing per vertex. Move-only; destroy before its Context.
+class SkinnedMesh {
+  public:
+    // inverseBindMatrices.size() is the skin's joint count (affine: bottom row 0 0 0 1, finite).
+    static Result<SkinnedMesh> create(Context& context, const SkinnedMeshView& mesh,
+                                      std::span<const Mat4<float>> inverseBindMatrices);
+
+    SkinnedMesh() = default;
+    SkinnedMesh(SkinnedMesh&&) noexcept = default;
+    SkinnedMesh& operator=(SkinnedMesh&&) noexcept = default;
+
+    std::size_t vertexCount() const noexcept { return vertexCount_; }
+    std::size_t jointCount() const noexcept { return jointCount_; }
+    std::uint32_t influencesPerVertex() const noexcept { return influences_; }
+    bool hasNormals() const noexcept { return hasNormals_; }
+    bool hasTangents() const noexcept { return hasTangents_; }
+
+    // Bytes one instance's skinned output takes in each target: positions and normals packed
+    // float x, y, z (12 a vertex), tangents float x, y, z, w (16 a vertex).
+    VkDeviceSize positionBytes() const noexcept { return 12 * VkDeviceSize(vertexCount_); }
+    VkDeviceSize normalBytes() const noexcept { return 12 * VkDeviceSize(vertexCount_); }
+    VkDeviceSize tangentBytes() const noexcept { return 16 * VkDeviceSize(vertexCount_); }
+
+    struct Impl;  // the buffers, for host/src/skinning.cpp
+
+  private:
+    friend struct Impl;
+    std::size_t vertexCount_ = 0, jointCount_ = 0;
+    std::uint32_t influences_ = 0;
+    bool hasNormals_ = false, hasTangents_ = false;
+    // Packed like the view's arrays; inverse binds as 3 rows of 4 floats (AffineStd430 layout).
+    Buffer positions_, normals_, tangents_, joints_, weights_, inverseBinds_;
+};
+
+// Where skinned output goes in a buffer the caller owns: created with
+// VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, offset a multiple of 4, holding instances x
+// SkinnedMesh::*Bytes() from `offset` on. Instance i's vertex v lands at element i *
+// vertexCount + v. A null buffer skips that output (positions are required).
+struct SkinTarget {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceSize offset = 0;
+};
+struct SkinTargets {
+    SkinTarget positions;
+    SkinTarget normals;   // needs a mesh with normals
+    SkinTarget tangents;  // needs a mesh with tangents
+};
+
+// Skins `instances` poses of `mesh` into the caller's buffers, in one submission, and waits for
+// it. jointGlobals holds mesh.jointCount() model-space joint transforms per instance,
+// instance-major (NaN or infinity refused, as by vqm::makeSkinPalette). On return the device is
+// done; the writes are made visible to any later device access (and the host) by a barrier.
+// Errors: size_mismatch, non_finite, invalid_argument (a target misaligned, missing positions,
+// normals or tangents asked of a mesh without them), unsupported (a limit above), device.
+Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
+                std::size_t instances, const SkinTargets& targets);
+
+// The same into buffers the call creates and returns: device-local, and also host-visible and
+// mapped on unified-memory devices (Buffer::mapped() non-null). Usage: storage, transfer src,
+// vertex buffer. Normals (tangents) only when the mesh has them and `normals` (`tangents`) is set.
+struct SkinnedBuffers {
+    Buffer positions, normals, tangents;
+};
+Result<SkinnedBuffers> skin(Context& context, const SkinnedMesh& mesh,
+                            std::span<const VQM> jointGlobals, std::size_t instances,
+                            bool normals = true, bool tangents = true);
+
+// Same fields and rules as vqm::SkinningJob<float> (vqm/skinning.hpp) for host arrays, plus a
+// second way to give the palette: leave `palette` empty and set jointGlobals (jointCount x
+// instances model-space transforms) and inverseBindMatrices (jointCount), and the palette is
+// computed on the device. Results equal the CPU twin's up to float rounding (tests state the
+// bounds). Each run uploads the mesh (SkinnedMesh) and downloads the results; a renderer keeps a
+// SkinnedMesh and calls skinInto() instead. On failure outputs may hold partial results only for
+// Errc::device; validation failures write nothing.
+struct SkinningJob {
+    SkinnedMeshView mesh;
+    std::size_t jointCount = 0;
+    std::size_t instances = 1;
+    std::span<const SkinPaletteStd430> palette;  // jointCount * instances, or empty
+    std::span<glm::vec3> positions;              // instances * vertexCount
+    std::span<glm::vec3> normals;                // empty, or instances * vertexCount
+    std::span<glm::vec4> tangents;               // empty, or instances * vertexCount
+    std::span<const VQM> jointGlobals;           // with an empty palette: jointCount * instances
+    std::span<const Mat4<float>> inverseBindMatrices;  // with an empty palette: jointCount
+
+    // The CPU twin's validation (with a palette), or the same checks with jointGlobals and
+    // inverseBindMatrices in its place.
+    Status validate() const;
+    // Validates, then runs on `context` and waits. lastRunStats() holds the kernel time.
+    Status run(Context& context) const;
+
+    // The CPU twin with the same fields (it needs the palette: vqm::makeSkinPalette<float> makes
+    // it from jointGlobals and inverseBindMatrices).
+    vqm::SkinningJob<float> cpu() const {
+        return {mesh, jointCount, instances, palette, positions, normals, tangents};
+    }
+};
+
+}  // namespace vqm::gpu
