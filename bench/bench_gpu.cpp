@@ -23,9 +23,11 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <numeric>
 #include <optional>
@@ -40,6 +42,15 @@
 #include "vqm/jobs.hpp"
 #include "vqm/vqm.hpp"
 
+#if VQM_BENCH_UNIFORM_EXPERIMENT
+#include <cstdint>  // before the generated headers, which lack it
+#include "transform_texel_s0.h"
+#include "transform_texel_s1.h"
+#include "transform_uniform_q16.h"
+#include "transform_uniform_q8.h"
+#include "vqm/gpu/buffer.hpp"
+#include "vqm/gpu/compute.hpp"
+#endif
 #if VQM_BENCH_HAVE_GPU_HIERARCHY
 #include "vqm/gpu/local_to_model.hpp"
 #include "vqm/hierarchy.hpp"
@@ -203,6 +214,223 @@ void BM_GpuTransform(benchmark::State& state, TransformRow row) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The lavapipe experiment (bench/shaders/transform_uniform.comp, bench/NOTES.md): one
+// invocation per workgroup, so that every SSBO address is uniform; 4 q points per workgroup,
+// in place in one shared (direct) buffer; kernel time by timestamps over all the dispatches.
+
+#if VQM_BENCH_UNIFORM_EXPERIMENT
+using vqm::gpu::Buffer;
+using vqm::gpu::ComputeLayout;
+using vqm::gpu::ComputePipeline;
+using vqm::gpu::DescriptorSets;
+using vqm::gpu::MemoryUse;
+using vqm::gpu::SpecConstant;
+
+// The affine rows [R M | v] of the benchmarks' transform, in a uniform buffer.
+Buffer* affineParams(Context& ctx) {
+    static std::optional<Buffer> b;
+    if (!b) {
+        auto r = Buffer::create(ctx, 48, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, MemoryUse::shared);
+        if (!r) return nullptr;
+        const vqm::Mat4<float> m = vqm::toMatrix(benchTransform());
+        float rows[12];
+        for (int row = 0; row < 3; ++row)
+            for (int c = 0; c < 4; ++c) rows[row * 4 + c] = m[c][row];
+        std::memcpy(r->mapped(), rows, sizeof rows);
+        b.emplace(std::move(*r));
+    }
+    return &*b;
+}
+
+// A shared (direct) buffer of `points` packed points for `usage`, holding the benchmark input.
+Buffer* pointBuffer(Context& ctx, int slot, std::uint64_t points, VkBufferUsageFlags usage) {
+    static std::optional<Buffer> b[2];
+    static std::uint64_t sized[2] = {0, 0};
+    static VkBufferUsageFlags usages[2] = {0, 0};
+    if (!b[slot] || sized[slot] != points || usages[slot] != usage) {
+        b[slot].reset();
+        auto r = Buffer::create(ctx, points * 12, usage, MemoryUse::shared);
+        if (!r) return nullptr;
+        inputs().ensure(points * 3, true);
+        std::memcpy(r->mapped(), inputs().data.get(), points * 12);
+        b[slot].emplace(std::move(*r));
+        sized[slot] = points;
+        usages[slot] = usage;
+    }
+    return &*b[slot];
+}
+
+// Times what `record` records (after one warm-up run) by timestamps around it; n points.
+void timeExperiment(benchmark::State& state, Context& ctx, std::int64_t n,
+                    const std::function<void(VkCommandBuffer)>& record) {
+    auto sub = vqm::gpu::Submission::create(ctx);
+    auto queries = vqm::gpu::TimestampQueries::create(ctx, 2);
+    if (!sub || !queries || !queries->supported()) {
+        state.SkipWithError("no submission or no timestamps");
+        return;
+    }
+    const auto once = [&]() -> std::optional<double> {
+        auto cb = sub->begin();
+        if (!cb) return std::nullopt;
+        queries->reset(*cb, 0, 2);
+        queries->write(*cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0);
+        record(*cb);
+        queries->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
+        if (!sub->submit() || !sub->wait()) return std::nullopt;
+        auto e = queries->elapsedSeconds(0, 1);
+        return e ? std::optional<double>(*e) : std::nullopt;
+    };
+    if (!once()) {
+        state.SkipWithError("the experiment's dispatch failed");
+        return;
+    }
+    for (auto _ : state) {
+        const auto t = once();
+        if (!t) {
+            state.SkipWithError("the experiment's dispatch failed");
+            break;
+        }
+        state.SetIterationTime(*t);
+    }
+    setCounters(state, n, 2 * 3 * sizeof(float));
+}
+
+// transform_uniform.comp: one invocation per workgroup, 4 quads points each, in place.
+void BM_UniformExperiment(benchmark::State& state, std::int64_t n, std::uint32_t quads) {
+    Context* ctx = context(false);
+    if (!ctx) {
+        state.SkipWithError("no Vulkan context");
+        return;
+    }
+    const std::uint64_t perGroup = 4ull * quads;
+    const std::uint64_t groups = (static_cast<std::uint64_t>(n) + perGroup - 1) / perGroup;
+    Buffer* params = affineParams(*ctx);
+    Buffer* points = pointBuffer(*ctx, 0, groups * perGroup, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto layout = ComputeLayout::create(
+        *ctx, {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+        sizeof(std::uint32_t));
+    if (!params || !points || !layout) {
+        state.SkipWithError("cannot create the experiment's buffers or layout");
+        return;
+    }
+    const std::span<const std::uint32_t> spirv =
+        quads == 8 ? std::span<const std::uint32_t>(k_transform_uniform_q8)
+                   : std::span<const std::uint32_t>(k_transform_uniform_q16);
+    const SpecConstant one[] = {{0, 1}};
+    auto pipe = ComputePipeline::create(*ctx, *layout, spirv, one);
+    auto sets = DescriptorSets::create(*ctx, *layout, 1);
+    if (!pipe || !sets) {
+        state.SkipWithError("cannot create the experiment's pipeline");
+        return;
+    }
+    sets->write(0, {{params->handle()}, {points->handle()}});
+    const std::uint64_t maxGroups = ctx->maxGroupsPerDispatch();
+    timeExperiment(state, *ctx, n, [&](VkCommandBuffer cb) {
+        pipe->bind(cb, *layout, (*sets)[0]);
+        for (std::uint64_t g = 0; g < groups; g += maxGroups) {
+            layout->push(cb, static_cast<std::uint32_t>(g));
+            vkCmdDispatch(cb, static_cast<std::uint32_t>(std::min(maxGroups, groups - g)), 1, 1);
+        }
+    });
+}
+
+// transform_texel.comp: 8 points per invocation, read through a uniform texel buffer (rgba32f),
+// written through an SSBO to a second buffer.
+// texelStore: the output through a storage texel buffer (imageStore) too.
+void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore) {
+    Context* ctx = context(false);
+    if (!ctx) {
+        state.SkipWithError("no Vulkan context");
+        return;
+    }
+    const std::uint64_t padded = (static_cast<std::uint64_t>(n) + 7) / 8 * 8;
+    const std::uint64_t invocations = padded / 8;
+    const std::uint64_t groups = vqm::gpu::groupCount(invocations, ctx->workgroupSize());
+    if (groups > ctx->maxGroupsPerDispatch() ||
+        padded * 3 / 4 > ctx->limits().maxTexelBufferElements) {
+        state.SkipWithError("too many points for one dispatch or one texel buffer");
+        return;
+    }
+    Buffer* params = affineParams(*ctx);
+    Buffer* in = pointBuffer(*ctx, 0, padded, VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
+    Buffer* out = pointBuffer(
+        *ctx, 1, padded,
+        texelStore ? VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT : VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto layout = ComputeLayout::create(
+        *ctx,
+        {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
+         texelStore ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+         VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER},
+        sizeof(std::uint32_t));
+    if (!params || !in || !out || !layout) {
+        state.SkipWithError("cannot create the experiment's buffers or layout");
+        return;
+    }
+    auto pipe =
+        ComputePipeline::create(*ctx, *layout,
+                                texelStore ? std::span<const std::uint32_t>(k_transform_texel_s1)
+                                           : std::span<const std::uint32_t>(k_transform_texel_s0),
+                                {});
+    auto sets = DescriptorSets::create(*ctx, *layout, 1);
+    if (!pipe || !sets) {
+        state.SkipWithError("cannot create the experiment's pipeline");
+        return;
+    }
+    VkBufferView views[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // in, out (texelStore)
+    for (int v = 0; v < (texelStore ? 2 : 1); ++v) {
+        VkBufferViewCreateInfo vi{};
+        vi.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;
+        vi.buffer = (v == 0 ? in : out)->handle();
+        vi.format = VK_FORMAT_R32G32B32A32_SFLOAT;
+        vi.range = VK_WHOLE_SIZE;
+        if (vkCreateBufferView(ctx->device(), &vi, nullptr, &views[v]) != VK_SUCCESS) {
+            state.SkipWithError("vkCreateBufferView failed");
+            return;
+        }
+    }
+    sets->write(0, {{params->handle()}});  // binding 0; 1 and 2 below
+    VkDescriptorBufferInfo outInfo{out->handle(), 0, VK_WHOLE_SIZE};
+    VkWriteDescriptorSet w[2]{};
+    for (std::uint32_t b = 1; b <= 2; ++b) {
+        VkWriteDescriptorSet& x = w[b - 1];
+        x.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+        x.dstSet = (*sets)[0];
+        x.dstBinding = b;
+        x.descriptorCount = 1;
+        x.descriptorType = b == 2       ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER
+                           : texelStore ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER
+                                        : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        if (b == 2)
+            x.pTexelBufferView = &views[0];
+        else if (texelStore)
+            x.pTexelBufferView = &views[1];
+        else
+            x.pBufferInfo = &outInfo;
+    }
+    vkUpdateDescriptorSets(ctx->device(), 2, w, 0, nullptr);
+    const auto count = static_cast<std::uint32_t>(padded);
+    timeExperiment(state, *ctx, n, [&](VkCommandBuffer cb) {
+        pipe->bind(cb, *layout, (*sets)[0]);
+        layout->push(cb, count);
+        vkCmdDispatch(cb, static_cast<std::uint32_t>(groups), 1, 1);
+    });
+    // The first points against the CPU's affine rows (out of place: one transform each).
+    const float* got = reinterpret_cast<const float*>(out->mapped());
+    const float* src = inputs().data.get();
+    const vqm::Mat4<float> m = vqm::toMatrix(benchTransform());
+    for (std::size_t i = 0; i < 64 && i < static_cast<std::size_t>(n); ++i)
+        for (int r = 0; r < 3; ++r) {
+            const float want = m[0][r] * src[3 * i] + m[1][r] * src[3 * i + 1] +
+                               m[2][r] * src[3 * i + 2] + m[3][r];
+            if (std::fabs(got[3 * i + r] - want) > 1e-3f * (1.0f + std::fabs(want)))
+                state.SkipWithError("the texel experiment's output is wrong");
+        }
+    for (VkBufferView v : views)
+        if (v != VK_NULL_HANDLE) vkDestroyBufferView(ctx->device(), v, nullptr);
+}
+#endif
+
+// ---------------------------------------------------------------------------------------------
 // Hierarchy: 10,000 instances of one 64-joint random tree (the CPU benchmark's tree shape).
 
 #if VQM_BENCH_HAVE_GPU_HIERARCHY
@@ -324,6 +552,21 @@ int main(int argc, char** argv) {
             }
         }
     }
+
+#if VQM_BENCH_UNIFORM_EXPERIMENT
+    for (std::int64_t m : sizes)
+        for (std::uint32_t quads : {8u, 16u})
+            reg("gpu_transform/kernel/packed/affine/uniform_p" + std::to_string(4 * quads) + "/" +
+                    std::to_string(m) + "M",
+                BM_UniformExperiment, m * kM, quads)
+                ->UseManualTime();
+    for (std::int64_t m : sizes)
+        for (bool texelStore : {false, true})
+            reg(std::string("gpu_transform/kernel/packed/affine/") +
+                    (texelStore ? "texel_io_ppi8/" : "texel_in_ppi8/") + std::to_string(m) + "M",
+                BM_TexelExperiment, m * kM, texelStore)
+                ->UseManualTime();
+#endif
 
 #if VQM_BENCH_HAVE_GPU_HIERARCHY
     for (bool kernelOnly : {true, false}) {

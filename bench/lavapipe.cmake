@@ -1,0 +1,33 @@
+# The lavapipe experiments of bench/NOTES.md (GPU section): bench/shaders/transform_uniform.comp
+# (QUADS = 8 and 16) and transform_texel.comp compiled at build time into headers in the build
+# tree, for the gpu_transform/kernel/packed/affine/{uniform_*,texel_*} rows of vqm_bench_gpu.
+if(TARGET vqm_bench_gpu)
+  find_program(VQM_GLSLANG_VALIDATOR glslangValidator REQUIRED)
+  set(vqm_bench_shader_out ${CMAKE_CURRENT_BINARY_DIR}/shaders)
+  file(MAKE_DIRECTORY ${vqm_bench_shader_out})
+  set(vqm_bench_shader_src ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_uniform.comp)
+  set(vqm_bench_shader_headers)
+  foreach(quads 8 16)
+    set(hdr ${vqm_bench_shader_out}/transform_uniform_q${quads}.h)
+    add_custom_command(OUTPUT ${hdr}
+      COMMAND ${VQM_GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -DQUADS=${quads}
+              --vn k_transform_uniform_q${quads} -o ${hdr} ${vqm_bench_shader_src}
+      MAIN_DEPENDENCY ${vqm_bench_shader_src}
+      COMMENT "Compiling the lavapipe experiment shader (QUADS=${quads})" VERBATIM)
+    list(APPEND vqm_bench_shader_headers ${hdr})
+  endforeach()
+  foreach(store 0 1)
+    set(hdr ${vqm_bench_shader_out}/transform_texel_s${store}.h)
+    add_custom_command(OUTPUT ${hdr}
+      COMMAND ${VQM_GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -DTEXEL_STORE=${store}
+              --vn k_transform_texel_s${store} -o ${hdr}
+              ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
+      MAIN_DEPENDENCY ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
+      COMMENT "Compiling the lavapipe texel-buffer experiment shader (TEXEL_STORE=${store})"
+      VERBATIM)
+    list(APPEND vqm_bench_shader_headers ${hdr})
+  endforeach()
+  target_sources(vqm_bench_gpu PRIVATE ${vqm_bench_shader_headers})
+  target_include_directories(vqm_bench_gpu PRIVATE ${vqm_bench_shader_out})
+  target_compile_definitions(vqm_bench_gpu PRIVATE VQM_BENCH_UNIFORM_EXPERIMENT=1)
+endif()
