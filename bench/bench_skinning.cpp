@@ -1,0 +1,196 @@
+// Skinning benchmarks: 1,000 instances of CesiumMan (3,273 vertices, 19 joints, 4 influences a
+// vertex, positions and normals), each posed at its own time of the model's clip (engineer 5B's
+// glTF loader and CPU posing, vqm/gltf; done once, outside the timed loops).
+//
+//   GpuSkin            vqm::gpu::skinInto on a SkinnedMesh uploaded once, into device buffers
+//                      created once: palette (one per joint per instance) + skinning, timed by
+//                      the device's timestamps (manual time); wall_s holds the whole call
+//                      (packing and uploading the joint globals, submission, wait).
+//   CpuMatrixLbs       the loop engines use: per instance the 4x4 joint matrices global *
+//                      inverseBind (glm::mat4), per vertex the weighted sum of the 4x4 matrices,
+//                      position by it, normal by its 3x3 (no inverse transpose), renormalised.
+//   CpuReference       vqm::makeSkinPalette<float> + vqm::SkinningJob<float> (inverse transpose
+//                      for normals, weights over their sum), the oracle of the GPU job.
+//
+// CPU rows run on one thread. items/s are skinned vertices; bytes/s count what one vertex of one
+// instance reads from the mesh (12 position + 12 normal + 16 joints + 16 weights) and writes (24).
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vqm/gltf/model.hpp"
+#include "vqm/gltf/pose.hpp"
+#include "vqm/gpu/context.hpp"
+#include "vqm/gpu/skinning.hpp"
+#include "vqm/skinning.hpp"
+#include "vqm/vqm.hpp"
+
+namespace {
+
+constexpr std::size_t kInstances = 1000;
+constexpr std::int64_t kBytesPerVertex = 12 + 12 + 16 + 16 + 24;
+
+struct Scene {
+    std::vector<glm::vec3> positions, normals;
+    std::vector<std::uint32_t> joints;
+    std::vector<float> weights;
+    std::uint32_t influences = 4;
+    std::size_t vertexCount = 0, jointCount = 0;
+    std::vector<vqm::Mat4<float>> inverseBinds;
+    std::vector<vqm::VQM> globals;  // kInstances x jointCount
+
+    vqm::SkinnedMeshView view() const {
+        return {vertexCount, positions, normals, {}, influences, joints, weights};
+    }
+};
+
+// CesiumMan from tests/data, each instance at its own time of clip 0 (looped).
+const Scene* scene() {
+    static std::optional<Scene> s = []() -> std::optional<Scene> {
+        auto model = vqm::gltf::load(std::string(VQM_SOURCE_DIR) + "/tests/data/CesiumMan.glb");
+        if (!model || model->primitives.empty() || model->animations.empty()) {
+            std::fprintf(stderr, "cannot load CesiumMan: %s\n",
+                         model ? "no skinned primitive or clip" : model.error().message.c_str());
+            return std::nullopt;
+        }
+        const vqm::gltf::SkinnedPrimitive& p = model->primitives[0];
+        Scene sc;
+        sc.positions = p.positions;
+        sc.normals = p.normals;
+        sc.joints = p.joints;
+        sc.weights = p.weights;
+        sc.influences = p.influencesPerVertex;
+        sc.vertexCount = p.vertexCount;
+        sc.inverseBinds = model->skins[p.skin].inverseBindMatricesFloat;
+        sc.jointCount = sc.inverseBinds.size();
+        std::vector<vqm::VQMd> g(sc.jointCount);
+        for (std::size_t i = 0; i < kInstances; ++i) {
+            auto pose =
+                vqm::gltf::poseNodes(*model, {0, 0.00173 * double(i)}, vqm::gltf::TimeMode::loop);
+            if (!pose ||
+                !vqm::gltf::gatherJointGlobals<double>(*model, p.skin, pose->models, 1, g)) {
+                std::fprintf(stderr, "cannot pose CesiumMan\n");
+                return std::nullopt;
+            }
+            for (const auto& t : g) sc.globals.push_back(t.cast<float>());
+        }
+        return sc;
+    }();
+    return s ? &*s : nullptr;
+}
+
+vqm::gpu::Context* context() {
+    static std::unique_ptr<vqm::gpu::Context> ctx = [] {
+        auto c = vqm::gpu::Context::create({});
+        if (!c) {
+            std::fprintf(stderr, "no Vulkan context: %s\n", c.error().message.c_str());
+            return std::unique_ptr<vqm::gpu::Context>();
+        }
+        return std::make_unique<vqm::gpu::Context>(std::move(*c));
+    }();
+    return ctx.get();
+}
+
+void setCounts(benchmark::State& state, const Scene& s) {
+    const auto vertices = static_cast<std::int64_t>(s.vertexCount * kInstances);
+    state.SetItemsProcessed(state.iterations() * vertices);
+    state.SetBytesProcessed(state.iterations() * vertices * kBytesPerVertex);
+    state.counters["vertices"] = static_cast<double>(vertices);
+}
+
+void BM_GpuSkin(benchmark::State& state) {
+    const Scene* s = scene();
+    vqm::gpu::Context* ctx = context();
+    if (s == nullptr || ctx == nullptr) {
+        state.SkipWithError("no CesiumMan or no Vulkan device");
+        return;
+    }
+    auto mesh = vqm::gpu::SkinnedMesh::create(*ctx, s->view(), s->inverseBinds);
+    if (!mesh) {
+        state.SkipWithError(mesh.error().message.c_str());
+        return;
+    }
+    auto out = vqm::gpu::skin(*ctx, *mesh, s->globals, kInstances);  // the buffers, reused
+    if (!out) {
+        state.SkipWithError(out.error().message.c_str());
+        return;
+    }
+    const vqm::gpu::SkinTargets targets{
+        {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
+    double wall = 0;
+    for (auto _ : state) {
+        if (auto st = vqm::gpu::skinInto(*ctx, *mesh, s->globals, kInstances, targets); !st) {
+            state.SkipWithError(st.error().message.c_str());
+            return;
+        }
+        const auto& rs = ctx->lastRunStats();
+        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
+        wall += rs.wallSeconds;
+    }
+    setCounts(state, *s);
+    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
+    state.SetLabel(ctx->deviceInfo().name);
+}
+
+void BM_CpuMatrixLbs(benchmark::State& state) {
+    const Scene* s = scene();
+    if (s == nullptr) {
+        state.SkipWithError("no CesiumMan");
+        return;
+    }
+    const std::size_t V = s->vertexCount, J = s->jointCount, K = s->influences;
+    std::vector<glm::mat4> palette(J);
+    std::vector<glm::vec3> positions(V * kInstances), normals(V * kInstances);
+    for (auto _ : state) {
+        for (std::size_t i = 0; i < kInstances; ++i) {
+            for (std::size_t j = 0; j < J; ++j)
+                palette[j] = vqm::toMatrix(s->globals[i * J + j]) * s->inverseBinds[j];
+            for (std::size_t v = 0; v < V; ++v) {
+                glm::mat4 m(0.0f);
+                for (std::size_t k = 0; k < K; ++k)
+                    m += s->weights[v * K + k] * palette[s->joints[v * K + k]];
+                positions[i * V + v] = glm::vec3(m * glm::vec4(s->positions[v], 1.0f));
+                normals[i * V + v] = glm::normalize(glm::mat3(m) * s->normals[v]);
+            }
+        }
+        benchmark::DoNotOptimize(positions.data());
+        benchmark::DoNotOptimize(normals.data());
+        benchmark::ClobberMemory();
+    }
+    setCounts(state, *s);
+}
+
+void BM_CpuReference(benchmark::State& state) {
+    const Scene* s = scene();
+    if (s == nullptr) {
+        state.SkipWithError("no CesiumMan");
+        return;
+    }
+    const std::size_t V = s->vertexCount, J = s->jointCount;
+    std::vector<vqm::SkinPaletteStd430> palette(J * kInstances);
+    std::vector<glm::vec3> positions(V * kInstances), normals(V * kInstances);
+    const vqm::SkinningJob<float> job{s->view(), J, kInstances, palette, positions, normals, {}};
+    for (auto _ : state) {
+        if (!vqm::makeSkinPalette<float>(s->globals, s->inverseBinds, kInstances, palette) ||
+            !job.run()) {
+            state.SkipWithError("CPU reference failed");
+            return;
+        }
+        benchmark::DoNotOptimize(positions.data());
+        benchmark::ClobberMemory();
+    }
+    setCounts(state, *s);
+}
+
+}  // namespace
+
+BENCHMARK(BM_GpuSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CpuMatrixLbs)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CpuReference)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();
