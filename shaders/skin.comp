@@ -1,7 +1,8 @@
 #version 450
 // Linear blend skinning on the device: the GPU twin of vqm::SkinningJob<float>, driven by
 // host/src/skinning.cpp. Invocation (x, y) skins vertex x of this chunk for instance y of it:
-//   w_k = weight_k / sum(weights)              (zero weights skipped, as on the CPU)
+//   w_k = weight_k / sum(weights)              (divided on the host at upload, in float as the
+//                                               CPU reference does; zero weights skipped)
 //   position' = (sum w_k A_k) (position, 1)
 //   normal'   = normalize((sum w_k N_k) normal), zero for a zero result (no NaN)
 //   tangent'  = (normalize((sum w_k A3_k) tangent.xyz), tangent.w), zero xyz likewise
@@ -12,6 +13,9 @@
 //   - INFLUENCES (constant 1) joints per vertex, 1..8 or more: the host validated every joint
 //     index against the joint count and every weight (finite, >= 0, positive sum) when the mesh
 //     was uploaded;
+//   - SHARED_PALETTE (constant 4): the instance's palette is copied to shared memory once per
+//     workgroup (lavapipe pays a loop over the SIMD lanes for every storage-buffer access, so
+//     24 palette loads a vertex from shared memory instead of the buffer are the main saving);
 //   - NORMALS / TANGENTS (constants 2, 3): whether to skin them; when false their bindings are
 //     bound to a dummy range and never accessed;
 //   - invocations with x >= vertexCount or y >= instanceCount do nothing (bounds guard); the
@@ -24,32 +28,43 @@ layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint INFLUENCES = 4;
 layout(constant_id = 2) const bool NORMALS = false;
 layout(constant_id = 3) const bool TANGENTS = false;
+// Whether the instance's palette (joints x 6 vec4) fits PALETTE_CAP and is staged in shared
+// memory once per workgroup (every invocation of a workgroup skins the same instance).
+layout(constant_id = 4) const bool SHARED_PALETTE = false;
+const uint GROUPS = (INFLUENCES + 3u) / 4u;  // joint and weight vec4s per vertex
+const uint PALETTE_CAP = 1024u;               // vec4s: 16 KiB, the guaranteed minimum
 
-layout(std430, set = 0, binding = 0) readonly buffer Positions { float f[]; } positions;  // 3 a vertex
-layout(std430, set = 0, binding = 1) readonly buffer Normals { float f[]; } normals;      // 3 a vertex
-layout(std430, set = 0, binding = 2) readonly buffer Tangents { vec4 t[]; } tangents;     // 1 a vertex
-layout(std430, set = 0, binding = 3) readonly buffer Joints { uint j[]; } joints;         // INFLUENCES a vertex
-layout(std430, set = 0, binding = 4) readonly buffer Weights { float w[]; } weights;      // INFLUENCES a vertex
-layout(std430, set = 0, binding = 5) readonly buffer Palette { vec4 p[]; } palette;       // 6 a joint
-layout(std430, set = 0, binding = 6) writeonly buffer OutPositions { float f[]; } outPositions;  // 3 an output
-layout(std430, set = 0, binding = 7) writeonly buffer OutNormals { float f[]; } outNormals;      // 3 an output
-layout(std430, set = 0, binding = 8) writeonly buffer OutTangents { float f[]; } outTangents;    // 4 an output
+// The mesh as SkinnedMesh stores it on the device (host/src/skinning.cpp): one vec4 per vertex
+// for position, normal and tangent, and GROUPS uvec4 joints and vec4 weights per vertex, the
+// weights already divided by their sum on the host (padding slots: joint 0, weight 0).
+layout(std430, set = 0, binding = 0) readonly buffer Positions { vec4 p[]; } positions;
+layout(std430, set = 0, binding = 1) readonly buffer Normals { vec4 n[]; } normals;
+layout(std430, set = 0, binding = 2) readonly buffer Tangents { vec4 t[]; } tangents;
+layout(std430, set = 0, binding = 3) readonly buffer Joints { uvec4 j[]; } joints;
+layout(std430, set = 0, binding = 4) readonly buffer Weights { vec4 w[]; } weights;
+layout(std430, set = 0, binding = 5) readonly buffer Palette { vec4 p[]; } palette;  // 6 a joint
+// The caller's layout: packed float x, y, z (positions, normals) and x, y, z, w (tangents).
+layout(std430, set = 0, binding = 6) writeonly buffer OutPositions { float f[]; } outPositions;
+layout(std430, set = 0, binding = 7) writeonly buffer OutNormals { float f[]; } outNormals;
+layout(std430, set = 0, binding = 8) writeonly buffer OutTangents { float f[]; } outTangents;
 
 // Mirror: SkinPush in host/src/skinning.cpp.
 layout(push_constant) uniform Push {
-    uint vertexCount;    // offset  0: vertices in this chunk
-    uint instanceCount;  // offset  4: instances in this chunk
-    uint joints;         // offset  8: joints per instance (palette entries per instance)
-    uint outStride;      // offset 12: output elements per instance
-    uint positionSkip;   // offset 16: floats, binding 0
-    uint normalSkip;     // offset 20: floats, binding 1
-    uint tangentSkip;    // offset 24: vec4s, binding 2
-    uint jointSkip;      // offset 28: uints, binding 3 (weights use the same skip in floats)
-    uint paletteSkip;    // offset 32: vec4s, binding 5
+    uint vertexCount;      // offset  0: vertices in this chunk
+    uint instanceCount;    // offset  4: instances in this chunk
+    uint joints;           // offset  8: joints per instance (palette entries per instance)
+    uint outStride;        // offset 12: output elements per instance
+    uint positionSkip;     // offset 16: vec4s, binding 0
+    uint normalSkip;       // offset 20: vec4s, binding 1
+    uint tangentSkip;      // offset 24: vec4s, binding 2
+    uint jointSkip;        // offset 28: uvec4s, binding 3 (weights use the same skip in vec4s)
+    uint paletteSkip;      // offset 32: vec4s, binding 5
     uint outPositionSkip;  // offset 36: floats, binding 6
     uint outNormalSkip;    // offset 40: floats, binding 7
     uint outTangentSkip;   // offset 44: floats, binding 8
 } pc;
+
+shared vec4 sharedPalette[PALETTE_CAP];
 
 vec3 normalizedOrZero(vec3 v) {
     float len = length(v);
@@ -59,39 +74,56 @@ vec3 normalizedOrZero(vec3 v) {
 void main() {
     uint x = gl_GlobalInvocationID.x;
     uint y = gl_GlobalInvocationID.y;
+    uint pal = pc.paletteSkip + 6u * y * pc.joints;
+    if (SHARED_PALETTE) {
+        // y is uniform in the workgroup (local size 1 in y), so is this loop.
+        for (uint i = gl_LocalInvocationID.x; i < 6u * pc.joints; i += gl_WorkGroupSize.x)
+            sharedPalette[i] = palette.p[pal + i];
+        // Orders the workgroup's palette writes before any invocation reads them.
+        barrier();
+    }
     if (x >= pc.vertexCount || y >= pc.instanceCount) return;
-
-    uint s = pc.jointSkip + x * INFLUENCES;
-    float sum = 0.0;
-    for (uint k = 0u; k < INFLUENCES; ++k) sum += weights.w[s + k];
 
     vec4 a0 = vec4(0.0), a1 = vec4(0.0), a2 = vec4(0.0);
     vec3 n0 = vec3(0.0), n1 = vec3(0.0), n2 = vec3(0.0);
-    uint pal = pc.paletteSkip + 6u * y * pc.joints;
-    for (uint k = 0u; k < INFLUENCES; ++k) {
-        float w = weights.w[s + k] / sum;
-        if (w == 0.0) continue;
-        uint e = pal + 6u * joints.j[s + k];
-        a0 += w * palette.p[e];
-        a1 += w * palette.p[e + 1u];
-        a2 += w * palette.p[e + 2u];
-        if (NORMALS) {
-            n0 += w * palette.p[e + 3u].xyz;
-            n1 += w * palette.p[e + 4u].xyz;
-            n2 += w * palette.p[e + 5u].xyz;
+    for (uint g = 0u; g < GROUPS; ++g) {
+        uvec4 jj = joints.j[pc.jointSkip + x * GROUPS + g];
+        vec4 ww = weights.w[pc.jointSkip + x * GROUPS + g];
+        for (uint c = 0u; c < 4u; ++c) {
+            float w = ww[c];
+            if (w == 0.0) continue;
+            uint e = 6u * jj[c];
+            if (SHARED_PALETTE) {
+                a0 += w * sharedPalette[e];
+                a1 += w * sharedPalette[e + 1u];
+                a2 += w * sharedPalette[e + 2u];
+                if (NORMALS) {
+                    n0 += w * sharedPalette[e + 3u].xyz;
+                    n1 += w * sharedPalette[e + 4u].xyz;
+                    n2 += w * sharedPalette[e + 5u].xyz;
+                }
+            } else {
+                e += pal;
+                a0 += w * palette.p[e];
+                a1 += w * palette.p[e + 1u];
+                a2 += w * palette.p[e + 2u];
+                if (NORMALS) {
+                    n0 += w * palette.p[e + 3u].xyz;
+                    n1 += w * palette.p[e + 4u].xyz;
+                    n2 += w * palette.p[e + 5u].xyz;
+                }
+            }
         }
     }
 
     uint o = y * pc.outStride + x;
-    uint pi = pc.positionSkip + 3u * x;
-    vec4 p = vec4(positions.f[pi], positions.f[pi + 1u], positions.f[pi + 2u], 1.0);
+    vec4 p = vec4(positions.p[pc.positionSkip + x].xyz, 1.0);
     uint po = pc.outPositionSkip + 3u * o;
     outPositions.f[po] = dot(a0, p);
     outPositions.f[po + 1u] = dot(a1, p);
     outPositions.f[po + 2u] = dot(a2, p);
     if (NORMALS) {
-        uint ni = pc.normalSkip + 3u * x;
-        vec3 n = vec3(normals.f[ni], normals.f[ni + 1u], normals.f[ni + 2u]);
+        vec3 n = normals.n[pc.normalSkip + x].xyz;
         vec3 r = normalizedOrZero(vec3(dot(n0, n), dot(n1, n), dot(n2, n)));
         uint no = pc.outNormalSkip + 3u * o;
         outNormals.f[no] = r.x;

@@ -63,6 +63,10 @@ static_assert(offsetof(SkinPush, outTangentSkip) == 44);
 constexpr std::uint32_t kSpecInfluences = 1;
 constexpr std::uint32_t kSpecNormals = 2;
 constexpr std::uint32_t kSpecTangents = 3;
+constexpr std::uint32_t kSpecSharedPalette = 4;
+// skin.comp's PALETTE_CAP: an instance's palette of up to 1024 vec4s (170 joints) is staged in
+// shared memory (16 KiB, the minimum every device has).
+constexpr std::uint64_t kSharedPaletteVec4s = 1024;
 
 constexpr VkDeviceSize kPaletteBytes = sizeof(SkinPaletteStd430);  // 96
 constexpr VkDeviceSize kGlobalBytes = sizeof(VQMStd430);           // 80
@@ -118,13 +122,15 @@ class SkinningState final : public Context::JobState {
     }
 
     Result<const ComputePipeline*> skinPipeline(const Context& ctx, std::uint32_t influences,
-                                                bool normals, bool tangents) {
-        const std::uint32_t key = influences * 4 + (normals ? 1 : 0) + (tangents ? 2 : 0);
+                                                bool normals, bool tangents, bool shared) {
+        const std::uint32_t key =
+            influences * 8 + (normals ? 1 : 0) + (tangents ? 2 : 0) + (shared ? 4 : 0);
         auto it = skinPipes.find(key);
         if (it == skinPipes.end()) {
-            const std::array<SpecConstant, 3> constants{{{kSpecInfluences, influences},
+            const std::array<SpecConstant, 4> constants{{{kSpecInfluences, influences},
                                                          {kSpecNormals, normals ? 1u : 0u},
-                                                         {kSpecTangents, tangents ? 1u : 0u}}};
+                                                         {kSpecTangents, tangents ? 1u : 0u},
+                                                         {kSpecSharedPalette, shared ? 1u : 0u}}};
             auto p = ComputePipeline::create(ctx, skinLayout, shaders::skin(), constants);
             if (!p) return p.error();
             it = skinPipes.emplace(key, std::move(*p)).first;
@@ -234,7 +240,8 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
 
     // Skin chunks: a vertex range of the mesh within one binding per attribute and per output
     // and one dispatch row; whole-mesh chunks then take as many instances as fit.
-    const std::uint64_t inVertex = std::max<std::uint64_t>({16, 4 * K});
+    const std::uint64_t G = (K + 3) / 4;  // joint and weight vec4s a vertex on the device
+    const std::uint64_t inVertex = 16 * G;
     const std::uint64_t outVertex = doT ? 16 : 12;
     const std::uint64_t Vc = std::min({V, L / inVertex, L / outVertex, maxGroupsX * wg});
     std::uint64_t Ic = 1;
@@ -287,7 +294,8 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
         return s;
     if (auto s = SkinningState::ensureSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s)
         return s;
-    auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT);
+    const bool shared = 6 * J <= kSharedPaletteVec4s;
+    auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT, shared);
     if (!pipe) return pipe.error();
 
     auto cbr = st.submission.begin();
@@ -341,15 +349,15 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             const std::uint64_t nv = std::min(Vc, V - v0);
             const std::uint64_t o0 = i0 * V + v0;        // first output element
             const std::uint64_t no = (ni - 1) * V + nv;  // output elements spanned
-            const Bound pos = bindAt(ctx, I::positions(mesh).handle(), v0 * 12, nv * 12, 4);
+            const Bound pos = bindAt(ctx, I::positions(mesh).handle(), v0 * 16, nv * 16, 16);
             const Bound nrm = mesh.hasNormals() && doN
-                                  ? bindAt(ctx, I::normals(mesh).handle(), v0 * 12, nv * 12, 4)
+                                  ? bindAt(ctx, I::normals(mesh).handle(), v0 * 16, nv * 16, 16)
                                   : Bound{none, 0};
             const Bound tan = mesh.hasTangents() && doT
                                   ? bindAt(ctx, I::tangents(mesh).handle(), v0 * 16, nv * 16, 16)
                                   : Bound{none, 0};
-            const Bound jnt = bindAt(ctx, I::joints(mesh).handle(), v0 * K * 4, nv * K * 4, 4);
-            const Bound wts = bindAt(ctx, I::weights(mesh).handle(), v0 * K * 4, nv * K * 4, 4);
+            const Bound jnt = bindAt(ctx, I::joints(mesh).handle(), v0 * G * 16, nv * G * 16, 16);
+            const Bound wts = bindAt(ctx, I::weights(mesh).handle(), v0 * G * 16, nv * G * 16, 16);
             const Bound pal = bindAt(ctx, st.palette.buffer.handle(), i0 * J * kPaletteBytes,
                                      ni * J * kPaletteBytes, 16);
             const Bound op = bindAt(ctx, targets.positions.buffer,
@@ -523,12 +531,28 @@ Status SkinnedMesh::Impl::create(Context& ctx, SkinnedMesh& m, const SkinnedMesh
         b = std::move(*r);
         return {};
     };
-    const std::size_t slots = view.vertexCount * view.influencesPerVertex;
-    if (auto s = up(m.positions_, view.positions.data(), view.vertexCount * 12); !s) return s;
-    if (auto s = up(m.normals_, view.normals.data(), view.normals.size() * 12); !s) return s;
+    // The device layout (skin.comp): vec4 per vertex attribute, joints and weights in groups of
+    // 4 (padding: joint 0, weight 0), weights divided by their sum here, in float, in the order
+    // of the CPU reference (sum over k, then each weight over the sum).
+    const std::size_t V = view.vertexCount, K = view.influencesPerVertex, G = (K + 3) / 4;
+    std::vector<glm::vec4> pos(V), nrm(view.normals.size());
+    for (std::size_t v = 0; v < V; ++v) pos[v] = glm::vec4(view.positions[v], 0.0f);
+    for (std::size_t v = 0; v < nrm.size(); ++v) nrm[v] = glm::vec4(view.normals[v], 0.0f);
+    std::vector<glm::uvec4> jnt(V * G, glm::uvec4(0));
+    std::vector<glm::vec4> wts(V * G, glm::vec4(0.0f));
+    for (std::size_t v = 0; v < V; ++v) {
+        float sum = 0.0f;
+        for (std::size_t k = 0; k < K; ++k) sum += view.weights[v * K + k];
+        for (std::size_t k = 0; k < K; ++k) {
+            jnt[v * G + k / 4][int(k % 4)] = view.joints[v * K + k];
+            wts[v * G + k / 4][int(k % 4)] = view.weights[v * K + k] / sum;
+        }
+    }
+    if (auto s = up(m.positions_, pos.data(), V * 16); !s) return s;
+    if (auto s = up(m.normals_, nrm.data(), nrm.size() * 16); !s) return s;
     if (auto s = up(m.tangents_, view.tangents.data(), view.tangents.size() * 16); !s) return s;
-    if (auto s = up(m.joints_, view.joints.data(), slots * 4); !s) return s;
-    if (auto s = up(m.weights_, view.weights.data(), slots * 4); !s) return s;
+    if (auto s = up(m.joints_, jnt.data(), jnt.size() * 16); !s) return s;
+    if (auto s = up(m.weights_, wts.data(), wts.size() * 16); !s) return s;
     if (auto s = up(m.inverseBinds_, inverseBinds.data(), inverseBinds.size() * kInverseBindBytes);
         !s)
         return s;

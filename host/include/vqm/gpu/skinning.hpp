@@ -60,7 +60,8 @@ class SkinnedMesh {
     std::size_t vertexCount_ = 0, jointCount_ = 0;
     std::uint32_t influences_ = 0;
     bool hasNormals_ = false, hasTangents_ = false;
-    // Packed like the view's arrays; inverse binds as 3 rows of 4 floats (AffineStd430 layout).
+    // skin.comp's layout: a vec4 a vertex for positions, normals, tangents; joints (uvec4) and
+    // weights (vec4, divided by their sum) in groups of 4; inverse binds as AffineStd430 rows.
     Buffer positions_, normals_, tangents_, joints_, weights_, inverseBinds_;
 };
 
