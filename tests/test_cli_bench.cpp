@@ -95,6 +95,9 @@ TEST(cli_bench, AllDevicesWriteEveryField) {
                     EXPECT_TRUE(seen.count(std::string("transform_points/") + layout + "/" + form +
                                            "/" + timing))
                         << layout << form << timing;
+        for (const char* key : {"local_to_model/tree64/-/kernel", "local_to_model/chain/-/e2e",
+                                "skinning/lbs4/-/kernel", "skinning/lbs4/-/e2e"})
+            EXPECT_TRUE(seen.count(key)) << key;
     }
 }
 

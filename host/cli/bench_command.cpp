@@ -37,6 +37,7 @@
 #include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/local_to_model.hpp"
+#include "vqm/gpu/skinning.hpp"
 #include "vqm/gpu/transform_points.hpp"
 #endif
 
@@ -450,7 +451,8 @@ Status timeGpuJob(DeviceReport& report, gpu::Context& ctx, const Job& job, std::
 }
 
 Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
-                   std::size_t repetitions, std::vector<HierarchyCase>& hierarchies) {
+                   std::size_t repetitions, std::vector<HierarchyCase>& hierarchies,
+                   SkinningCase& skinning) {
     const gpu::DeviceInfo& info = ctx.deviceInfo();
     report.name = info.name;
     report.kind = "vulkan";
@@ -498,6 +500,22 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
+        if (auto s = timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
+            !s)
+            return s;
+    }
+    {
+        // Skinning with the host's palette: the kernel, and end to end (the mesh uploaded, the
+        // vertices skinned and read back) as a caller of gpu::SkinningJob sees it.
+        const double bytes = double(size) * SkinningCase::bytesPerVertex();
+        Row kernel = makeRow(dev, "skinning", "lbs4", "-", "kernel", size, "vertices", bytes);
+        Row e2e = makeRow(dev, "skinning", "lbs4", "-", "e2e", size, "vertices", bytes);
+        gpu::SkinningJob job;
+        job.mesh = skinning.mesh();
+        job.jointCount = kTreeJoints;
+        job.palette = skinning.palette;
+        job.positions = skinning.outPositions;
+        job.normals = skinning.outNormals;
         if (auto s = timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
             !s)
             return s;
@@ -589,7 +607,8 @@ plus written) as the roofline, and the host's memcpy rate; the point transform (
 layouts; on Vulkan both shader forms, quaternion and affine, kernel-only by GPU timestamps and
 end to end, host memory to host memory, wall time); hierarchy concatenation, joints a second
 (instances of a 64-joint tree, and one deep chain); linear blend skinning, vertices a second
-(4 influences, positions and normals; the CPU reference). The machine (CPU, cores, memory,
+(4 influences, positions and normals; the CPU reference, and on Vulkan gpu::SkinningJob
+kernel-only and end to end). The machine (CPU, cores, memory,
 kernel, load average, date) and each device's driver come first. Two warm-up runs first
 (pipeline compilation stays out of the figures), then K repetitions: the table gives the
 median and the spread (min, max), items a second, GB/s, and the fraction of the device's
@@ -740,7 +759,8 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
                 return ExitCode::failure;
             }
             DeviceReport r;
-            if (auto s = benchVulkan(r, *ctx, options->size, options->repetitions, hierarchies);
+            if (auto s = benchVulkan(r, *ctx, options->size, options->repetitions, hierarchies,
+                                     *skinning);
                 !s) {
                 reportError(fds.err, "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
                 return ExitCode::failure;
