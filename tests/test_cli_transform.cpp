@@ -28,8 +28,12 @@
 #include <gtest/gtest.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "vqm/io/pcd.hpp"
 #include "vqm/io/point_file.hpp"
 #include "vqm_file_test_support.hpp"
+#include "vqm_las_test_support.hpp"
+#include "vqm_pcd_test_support.hpp"
+#include "vqm_point_io_test_support.hpp"
 
 namespace {
 
@@ -423,6 +427,203 @@ TEST(cli_transform, DoublePrecisionOnLavapipeAt640kmIsSubMillimetre) {
 #endif
 
 // ---------------------------------------------------------------------------------------------
+// LAS and PCD: the real samples and generated files of every version, format and encoding.
+
+const std::string kData = std::string(VQM_SOURCE_DIR) + "/tests/data/";
+const std::string kSimpleLas = kData + "simple.las";
+
+std::string checker(const char* script, const std::string& file) {
+    return vqm::test::runChecker(kData + "validate/" + script, file);
+}
+
+TEST(cli_transform, LasIdentityIsBitForBit) {
+    const Child c = run({"transform", kSimpleLas, tmp("simple_id.las"), "--device", "cpu"});
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_NE(c.err.find("1065 points (0 NaN)"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find("double precision"), std::string::npos) << c.err;
+    EXPECT_EQ(c.err.find("LAS offset"), std::string::npos) << c.err;
+    EXPECT_EQ(readBytes(tmp("simple_id.las")), readBytes(kSimpleLas));
+    for (const auto& [minor, format] : vqm::test::lasVersionsAndFormats()) {
+        vqm::test::LasSpec s;
+        s.minor = minor;
+        s.format = format;
+        s.extraBytes = format % 3;
+        s.points = 300;
+        const std::string in = tmp("gen_id.las"), out = tmp("gen_id_out.las");
+        const std::string bytes = vqm::test::makeLas(s);
+        writeBytes(in, bytes);
+        const Child g = run({"transform", in, out, "--device", "cpu"});
+        ASSERT_EQ(g.code, 0) << g.err;
+        EXPECT_EQ(g.err.find("coordinate system"), std::string::npos) << g.err;  // identity
+        EXPECT_EQ(readBytes(out), bytes) << "LAS 1." << minor << " format " << format;
+    }
+}
+
+// simple.las (near 640,000 m) under the test transform on `device`, against double matrices:
+// within half the scale of 0.01 plus the engine's bound in double mode.
+void simpleLasAgainstMatrices(const std::string& device) {
+    const std::string out = tmp("simple_" + device + ".las");
+    Args args{"transform", kSimpleLas, out, "--device", device, "--verify"};
+    args.insert(args.end(), kTransform.begin(), kTransform.end());
+    const Child c = run(args);
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_EQ(lines(c.err), 1) << c.err;
+    EXPECT_NE(c.err.find("1065 points (0 NaN)"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find("double precision"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find("pass) over every point"), std::string::npos) << c.err;
+    const std::string in = readBytes(kSimpleLas);
+    const auto f = vqm::test::parseLas(in);
+    // The GPU's double mode transforms float offsets from the chunk's centre (the file's box).
+    const glm::dvec3 centre(0.5 * (f.min[0] + f.max[0]), 0.5 * (f.min[1] + f.max[1]),
+                            0.5 * (f.min[2] + f.max[2]));
+    auto bound = [&](const glm::dvec3& r) {
+        return 16 * 0x1p-52 * (kNormV + kNormM * glm::length(r)) +
+               (device == "gpu" ? 16 * 0x1p-23 * kNormM * glm::length(r - centre) : 0.0);
+    };
+    vqm::test::expectLasTransformed(in, readBytes(out), oracle(), "simple.las on " + device, bound);
+    const std::string check = checker("lascheck.py", out);
+    EXPECT_NE(check.find("legacy_point_count=1065 by_return=(925, 114, 21, 5, 0)"),
+              std::string::npos)
+        << check;
+    EXPECT_NE(check.find("decoded bbox matches header: True"), std::string::npos) << check;
+}
+
+TEST(cli_transform, LasNear640kmOnTheCpuAgainstDoubleMatrices) {
+    simpleLasAgainstMatrices("cpu");
+}
+#if VQM_TEST_GPU
+TEST(cli_transform, LasNear640kmOnLavapipeAgainstDoubleMatrices) {
+    simpleLasAgainstMatrices("gpu");
+}
+#endif
+
+TEST(cli_transform, LasEveryVersionAndFormatUnderATransform) {
+    for (const auto& [minor, format] : vqm::test::lasVersionsAndFormats()) {
+        vqm::test::LasSpec s;
+        s.minor = minor;
+        s.format = format;
+        s.extraBytes = 2;
+        s.seed = 99 + format;
+        const std::string in = tmp("gen_t.las"), out = tmp("gen_t_out.las");
+        const std::string bytes = vqm::test::makeLas(s);
+        writeBytes(in, bytes);
+        Args args{"transform", in, out, "--device", "cpu"};
+        args.insert(args.end(), kTransform.begin(), kTransform.end());
+        const Child c = run(args);
+        ASSERT_EQ(c.code, 0) << c.err;
+        // The GeoTIFF VLR is kept, and the summary says what that means.
+        EXPECT_NE(c.err.find("the coordinate system record (GeoTIFF GeoKeyDirectory (34735)) is "
+                             "kept as it was"),
+                  std::string::npos)
+            << c.err;
+        vqm::test::expectLasTransformed(
+            bytes, readBytes(out), oracle(),
+            "LAS 1." + std::to_string(minor) + " format " + std::to_string(format));
+    }
+}
+
+TEST(cli_transform, LasOffsetIsRechosenWhenTheTransformWouldOverflow) {
+    const std::string out = tmp("simple_far.las");
+    const Child c =
+        run({"transform", kSimpleLas, out, "--device", "cpu", "--translate", "30000000,-5e7,0"});
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_NE(c.err.find("; LAS offset changed to "), std::string::npos) << c.err;
+    const glm::dmat4 m = glm::translate(glm::dmat4(1.0), glm::dvec3(3e7, -5e7, 0));
+    const std::string got = readBytes(out);
+    vqm::test::expectLasTransformed(readBytes(kSimpleLas), got, m, "far");
+    const auto f = vqm::test::parseLas(got);
+    EXPECT_NE(f.offset[0], 0.0);
+    EXPECT_NE(f.offset[1], 0.0);
+    EXPECT_EQ(f.offset[2], 0.0);  // z fits: its offset is kept
+    const std::string check = checker("lascheck.py", out);
+    EXPECT_NE(check.find("decoded bbox matches header: True"), std::string::npos) << check;
+}
+
+// A PCD under the test transform: float precision, coordinates within the float bound, every
+// other field unchanged, the header kept, the encoding IN's.
+void pcdAgainstMatrices(const std::string& file, const std::string& device,
+                        const std::string& summary, const std::string& data) {
+    const std::string in = kData + file, out = tmp("pcd_" + device + "_" + file);
+    Args args{"transform", in, out, "--device", device, "--verify"};
+    args.insert(args.end(), kTransform.begin(), kTransform.end());
+    const Child c = run(args);
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_NE(c.err.find(summary), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find("float precision"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find("pass) over every point"), std::string::npos) << c.err;
+    const Loaded a = load(in), b = load(out);
+    ASSERT_EQ(a.xyz.size(), b.xyz.size());
+    std::vector<double> ax, bx;  // the finite points; NaN stays NaN
+    for (std::size_t i = 0; i < a.xyz.size(); ++i) {
+        if (std::isnan(a.xyz[i - i % 3]) || std::isnan(a.xyz[i - i % 3 + 1]) ||
+            std::isnan(a.xyz[i - i % 3 + 2])) {
+            EXPECT_TRUE(std::isnan(b.xyz[i])) << file << " " << i;
+            continue;
+        }
+        ax.push_back(a.xyz[i]);
+        bx.push_back(b.xyz[i]);
+    }
+    EXPECT_LE(worstRatio(ax, bx, oracle(), 0x1p-23, 0x1p-24), 1.0) << file;
+    EXPECT_EQ(a.extra, b.extra) << file;
+    const std::string ib = readBytes(in), ob = readBytes(out);
+    EXPECT_EQ(ob.substr(0, ob.find("DATA ")), ib.substr(0, ib.find("DATA "))) << file;
+    EXPECT_NE(ob.find("DATA " + data + "\n"), std::string::npos) << file;
+    const std::string check = checker("pcdcheck.py", out);
+    EXPECT_NE(check.find("data=" + data + " "), std::string::npos) << check;
+}
+
+TEST(cli_transform, PcdMilkBinaryCompressedOnTheCpu) {
+    pcdAgainstMatrices("milk.pcd", "cpu", "13704 points (0 NaN)", "binary_compressed");
+}
+TEST(cli_transform, PcdAsciiBunnyOnTheCpu) {
+    pcdAgainstMatrices("bunny.pcd", "cpu", "397 points (0 NaN)", "ascii");
+}
+TEST(cli_transform, PcdOrganisedStereoScanCountsItsNaNPoints) {
+    pcdAgainstMatrices("table_scene_mug_stereo_textured.pcd", "cpu", "307200 points (97920 NaN)",
+                       "binary_compressed");
+    const std::string check =
+        checker("pcdcheck.py", tmp("pcd_cpu_table_scene_mug_stereo_textured.pcd"));
+    EXPECT_NE(check.find("width=640 height=480 points=307200"), std::string::npos) << check;
+    EXPECT_NE(check.find("finite points=209280 NaN/inf points=97920"), std::string::npos) << check;
+}
+#if VQM_TEST_GPU
+TEST(cli_transform, PcdOrganisedStereoScanOnLavapipe) {
+    pcdAgainstMatrices("table_scene_mug_stereo_textured.pcd", "gpu", "307200 points (97920 NaN)",
+                       "binary_compressed");
+}
+#endif
+
+TEST(cli_transform, PcdNormalsByTheInverseTransposeInEveryEncoding) {
+    vqm::test::PcdSpec s;
+    s.width = 40;
+    s.height = 3;
+    const std::string in = tmp("normals.pcd");
+    writeBytes(in, vqm::test::makePcd(s));
+    const glm::dmat3 nm = glm::transpose(glm::inverse(glm::dmat3(oracle())));
+    for (const char* enc : {"pcd-binary", "pcd-ascii", "pcd-binary-compressed"}) {
+        const std::string out = tmp(std::string("normals_") + enc + ".pcd");
+        Args args{"transform", in, out, "--device", "cpu", "--out-format", enc};
+        args.insert(args.end(), kTransform.begin(), kTransform.end());
+        const Child c = run(args);
+        ASSERT_EQ(c.code, 0) << c.err;
+        const Loaded a = load(in), b = load(out);
+        ASSERT_EQ(b.normals.size(), 3u * 120u) << enc;
+        double worst = 0;
+        for (std::size_t i = 0; i < a.normals.size(); i += 3) {
+            const glm::dvec3 want =
+                glm::normalize(nm * glm::dvec3(a.normals[i], a.normals[i + 1], a.normals[i + 2]));
+            for (int k = 0; k < 3; ++k)
+                worst = std::max(worst, std::abs(b.normals[i + k] - want[k]));
+        }
+        EXPECT_LE(worst, 1e-6) << enc;
+        EXPECT_LE(worstRatio(a.xyz, b.xyz, oracle(), 0x1p-23, 0x1p-24), 1.0) << enc;
+        EXPECT_EQ(a.extra, b.extra) << enc;
+        EXPECT_EQ(b.layout.pcd->width, 40u);
+        EXPECT_EQ(b.layout.pcd->height, 3u);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Bad inputs: the exit code, one message line, no output, the input unchanged.
 
 struct Bad {
@@ -439,11 +640,78 @@ constexpr int kBadDeviceCode = 2;
 constexpr int kBadDeviceCode = 1;
 #endif
 
+// LAZ, truncated and lying LAS headers, bad PCD, and conversions LAS and PCD cannot make.
+const std::vector<Bad>& lasAndPcdBadInputs() {
+    static const std::vector<Bad> cases = [] {
+        vqm::test::LasSpec s;
+        s.minor = 4;
+        s.format = 6;
+        const std::string las = vqm::test::makeLas(s);
+        const auto f = vqm::test::parseLas(las);
+        std::string laz = las, small = las, past = las;
+        laz[104] = static_cast<char>(laz[104] | 0x80);
+        vqm::test::putAt<std::uint16_t>(small, 94, 300);
+        vqm::test::putAt<std::uint32_t>(past, 96, static_cast<std::uint32_t>(las.size() + 1));
+        const std::string pcd = vqm::test::makePcd({});
+        const std::string lazMessage = "LAZ (compressed LAS) is not supported";
+        return std::vector<Bad>{
+            {"LAZ by extension", "p.laz", las, "o.las", {}, 1, lazMessage},
+            {"LAZ out", "p.las", las, "o.laz", {}, 1, lazMessage},
+            {"LAZ by its compressed bit", "z.las", laz, "o.las", {}, 1, lazMessage},
+            {"truncated LAS",
+             "t.las",
+             las.substr(0, f.pointOffset + 10 * f.recordLength + 3),
+             "o.las",
+             {},
+             1,
+             "point records of 30 bytes need"},
+            {"LAS header size too small",
+             "h.las",
+             small,
+             "o.las",
+             {},
+             1,
+             "header size 300 is smaller than LAS 1.4's 375"},
+            {"LAS offset to points past the end",
+             "e.las",
+             past,
+             "o.las",
+             {},
+             1,
+             "is past the end of the file"},
+            {"LAS to PLY", "p.las", las, "o.ply", {}, 2, "its attributes would be lost in ply"},
+            {"PLY to LAS",
+             "l.ply",
+             readBytes(kBunny),
+             "o.las",
+             {},
+             2,
+             "LAS is written from LAS only"},
+            {"LAS shard",
+             "p.las",
+             las,
+             "o.las",
+             {"--points", "0:10"},
+             2,
+             "shards of LAS and PCD files are not supported"},
+            {"truncated PCD",
+             "t.pcd",
+             pcd.substr(0, pcd.size() - 70),
+             "o.pcd",
+             {},
+             1,
+             "do not fit in the file's"},
+            {"PCD to XYZ", "p.pcd", pcd, "o.xyz", {}, 2, "its attributes would be lost in xyz"},
+        };
+    }();
+    return cases;
+}
+
 TEST(cli_transform, BadInputsLeaveNoOutputAndTheInputUnchanged) {
     const std::string xyzf = "property float x\nproperty float y\nproperty float z\n";
     const std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 3\n" + xyzf +
                             "end_header\n" + std::string(36, '\1');
-    const std::vector<Bad> cases{
+    std::vector<Bad> cases{
         {"truncated binary PLY",
          "t.ply",
          bin.substr(0, bin.size() - 7),
@@ -472,14 +740,14 @@ TEST(cli_transform, BadInputsLeaveNoOutputAndTheInputUnchanged) {
          {},
          1,
          "line 2: 'x3' is not a number"},
-        {"unknown input extension", "p.las", "1 2 3\n", "o.xyz", {}, 1, "unknown extension '.las'"},
+        {"unknown input extension", "p.e57", "1 2 3\n", "o.xyz", {}, 1, "unknown extension '.e57'"},
         {"unknown output extension",
          "p.xyz",
          "1 2 3\n",
-         "o.laz",
+         "o.e57",
          {},
          1,
-         "unknown extension '.laz'"},
+         "unknown extension '.e57'"},
         {"raw size", "r.f32", std::string(13, '\0'), "o.f32", {}, 1, "not a multiple of 12"},
         {"lossy conversion", "l.ply", readBytes(kBunny), "o.f32", {}, 2, "cannot hold"},
         {"no output directory",
@@ -493,6 +761,7 @@ TEST(cli_transform, BadInputsLeaveNoOutputAndTheInputUnchanged) {
         {"bad shard", "p.xyz", "1 2 3\n", "o.xyz", {"--points", "5"}, 2, "FIRST:COUNT"},
         {"bad device", "p.xyz", "1 2 3\n", "o.xyz", {"--device", "999"}, kBadDeviceCode, "999"},
     };
+    cases.insert(cases.end(), lasAndPcdBadInputs().begin(), lasAndPcdBadInputs().end());
     for (const Bad& b : cases) {
         const std::string in = tmp(b.inName), out = tmp(b.outName);
         writeBytes(in, b.inBytes);

@@ -74,47 +74,6 @@ test::CopyHooks transformHooks(const glm::dmat4& m, const PointLayout* in) {
     return h;
 }
 
-// Everything of `out` against `in` under m: coordinates within half the scale (plus the
-// rounding of the decode), every other record byte, the bytes before and after the points
-// (but the offsets, bounds and counts), bounds those of the stored points.
-void expectTransformed(const std::string& inBytes, const std::string& outBytes, const glm::dmat4& m,
-                       const std::string& what) {
-    const auto a = parseLas(inBytes), b = parseLas(outBytes);
-    ASSERT_EQ(a.count, b.count) << what;
-    ASSERT_EQ(b.rest.size(), b.count) << what;
-    ASSERT_EQ(a.recordLength, b.recordLength) << what;
-    ASSERT_EQ(outBytes.size(), inBytes.size()) << what;
-    double worst = 0;
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (std::size_t i = 0; i < a.count; ++i) {
-        const glm::dvec4 want = m * glm::dvec4(a.xyz[3 * i], a.xyz[3 * i + 1], a.xyz[3 * i + 2], 1);
-        for (int k = 0; k < 3; ++k) {
-            const double got = b.xyz[3 * i + k];
-            const double tol = 0.5 * b.scale[k] + 4e-16 * std::abs(want[k]);
-            worst = std::max(worst, std::abs(got - want[k]) / tol);
-            lo[k] = std::min(lo[k], got);
-            hi[k] = std::max(hi[k], got);
-        }
-        if (a.rest[i] != b.rest[i]) {
-            ADD_FAILURE() << what << ": record " << i << "'s attributes changed";
-            break;
-        }
-    }
-    EXPECT_LE(worst, 1.0) << what;
-    for (int k = 0; k < 3; ++k) {
-        EXPECT_EQ(b.scale[k], a.scale[k]) << what;
-        EXPECT_EQ(b.min[k], lo[k]) << what << " axis " << k;
-        EXPECT_EQ(b.max[k], hi[k]) << what << " axis " << k;
-    }
-    // The header but offsets and bounds (155..227) and counts; VLRs, points' other bytes, tail.
-    EXPECT_EQ(outBytes.substr(0, 107), inBytes.substr(0, 107)) << what;
-    EXPECT_EQ(outBytes.substr(107, 48), inBytes.substr(107, 48)) << what << ": counts";
-    EXPECT_EQ(outBytes.substr(227, a.pointOffset - 227), inBytes.substr(227, a.pointOffset - 227))
-        << what << ": 1.3/1.4 header fields and VLRs";
-    const std::size_t end = a.pointOffset + a.count * a.recordLength;
-    EXPECT_EQ(outBytes.substr(end), inBytes.substr(end)) << what << ": EVLRs";
-}
-
 TEST(io_las, EveryVersionAndFormatRoundTripsBitForBit) {
     for (const auto& [minor, format] : test::lasVersionsAndFormats())
         for (unsigned extra : {0u, 5u}) {
@@ -164,7 +123,7 @@ TEST(io_las, EveryVersionAndFormatUnderATransformMatchesDoubleMatrices) {
         auto l = test::copyPointFile(in, out, transformHooks(m, &inLayout));
         ASSERT_TRUE(l.ok()) << describe(s) << ": " << l.error().message;
         EXPECT_FALSE(l->las->offsetChanged) << describe(s);
-        expectTransformed(bytes, readBytes(out), m, describe(s));
+        test::expectLasTransformed(bytes, readBytes(out), m, describe(s));
         EXPECT_EQ(readBytes(out).substr(155, 24), bytes.substr(155, 24)) << "offsets kept";
     }
 }
@@ -188,7 +147,7 @@ TEST(io_las, TheOffsetIsRechosenWhenTheTransformWouldOverflowInt32) {
     EXPECT_NE(f.offset[0], 600000.0);
     EXPECT_NE(f.offset[1], 4000000.0);
     EXPECT_EQ(f.offset[0], l->las->offset[0]);
-    expectTransformed(bytes, o, m, "offset re-chosen");
+    test::expectLasTransformed(bytes, o, m, "offset re-chosen");
     // Without the new offset the writer refuses rather than wrap around.
     test::CopyHooks h = transformHooks(m, &inLayout);
     h.prepare = nullptr;
@@ -236,7 +195,7 @@ TEST(io_las, SimpleLasRoundTripsAndTransformsNear640km) {
     const std::string moved = tempPath("simple-moved.las");
     auto l = test::copyPointFile(kSimple, moved, transformHooks(m, &layout));
     ASSERT_TRUE(l.ok()) << l.error().message;
-    expectTransformed(readBytes(kSimple), readBytes(moved), m, "simple.las");
+    test::expectLasTransformed(readBytes(kSimple), readBytes(moved), m, "simple.las");
     const std::string check = test::runChecker(kLasCheck, moved);
     EXPECT_NE(check.find("legacy_point_count=1065 by_return=(925, 114, 21, 5, 0)"),
               std::string::npos)

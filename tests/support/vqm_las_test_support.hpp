@@ -6,9 +6,13 @@
 #include <climits>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
+#include <glm/glm.hpp>
 
 namespace vqm::test {
 
@@ -182,6 +186,51 @@ inline LasFile parseLas(const std::string& d) {
         f.rest.push_back(d.substr(at + 12, f.recordLength - 12));
     }
     return f;
+}
+
+// Everything of `out` against `in` under m: coordinates within half the scale (plus the
+// rounding of the decode and, where given, the engine's bound at r), every other record byte, the
+// bytes before and after the points (but the offsets, bounds and counts), bounds those of the
+// stored points.
+inline void expectLasTransformed(const std::string& inBytes, const std::string& outBytes,
+                                 const glm::dmat4& m, const std::string& what,
+                                 const std::function<double(const glm::dvec3&)>& engineBound = {}) {
+    const auto a = parseLas(inBytes), b = parseLas(outBytes);
+    ASSERT_EQ(a.count, b.count) << what;
+    ASSERT_EQ(b.rest.size(), b.count) << what;
+    ASSERT_EQ(a.recordLength, b.recordLength) << what;
+    ASSERT_EQ(outBytes.size(), inBytes.size()) << what;
+    double worst = 0;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (std::size_t i = 0; i < a.count; ++i) {
+        const glm::dvec4 want = m * glm::dvec4(a.xyz[3 * i], a.xyz[3 * i + 1], a.xyz[3 * i + 2], 1);
+        for (int k = 0; k < 3; ++k) {
+            const double got = b.xyz[3 * i + k];
+            const glm::dvec3 r(a.xyz[3 * i], a.xyz[3 * i + 1], a.xyz[3 * i + 2]);
+            const double tol =
+                0.5 * b.scale[k] + 4e-16 * std::abs(want[k]) + (engineBound ? engineBound(r) : 0.0);
+            worst = std::max(worst, std::abs(got - want[k]) / tol);
+            lo[k] = std::min(lo[k], got);
+            hi[k] = std::max(hi[k], got);
+        }
+        if (a.rest[i] != b.rest[i]) {
+            ADD_FAILURE() << what << ": record " << i << "'s attributes changed";
+            break;
+        }
+    }
+    EXPECT_LE(worst, 1.0) << what;
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(b.scale[k], a.scale[k]) << what;
+        EXPECT_EQ(b.min[k], lo[k]) << what << " axis " << k;
+        EXPECT_EQ(b.max[k], hi[k]) << what << " axis " << k;
+    }
+    // The header but offsets and bounds (155..227) and counts; VLRs, points' other bytes, tail.
+    EXPECT_EQ(outBytes.substr(0, 107), inBytes.substr(0, 107)) << what;
+    EXPECT_EQ(outBytes.substr(107, 48), inBytes.substr(107, 48)) << what << ": counts";
+    EXPECT_EQ(outBytes.substr(227, a.pointOffset - 227), inBytes.substr(227, a.pointOffset - 227))
+        << what << ": 1.3/1.4 header fields and VLRs";
+    const std::size_t end = a.pointOffset + a.count * a.recordLength;
+    EXPECT_EQ(outBytes.substr(end), inBytes.substr(end)) << what << ": EVLRs";
 }
 
 }  // namespace vqm::test
