@@ -14,8 +14,9 @@
 //     index against the joint count and every weight (finite, >= 0, positive sum) when the mesh
 //     was uploaded;
 //   - SHARED_PALETTE (constant 4): the instance's palette is copied to shared memory once per
-//     workgroup (lavapipe pays a loop over the SIMD lanes for every storage-buffer access, so
-//     24 palette loads a vertex from shared memory instead of the buffer are the main saving);
+//     workgroup, so that the 12-24 palette loads of a vertex are no storage-buffer accesses
+//     (lavapipe pays a loop over the SIMD lanes, with bounds checks, for each; bench/NOTES.md,
+//     Skinning, has the measurement);
 //   - NORMALS / TANGENTS (constants 2, 3): whether to skin them; when false their bindings are
 //     bound to a dummy range and never accessed;
 //   - invocations with x >= vertexCount or y >= instanceCount do nothing (bounds guard); the

@@ -410,6 +410,9 @@ TEST_P(gpu_skinning, RefusesBadInput) {
             Errc::invalid_argument, "no normals");
     refused(vqm::gpu::skinInto(ctx, *mesh, s.pose.globals, 3, {{b, 0}, {}, {}}),
             Errc::size_mismatch, "joint globals");
+    // 2 instances x 50 vertices x 12 bytes = 1200 bytes: not at offset 3000 of 4096.
+    refused(vqm::gpu::skinInto(ctx, *mesh, s.pose.globals, 2, {{b, 3000}, {}, {}}),
+            Errc::size_mismatch, "cannot hold 1200 bytes");
 }
 
 TEST_P(gpu_skinning, EmptyInputsSubmitNothing) {

@@ -8,6 +8,7 @@
 #include <new>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "shaders.hpp"
 #include "vqm/gpu/compute.hpp"
@@ -433,7 +434,7 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
     return {};
 }
 
-Status checkTargets(const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
+Status checkTargets(const Context& ctx, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                     std::size_t instances, const SkinTargets& t) {
     std::size_t n = 0;
     if (__builtin_mul_overflow(mesh.jointCount(), instances, &n))
@@ -450,10 +451,27 @@ Status checkTargets(const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
     if (t.tangents.buffer != VK_NULL_HANDLE && !mesh.hasTangents())
         return makeError(Errc::invalid_argument,
                          "tangent target given, but the mesh has no tangents");
-    for (const SkinTarget* s : {&t.positions, &t.normals, &t.tangents})
+    const std::array<std::pair<const SkinTarget*, VkDeviceSize>, 3> all{
+        {{&t.positions, mesh.positionBytes()},
+         {&t.normals, mesh.normalBytes()},
+         {&t.tangents, mesh.tangentBytes()}}};
+    for (const auto& [s, perInstance] : all) {
+        if (s->buffer == VK_NULL_HANDLE) continue;
         if (s->offset % 4 != 0)
             return makeError(Errc::invalid_argument,
                              "a skinning target offset is not a multiple of 4");
+        // Vulkan cannot say a buffer's size; its memory requirement is at least that size, so a
+        // target that does not fit even that is certainly too small (the exact size is the
+        // caller's contract).
+        VkMemoryRequirements req{};
+        vkGetBufferMemoryRequirements(ctx.device(), s->buffer, &req);
+        const VkDeviceSize need = perInstance * instances;
+        if (s->offset > req.size || need > req.size - s->offset)
+            return makeError(Errc::size_mismatch,
+                             "a skinning target buffer of at most " + std::to_string(req.size) +
+                                 " bytes cannot hold " + std::to_string(need) +
+                                 " bytes at offset " + std::to_string(s->offset));
+    }
     return checkGlobals(jointGlobals, mesh.jointCount());
 }
 
@@ -581,7 +599,7 @@ Result<SkinnedMesh> SkinnedMesh::create(Context& context, const SkinnedMeshView&
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets) {
     const auto start = std::chrono::steady_clock::now();
-    if (auto s = checkTargets(mesh, jointGlobals, instances, targets); !s) return s;
+    if (auto s = checkTargets(context, mesh, jointGlobals, instances, targets); !s) return s;
     auto state = context.jobState<SkinningState>();
     if (!state) return state.error();
     RunStats stats;

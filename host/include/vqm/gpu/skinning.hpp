@@ -67,8 +67,10 @@ class SkinnedMesh {
 
 // Where skinned output goes in a buffer the caller owns: created with
 // VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, offset a multiple of 4, holding instances x
-// SkinnedMesh::*Bytes() from `offset` on. Instance i's vertex v lands at element i *
-// vertexCount + v. A null buffer skips that output (positions are required).
+// SkinnedMesh::*Bytes() from `offset` on (refused when even the buffer's memory requirement
+// cannot hold that; Vulkan does not tell the exact size, which stays the caller's contract).
+// Instance i's vertex v lands at element i * vertexCount + v. A null buffer skips that output
+// (positions are required).
 struct SkinTarget {
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize offset = 0;
@@ -83,8 +85,9 @@ struct SkinTargets {
 // it. jointGlobals holds mesh.jointCount() model-space joint transforms per instance,
 // instance-major (NaN or infinity refused, as by vqm::makeSkinPalette). On return the device is
 // done; the writes are made visible to any later device access (and the host) by a barrier.
-// Errors: size_mismatch, non_finite, invalid_argument (a target misaligned, missing positions,
-// normals or tangents asked of a mesh without them), unsupported (a limit above), device.
+// Errors: size_mismatch (also a target too small), non_finite, invalid_argument (a target
+// misaligned, missing positions, normals or tangents asked of a mesh without them), unsupported (a
+// limit above), device.
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets);
 
