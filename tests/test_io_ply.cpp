@@ -368,13 +368,15 @@ TEST(io_ply, FormatsByExtensionAndName) {
     EXPECT_EQ(specFromPath("b.xyz")->format, FileFormat::xyz);
     EXPECT_EQ(specFromPath("b.txt")->format, FileFormat::xyz);
     EXPECT_EQ(specFromPath("b.f64")->format, FileFormat::f64);
-    auto bad = specFromPath("dir.ply/points.las");
+    auto bad = specFromPath("dir.ply/points.e57");
     ASSERT_FALSE(bad.ok());
-    EXPECT_NE(bad.error().message.find("unknown extension '.las'"), std::string::npos);
+    EXPECT_NE(bad.error().message.find("unknown extension '.e57'"), std::string::npos);
     EXPECT_FALSE(specFromPath("noext").ok());
     EXPECT_EQ(specFromName("ply-binary-be")->encoding, PlyEncoding::binary_big_endian);
     EXPECT_TRUE(specFromName("ply-binary-be")->encodingGiven);
-    EXPECT_FALSE(specFromName("las").ok());
+    EXPECT_FALSE(specFromName("e57").ok());
+    EXPECT_EQ(specFromPath("scan.LAS")->format, FileFormat::las);  // test_io_las, test_io_pcd
+    EXPECT_EQ(specFromName("pcd-ascii")->pcdEncoding, PcdEncoding::ascii);
 }
 
 }  // namespace
