@@ -16,7 +16,10 @@ Every row's figure is the median over its repetitions. Only rows counted in poin
 threads, and vqm bench's host memcpy) are drawn as a thick dashed line, in packed-point
 equivalents (bytes a second / 24: 12 bytes read + 12 written per point). --include keeps only
 methods matching one of the regexes (the roofline always stays). The table gives items a second
-and, in brackets, the fraction of the roofline's bytes a second at the same size.
+and, in brackets, the fraction of the roofline at the same size in points: points a second
+over the roofline's packed points a second (its bytes a second / 24). For packed rows that is
+also the ratio of bytes; a row that moves more bytes per point (vec4, PCL's 16-byte PointXYZ)
+is compared by the points it transforms, as a user would compare them.
 
 Needs matplotlib (Debian: python3-matplotlib, for /usr/bin/python3).
 """
@@ -168,7 +171,8 @@ def markdown(series, roof_methods, sources, title):
     lines = ["# " + title, ""] if title else []
     lines += ["Sources: " + "; ".join(sources), "",
               "Items a second (median), and in brackets the fraction of the roofline "
-              "(%s) moving the same bytes at the same size; bytes are read + written." %
+              "(%s) at the same size, in packed points a second (its bytes a second / 24: "
+              "12 bytes read + 12 written per point)." %
               ", ".join(roof_methods) if roof_methods else "Items a second (median).", ""]
     lines.append("| method | unit | " + " | ".join(size_label(z) for z in sizes) + " |")
     lines.append("|---|---|" + "---:|" * len(sizes))
@@ -182,7 +186,7 @@ def markdown(series, roof_methods, sources, title):
             cell = rate_label(s.median_items(z))
             roof = roofline_bytes(series, roof_methods, z)
             if roof and s.unit == "points" and z != 0:
-                cell += " (%.2f)" % (s.median_bytes(z) / roof)
+                cell += " (%.2f)" % (s.median_items(z) / (roof / PACKED_POINT_BYTES))
             cells.append(cell)
         lines.append("| %s | %s/s | %s |" % (method, s.unit, " | ".join(cells)))
     return "\n".join(lines) + "\n"
@@ -199,14 +203,21 @@ def chart(series, roof_methods, sources, title, path):
     if roof_sizes:
         ys = [roofline_bytes(series, roof_methods, z) / PACKED_POINT_BYTES for z in roof_sizes]
         ax.plot(roof_sizes, ys, color="black", linestyle="--", linewidth=3, marker="s",
-                label="roofline: memcpy, 2 threads (bytes/s / 24 B per point)", zorder=3)
+                label="roofline: %s (bytes/s / 24 B per point)" % ", ".join(roof_methods),
+                zorder=3)
     markers = "o^vD<>pP*Xh"
+    colors = plt.get_cmap("tab20").colors
     for i, method in enumerate(sorted(m for m in charted if m not in roof_methods)):
         s = series[method]
         zs = sorted(z for z in s.items if z > 0)
         ax.plot(zs, [s.median_items(z) for z in zs], marker=markers[i % len(markers)],
-                linewidth=1.4, label=method)
+                color=colors[(2 * i) % 20 + (2 * i // 20) % 2], linewidth=1.4, label=method)
     ax.set_xscale("log", base=2)
+    all_sizes = sorted({z for m in charted for z in series[m].items if z > 0})
+    if all_sizes:
+        ax.set_xticks(all_sizes)
+        ax.set_xticklabels([size_label(z) for z in all_sizes])
+        ax.minorticks_off()
     ax.set_yscale("log")
     ax.set_xlabel("points per run")
     ax.set_ylabel("points a second (median)")
