@@ -9,6 +9,7 @@ option(VQM_BUILD_GPU "Build the Vulkan runtime, shaders and the GPU jobs" ON)
 option(VQM_BUILD_CLI "Build the vqm command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(VQM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VQM_WARNINGS_AS_ERRORS "Treat warnings in vqm's own code as errors" OFF)
+option(VQM_BUILD_FUZZERS "Build the libFuzzer harnesses of tests/fuzz (clang; scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -30,6 +31,16 @@ add_library(vqm_sanitizers INTERFACE)
 if(VQM_SANITIZE)
   target_compile_options(vqm_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
     -fno-sanitize-recover=all)
+  target_link_options(vqm_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+# Fuzzers: every vqm target gets libFuzzer's coverage instrumentation with ASan and UBSan; the
+# harnesses themselves link -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
+if(VQM_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VQM_BUILD_FUZZERS needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  target_compile_options(vqm_sanitizers INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(vqm_sanitizers INTERFACE -fsanitize=address,undefined)
 endif()
 

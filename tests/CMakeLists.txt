@@ -25,3 +25,6 @@ file(GLOB vqm_test_areas CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 foreach(area IN LISTS vqm_test_areas)
   include(${area})
 endforeach()
+
+# Fuzz harnesses: libFuzzer binaries under VQM_BUILD_FUZZERS, otherwise corpus replay tests.
+add_subdirectory(fuzz)
