@@ -5,3 +5,11 @@
 find_package(nlohmann_json REQUIRED)
 vqm_add_test(test_gltf SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_gltf.cpp
   LIBS vqm::gltf nlohmann_json::nlohmann_json PROPERTIES TIMEOUT 300)
+# `vqm pose` and `vqm skin` in process (suites cli_pose, cli_skin; `ctest -R cli` selects them).
+if(TARGET vqm_cli)
+  vqm_add_test(test_cli_skin SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_cli_skin.cpp
+    LIBS vqm_cli_commands vqm::gltf nlohmann_json::nlohmann_json PROPERTIES TIMEOUT 300)
+  if(TARGET vqm_gpu)
+    target_compile_definitions(test_cli_skin PRIVATE VQM_TEST_GPU=1)
+  endif()
+endif()

@@ -12,9 +12,9 @@ target_include_directories(vqm_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings)
 
 add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp devices.cpp native_engine.cpp
-  transform.cpp bench_command.cpp)
+  transform.cpp bench_command.cpp pose.cpp skin.cpp)
 find_package(nlohmann_json REQUIRED)
-target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io Threads::Threads PRIVATE vqm_warnings
+target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io vqm::gltf Threads::Threads PRIVATE vqm_warnings
   nlohmann_json::nlohmann_json)
 target_compile_definitions(vqm_cli_commands PRIVATE VQM_VERSION="${PROJECT_VERSION}")
 if(TARGET vqm_gpu)

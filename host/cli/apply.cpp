@@ -14,6 +14,7 @@
 #include "bench_command.hpp"
 #include "commands.hpp"
 #include "engines.hpp"
+#include "gltf_commands.hpp"
 #include "point_text.hpp"
 #include "transform_command.hpp"
 #include "vqm/jobs.hpp"
@@ -198,14 +199,13 @@ bool writeAll(int fd, std::string_view text) {
     return true;
 }
 
-// --help and --version: text on standard output, which can fail too (vqm --help > /dev/full).
+}  // namespace
+
 ExitCode writeText(const StreamFds& fds, std::string_view text) {
     if (writeAll(fds.out, text)) return ExitCode::success;
     reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
     return ExitCode::failure;
 }
-
-}  // namespace
 
 void reportError(int fd, std::string_view message) {
     std::string line = "vqm: ";
@@ -374,6 +374,8 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
                                   : topic == "devices"   ? devicesHelp()
                                   : topic == "transform" ? transformHelp()
                                   : topic == "bench"     ? benchHelp()
+                                  : topic == "pose"      ? poseHelp()
+                                  : topic == "skin"      ? skinHelp()
                                                          : vqmHelp());
         }
         if (command == "--version") {
@@ -383,6 +385,8 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         if (command == "devices") return devicesCommand(args.subspan(1), fds);
         if (command == "transform") return transformCommand(args.subspan(1), fds);
         if (command == "bench") return benchCommand(args.subspan(1), fds);
+        if (command == "pose") return poseCommand(args.subspan(1), fds);
+        if (command == "skin") return skinCommand(args.subspan(1), fds);
         if (looksLikeOption(command))
             reportError(fds.err, "unknown option '" + printable(command) + "' (see vqm --help)");
         else

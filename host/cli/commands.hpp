@@ -100,4 +100,8 @@ std::string_view vqmVersion();
 // Writes "vqm: <message>\n" to fd in one write.
 void reportError(int fd, std::string_view message);
 
+// Writes text to fds.out (--help, --version, JSON reports): success, or one error line and
+// failure when standard output fails (vqm --help > /dev/full).
+ExitCode writeText(const StreamFds& fds, std::string_view text);
+
 }  // namespace vqm::cli

@@ -115,12 +115,11 @@ DeviceInventory probeDevices() {
     return inv;
 }
 
-Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
-                                                const std::shared_ptr<ValidationSink>& sink) {
-    if (plan.target == DevicePlan::Target::cpu) return makeNativeEngine();
 #if VQM_CLI_GPU
+Result<gpu::Context> openVulkanContext(std::uint32_t index,
+                                       const std::shared_ptr<ValidationSink>& sink) {
     gpu::ContextOptions o;
-    o.device = gpu::DeviceSelector::byIndex(plan.index);
+    o.device = gpu::DeviceSelector::byIndex(index);
     if (sink) {
         o.validation = true;
         o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
@@ -135,9 +134,19 @@ Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
         std::string message = context.error().message;
         for (char& c : message)
             if (c == '\n') c = ' ';
-        return makeError(context.error().code, "cannot open Vulkan device " +
-                                                   std::to_string(plan.index) + ": " + message);
+        return makeError(context.error().code,
+                         "cannot open Vulkan device " + std::to_string(index) + ": " + message);
     }
+    return context;
+}
+#endif
+
+Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
+                                                const std::shared_ptr<ValidationSink>& sink) {
+    if (plan.target == DevicePlan::Target::cpu) return makeNativeEngine();
+#if VQM_CLI_GPU
+    auto context = openVulkanContext(plan.index, sink);
+    if (!context) return context.error();
     return makeGpuEngine(std::move(*context), sink);
 #else
     (void)sink;

@@ -73,8 +73,11 @@ Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] 
        vqm transform IN OUT [TRANSFORM] [--device D] [--verify] [--quiet] ...
        vqm devices [--device D]
        vqm bench [--device D|all] [--size N] [--json FILE] [--repetitions K]
+       vqm pose MODEL [--animation NAME|INDEX] [--time S] [--loop] [--skin INDEX] [--device D]
+       vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX] [--time S] [--device D]
+       vqm skin MODEL --instances K [--time-step DT] [--device D]
        vqm --help | --version
-       vqm help apply | transform | devices | bench
+       vqm help apply | transform | devices | bench | pose | skin
 
 Commands:
   apply      transform "x y z" points from standard input to standard output on the native
@@ -84,6 +87,9 @@ Commands:
   devices    list the Vulkan devices and say which one --device auto chooses, and why
   bench      measure VQM throughput on each device beside its copy bandwidth (the
              roofline); vqm bench --help says more
+  pose       pose a glTF model at an animation time and print its skin's joints as JSON
+  skin       skin a glTF model's meshes at an animation time into a PLY or OBJ file, or many
+             instances on the device with a throughput report
 
 )";
 

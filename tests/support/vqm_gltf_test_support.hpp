@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "vqm/result.hpp"
+
 namespace vqm::test {
 
 inline std::string base64(const std::string& bytes) {
@@ -148,5 +150,113 @@ struct SkinnedTriangle {
         return g;
     }
 };
+
+// Every kind of invalid model the loader must refuse, as file contents (.gltf text, or .glb bytes
+// when they start with "glTF"), with the error code and a part of the message it must give.
+struct BrokenModel {
+    const char* name;
+    std::string contents;  // .gltf text (or .glb bytes)
+    vqm::Errc code;
+    const char* says;  // a part of the message
+};
+
+inline std::vector<BrokenModel> brokenModels() {
+    std::vector<BrokenModel> out;
+    const auto tri = [] { return SkinnedTriangle{}.build(); };
+    {
+        auto g = tri();
+        out.push_back(
+            {"missing_buffer", g.gltf("no_such_file.bin"), vqm::Errc::parse, "no_such_file.bin"});
+    }
+    {
+        auto g = tri();
+        g.json["accessors"][0]["count"] = 1000;  // POSITION beyond its view
+        out.push_back({"accessor_range", g.gltf(), vqm::Errc::index_out_of_range,
+                       "lies outside its buffer view"});
+    }
+    {
+        auto g = tri();
+        g.json["bufferViews"][0]["byteLength"] = 100000;
+        out.push_back(
+            {"view_range", g.gltf(), vqm::Errc::index_out_of_range, "lies outside buffer 0"});
+    }
+    {
+        auto g = tri();
+        g.json["accessors"][0]["byteOffset"] = 4;  // the last element runs past the view
+        out.push_back({"accessor_offset", g.gltf(), vqm::Errc::index_out_of_range, "accessor 0"});
+    }
+    {
+        SkinnedTriangle t;
+        t.joints[4] = 2;  // the skin has 2 joints
+        out.push_back(
+            {"joint_index", t.build().gltf(), vqm::Errc::index_out_of_range, "names joint 2"});
+    }
+    {
+        SkinnedTriangle t;
+        t.weights[8] = -0.5f;
+        out.push_back(
+            {"negative_weight", t.build().gltf(), vqm::Errc::invalid_argument, "negative weight"});
+    }
+    {
+        SkinnedTriangle t;
+        t.weights[4] = 0;
+        out.push_back({"zero_weights", t.build().gltf(), vqm::Errc::invalid_argument,
+                       "all weights are zero"});
+    }
+    {
+        SkinnedTriangle t;
+        t.channelNode = 7;
+        out.push_back(
+            {"channel_node", t.build().gltf(), vqm::Errc::index_out_of_range, "targets node 7"});
+    }
+    {
+        SkinnedTriangle t;
+        t.interpolation = "QUADRATIC";
+        out.push_back({"interpolation", t.build().gltf(), vqm::Errc::unsupported,
+                       "unsupported interpolation 'QUADRATIC'"});
+    }
+    {
+        auto g = tri();
+        g.json["nodes"][1]["children"] = {0};
+        out.push_back({"cycle", g.gltf(), vqm::Errc::hierarchy_cycle, "cycle"});
+    }
+    {
+        auto g = tri();
+        g.json["nodes"][1]["children"] = {1};
+        out.push_back({"self_child", g.gltf(), vqm::Errc::hierarchy_cycle, "its own child"});
+    }
+    {
+        auto g = tri();
+        // A sparse substitution of vertex 9 of 3.
+        const std::vector<std::uint8_t> idx{9};
+        const std::vector<float> val{1, 2, 3};
+        const int iv = g.view(GltfBuilder::bytesOf(idx));
+        const int vv = g.view(GltfBuilder::bytesOf(val));
+        g.json["accessors"][0]["sparse"] = {
+            {"count", 1},
+            {"indices", {{"bufferView", iv}, {"componentType", 5121}}},
+            {"values", {{"bufferView", vv}}}};
+        out.push_back(
+            {"sparse_index", g.gltf(), vqm::Errc::index_out_of_range, "targets element 9"});
+    }
+    {
+        auto g = tri();
+        g.json["skins"][0]["joints"] = {0, 12};
+        out.push_back(
+            {"skin_joint_node", g.gltf(), vqm::Errc::index_out_of_range, "joint node 12"});
+    }
+    {
+        auto g = tri();
+        g.json["accessors"][1]["componentType"] = 5126;  // float joints
+        g.json["accessors"][1]["count"] = 0;
+        out.push_back({"joint_type", g.gltf(), vqm::Errc::unsupported, "JOINTS_0"});
+    }
+    {
+        std::string glb = tri().glb();
+        glb.resize(glb.size() - 40);  // the BIN chunk cut short
+        out.push_back({"truncated_glb", glb, vqm::Errc::parse, ""});
+    }
+    return out;
+}
 
 }  // namespace vqm::test

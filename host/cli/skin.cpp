@@ -1,0 +1,361 @@
+// `vqm skin MODEL OUT.ply|OUT.obj [--animation ...] [--time ...] [--loop] [--device D]` and
+// `vqm skin MODEL --instances K [--time-step DT] ...`.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engines.hpp"
+#include "gltf_commands.hpp"
+#include "vqm/jobs.hpp"
+#include "vqm/skinning.hpp"
+
+#if VQM_CLI_GPU
+#include "gpu_engine.hpp"
+#include "vqm/gltf/gpu_pose.hpp"
+#include "vqm/gpu/skinning.hpp"
+#endif
+
+namespace vqm::cli {
+namespace {
+
+// The skinned output of every primitive of one instance, concatenated.
+struct SkinnedMesh {
+    std::vector<glm::vec3> positions, normals;  // normals only when every primitive has them
+    std::vector<std::uint32_t> triangles;       // indices into positions
+};
+
+void appendNumber(std::string& s, float v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    s.append(buf, r.ptr);
+}
+
+void appendTriple(std::string& s, const char* head, const glm::vec3& v) {
+    s += head;
+    for (int c = 0; c < 3; ++c) {
+        if (c) s += ' ';
+        appendNumber(s, v[c]);
+    }
+    s += '\n';
+}
+
+// PLY (ASCII) or OBJ text of the mesh.
+std::string meshText(const SkinnedMesh& m, bool obj, const std::string& comment) {
+    std::string s;
+    const bool normals = !m.normals.empty();
+    if (obj) {
+        s += "# " + comment + "\n";
+        for (const auto& p : m.positions) appendTriple(s, "v ", p);
+        for (const auto& n : m.normals) appendTriple(s, "vn ", n);
+        for (std::size_t t = 0; t + 2 < m.triangles.size(); t += 3) {
+            s += 'f';
+            for (int k = 0; k < 3; ++k) {
+                const std::string i =
+                    std::to_string(m.triangles[t + static_cast<std::size_t>(k)] + 1);
+                s += ' ' + i + (normals ? "//" + i : "");
+            }
+            s += '\n';
+        }
+        return s;
+    }
+    s += "ply\nformat ascii 1.0\ncomment " + comment + "\nelement vertex " +
+         std::to_string(m.positions.size()) +
+         "\nproperty float x\nproperty float y\nproperty float z\n";
+    if (normals) s += "property float nx\nproperty float ny\nproperty float nz\n";
+    s += "element face " + std::to_string(m.triangles.size() / 3) +
+         "\nproperty list uchar uint vertex_indices\nend_header\n";
+    for (std::size_t v = 0; v < m.positions.size(); ++v) {
+        std::string line;
+        appendTriple(line, "", m.positions[v]);
+        if (normals) {
+            line.pop_back();
+            appendTriple(line, " ", m.normals[v]);
+        }
+        s += line;
+    }
+    for (std::size_t t = 0; t + 2 < m.triangles.size(); t += 3)
+        s += "3 " + std::to_string(m.triangles[t]) + ' ' + std::to_string(m.triangles[t + 1]) +
+             ' ' + std::to_string(m.triangles[t + 2]) + '\n';
+    return s;
+}
+
+// Writes `text` to a temporary file beside `out` and renames it into place once whole; on any
+// failure the temporary file is removed and `out` is left as it was.
+Status writeFileAtomically(const std::string& out, const std::string& text) {
+    const std::size_t slash = out.rfind('/');
+    std::string tmpl = (slash == std::string::npos ? std::string() : out.substr(0, slash + 1)) +
+                       "." + (slash == std::string::npos ? out : out.substr(slash + 1)) +
+                       ".vqm-XXXXXX";
+    const int fd = ::mkstemp(tmpl.data());
+    if (fd < 0)
+        return makeError(
+            Errc::io, out + ": cannot create a temporary file beside it: " + std::strerror(errno));
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    (void)::fchmod(fd, 0666 & ~mask);
+    std::size_t done = 0;
+    while (done < text.size()) {
+        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+            const std::string why = std::strerror(errno);
+            ::close(fd);
+            ::unlink(tmpl.c_str());
+            return makeError(Errc::io, out + ": write failed: " + why);
+        }
+        done += static_cast<std::size_t>(n);
+    }
+    if (::close(fd) != 0 || ::rename(tmpl.c_str(), out.c_str()) != 0) {
+        const std::string why = std::strerror(errno);
+        ::unlink(tmpl.c_str());
+        return makeError(Errc::io, out + ": write failed: " + why);
+    }
+    return {};
+}
+
+// Poses `requests` (node model transforms, instance-major) on the device or the CPU (float).
+Status poseAll(GltfDevice& d, const gltf::Model& model, std::span<const gltf::PoseRequest> requests,
+               gltf::TimeMode mode, std::vector<VQM>& nodeModels) {
+    std::vector<VQM> locals(requests.size() * model.nodes.size());
+    nodeModels.assign(locals.size(), VQM());
+#if VQM_CLI_GPU
+    if (d.context) return gltf::poseNodesGpu(*d.context, model, requests, mode, locals, nodeModels);
+#else
+    (void)d;
+#endif
+    if (auto s = gltf::sampleLocals(model, requests, mode, locals); !s) return s;
+    const std::vector<std::int32_t> parents = model.parents();
+    LocalToModelJob<float> job;
+    job.parents = parents;
+    job.instances = requests.size();
+    job.locals = locals;
+    job.models = nodeModels;
+    return job.run();
+}
+
+// Skins `instances` poses of primitive p (joint globals instance-major) into positions/normals.
+Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::SkinnedPrimitive& p,
+                     std::span<const VQM> jointGlobals, std::size_t instances,
+                     std::span<glm::vec3> positions, std::span<glm::vec3> normals) {
+    const gltf::Skin& skin = model.skins[static_cast<std::size_t>(p.skin)];
+#if VQM_CLI_GPU
+    if (d.context) {
+        gpu::SkinningJob job;
+        job.mesh = p.view();
+        job.jointCount = skin.joints.size();
+        job.instances = instances;
+        job.positions = positions;
+        job.normals = normals;
+        job.jointGlobals = jointGlobals;
+        job.inverseBindMatrices = skin.inverseBindMatricesFloat;
+        return job.run(*d.context);
+    }
+#else
+    (void)d;
+#endif
+    std::vector<SkinPaletteStd430> palette(skin.joints.size() * instances);
+    if (auto s = makeSkinPalette<float>(jointGlobals,
+                                        std::span<const Mat4<float>>(skin.inverseBindMatricesFloat),
+                                        instances, palette);
+        !s)
+        return s;
+    SkinningJob<float> job;
+    job.mesh = p.view();
+    job.jointCount = skin.joints.size();
+    job.instances = instances;
+    job.palette = palette;
+    job.positions = positions;
+    job.normals = normals;
+    return job.run();
+}
+
+struct Timing {
+    double pose = 0;         // seconds: sampling and the hierarchy, host wall time
+    double skin = 0;         // seconds: skinning every primitive, host wall time (transfers in)
+    double skinDevice = -1;  // seconds: the skinning dispatches on the device; < 0 unknown
+};
+
+// Poses and skins every skinned primitive for `requests`; calls `each(primitive index,
+// positions, normals)` with instance-major results.
+template <typename Each>
+Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model,
+                           std::span<const gltf::PoseRequest> requests, gltf::TimeMode mode,
+                           bool wantNormals, Each each) {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    std::vector<VQM> nodeModels;
+    if (auto s = poseAll(d, model, requests, mode, nodeModels); !s) return s.error();
+    const auto t1 = Clock::now();
+    Timing timing;
+    timing.pose = std::chrono::duration<double>(t1 - t0).count();
+    for (std::size_t k = 0; k < model.primitives.size(); ++k) {
+        const gltf::SkinnedPrimitive& p = model.primitives[k];
+        const std::size_t joints = model.skins[static_cast<std::size_t>(p.skin)].joints.size();
+        std::vector<VQM> globals(joints * requests.size());
+        if (auto s = gltf::gatherJointGlobals<float>(model, p.skin, nodeModels, requests.size(),
+                                                     globals);
+            !s)
+            return s.error();
+        std::vector<glm::vec3> positions(p.vertexCount * requests.size());
+        std::vector<glm::vec3> normals(wantNormals && !p.normals.empty() ? positions.size() : 0);
+        const auto s0 = Clock::now();
+        if (auto s = skinPrimitive(d, model, p, globals, requests.size(), positions, normals); !s)
+            return makeError(s.error().code, "mesh " + std::to_string(p.mesh) + " primitive " +
+                                                 std::to_string(p.primitive) + ": " +
+                                                 s.error().message);
+        timing.skin += std::chrono::duration<double>(Clock::now() - s0).count();
+#if VQM_CLI_GPU
+        if (d.context && d.context->lastRunStats().timed)
+            timing.skinDevice =
+                std::max(0.0, timing.skinDevice) + d.context->lastRunStats().kernelSeconds;
+#endif
+        each(k, positions, normals);
+    }
+    if (auto s = d.validationStatus(); !s) return s.error();
+    return timing;
+}
+
+}  // namespace
+
+ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    ExitCode code = ExitCode::success;
+    auto start = startGltfCommand(args, true, fds, code);
+    if (!start) return code;
+    const GltfOptions* options = &start->options;
+    const gltf::Model* model = &start->model;
+    const std::int32_t* animation = &start->animation;
+    const bool obj = options->obj;
+    if (model->primitives.empty()) {
+        reportError(fds.err, options->model + ": the model has no skinned mesh primitive");
+        return ExitCode::failure;
+    }
+    for (const std::string& w : model->warnings) reportError(fds.err, "warning: " + w);
+    const gltf::TimeMode mode = start->mode;
+    auto device = openGltfDevice(start->plan, fds);
+    if (!device) {
+        reportError(fds.err, device.error().message);
+        return ExitCode::failure;
+    }
+
+    if (options->instances == 0) {
+        const gltf::PoseRequest request{*animation, options->time};
+        SkinnedMesh mesh;
+        bool allNormals = true;
+        for (const auto& p : model->primitives) allNormals &= !p.normals.empty();
+        auto done =
+            poseAndSkin(*device, *model, std::span(&request, 1), mode, allNormals,
+                        [&](std::size_t k, const std::vector<glm::vec3>& pos,
+                            const std::vector<glm::vec3>& nrm) {
+                            const auto base = static_cast<std::uint32_t>(mesh.positions.size());
+                            mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
+                            mesh.normals.insert(mesh.normals.end(), nrm.begin(), nrm.end());
+                            for (std::uint32_t i : model->primitives[k].indices)
+                                mesh.triangles.push_back(base + i);
+                        });
+        if (!done) {
+            reportError(fds.err, options->model + ": " + done.error().message);
+            return ExitCode::failure;
+        }
+        std::string comment = "vqm skin " + options->model + ", ";
+        if (*animation < 0) {
+            comment += "rest pose";
+        } else {
+            const auto& a = model->animations[static_cast<std::size_t>(*animation)];
+            comment += "animation " + std::to_string(*animation) +
+                       (a.name.empty() ? "" : " '" + a.name + "'") + " at " +
+                       std::to_string(gltf::clipTime(a, options->time, mode)) + " s";
+        }
+        comment += ", " + device->name;
+        for (char& c : comment)
+            if (c == '\n' || c == '\r') c = ' ';
+        if (auto s = writeFileAtomically(options->out, meshText(mesh, obj, comment)); !s) {
+            reportError(fds.err, s.error().message);
+            return ExitCode::failure;
+        }
+        return ExitCode::success;
+    }
+
+    // Many instances at 0, DT, 2 DT, ...: one pose submission, one skinning submission per
+    // primitive; results stay in memory (nothing is written).
+    std::vector<gltf::PoseRequest> requests(options->instances);
+    for (std::size_t i = 0; i < requests.size(); ++i)
+        requests[i] = {*animation, static_cast<double>(i) * options->timeStep};
+    std::size_t vertices = 0;
+    for (const auto& p : model->primitives) vertices += p.vertexCount;
+    const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
+                           const std::vector<glm::vec3>&) {};
+    // One instance first, so that pipelines and shader compilation are not timed.
+    if (auto warm = poseAndSkin(*device, *model, std::span(requests.data(), 1), mode, true, ignore);
+        !warm) {
+        reportError(fds.err, options->model + ": " + warm.error().message);
+        return ExitCode::failure;
+    }
+    auto done = poseAndSkin(*device, *model, requests, mode, true, ignore);
+    if (!done) {
+        reportError(fds.err, options->model + ": " + done.error().message);
+        return ExitCode::failure;
+    }
+    const double total = static_cast<double>(vertices) * static_cast<double>(requests.size());
+    const double jointsPosed = static_cast<double>(model->nodes.size() * requests.size());
+    char line[640];
+    int n = std::snprintf(
+        line, sizeof line,
+        "vqm skin: %zu instances x %zu vertices (%zu primitive%s) = %.0f vertices on %s: posing "
+        "%zu nodes x %zu instances %.4f s (%.3g joints/s); skinning %.4f s, %.3g vertices/s",
+        requests.size(), vertices, model->primitives.size(),
+        model->primitives.size() == 1 ? "" : "s", total, device->name.c_str(), model->nodes.size(),
+        requests.size(), done->pose, done->pose > 0 ? jointsPosed / done->pose : 0.0, done->skin,
+        done->skin > 0 ? total / done->skin : 0.0);
+    if (done->skinDevice > 0 && n > 0 && static_cast<std::size_t>(n) < sizeof line)
+        n += std::snprintf(line + n, sizeof line - static_cast<std::size_t>(n),
+                           " (device time %.4f s, %.3g vertices/s)", done->skinDevice,
+                           total / done->skinDevice);
+    return writeText(fds, std::string(line) + "\n");
+}
+
+std::string_view skinHelp() {
+    return R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
+                [--loop] [--device D]
+       vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
+
+Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
+skinned mesh primitive by linear blend skinning: positions, and normals by the inverse transpose
+of each joint matrix (correct under non-uniform and negative scale). The first form writes the
+skinned primitives, concatenated, as one mesh (positions, normals where every primitive has
+them, and triangles) to OUT, an ASCII PLY or a Wavefront OBJ by its extension, through a
+temporary file renamed into place when complete.
+
+The second form poses K instances at times 0, DT, 2 DT, ... in one submission and skins them all,
+and reports the throughput (vertices a second) on standard output; nothing is written.
+
+Options:
+  --animation NAME|INDEX  the clip, by name or index (default: the first; 'rest': the rest pose)
+  --time SECONDS          the time to sample (default 0), clamped to the clip unless --loop
+  --loop                  wrap times into the clip instead of clamping them
+  --instances K           skin K instances (at least 1) and report the speed
+  --time-step DT          with --instances: instance i is sampled at i * DT seconds (default 0)
+  --device D              where posing and skinning run: cpu (the CPU reference, float), gpu
+                          or a Vulkan device (see vqm --help); auto takes a real GPU when there
+                          is one
+  -h, --help              this help
+
+The transform of the skinned mesh's own node is ignored (glTF 2.0, Skins): the output is in
+scene space.
+
+Exit status: 0 success; 1 an unreadable or invalid model (one line says why), a write error;
+2 bad usage.
+)";
+}
+
+}  // namespace vqm::cli
