@@ -13,10 +13,6 @@
 //   - INFLUENCES (constant 1) joints per vertex, 1..8 or more: the host validated every joint
 //     index against the joint count and every weight (finite, >= 0, positive sum) when the mesh
 //     was uploaded;
-//   - SHARED_PALETTE (constant 4): the instance's palette is copied to shared memory once per
-//     workgroup, so that the 12-24 palette loads of a vertex are no storage-buffer accesses
-//     (lavapipe pays a loop over the SIMD lanes, with bounds checks, for each; bench/NOTES.md,
-//     Skinning, has the measurement);
 //   - NORMALS / TANGENTS (constants 2, 3): whether to skin them; when false their bindings are
 //     bound to a dummy range and never accessed;
 //   - invocations with x >= vertexCount or y >= instanceCount do nothing (bounds guard); the
@@ -29,15 +25,14 @@ layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint INFLUENCES = 4;
 layout(constant_id = 2) const bool NORMALS = false;
 layout(constant_id = 3) const bool TANGENTS = false;
-// Whether the instance's palette (joints x 6 vec4) fits PALETTE_CAP and is staged in shared
-// memory once per workgroup (every invocation of a workgroup skins the same instance).
-layout(constant_id = 4) const bool SHARED_PALETTE = false;
 const uint GROUPS = (INFLUENCES + 3u) / 4u;  // joint and weight vec4s per vertex
-const uint PALETTE_CAP = 1024u;               // vec4s: 16 KiB, the guaranteed minimum
 
 // The mesh as SkinnedMesh stores it on the device (host/src/skinning.cpp): one vec4 per vertex
 // for position, normal and tangent, and GROUPS uvec4 joints and vec4 weights per vertex, the
-// weights already divided by their sum on the host (padding slots: joint 0, weight 0).
+// weights already divided by their sum on the host (padding slots: joint 0, weight 0). Fewer,
+// wider loads: lavapipe pays a loop over the SIMD lanes for every storage-buffer access
+// (bench/NOTES.md, Skinning). The palette is read straight from its buffer: staging an
+// instance's palette in shared memory measured slower on lavapipe (its barrier).
 layout(std430, set = 0, binding = 0) readonly buffer Positions { vec4 p[]; } positions;
 layout(std430, set = 0, binding = 1) readonly buffer Normals { vec4 n[]; } normals;
 layout(std430, set = 0, binding = 2) readonly buffer Tangents { vec4 t[]; } tangents;
@@ -65,8 +60,6 @@ layout(push_constant) uniform Push {
     uint outTangentSkip;   // offset 44: floats, binding 8
 } pc;
 
-shared vec4 sharedPalette[PALETTE_CAP];
-
 vec3 normalizedOrZero(vec3 v) {
     float len = length(v);
     return len > 0.0 ? v / len : vec3(0.0);
@@ -75,15 +68,8 @@ vec3 normalizedOrZero(vec3 v) {
 void main() {
     uint x = gl_GlobalInvocationID.x;
     uint y = gl_GlobalInvocationID.y;
-    uint pal = pc.paletteSkip + 6u * y * pc.joints;
-    if (SHARED_PALETTE) {
-        // y is uniform in the workgroup (local size 1 in y), so is this loop.
-        for (uint i = gl_LocalInvocationID.x; i < 6u * pc.joints; i += gl_WorkGroupSize.x)
-            sharedPalette[i] = palette.p[pal + i];
-        // Orders the workgroup's palette writes before any invocation reads them.
-        barrier();
-    }
     if (x >= pc.vertexCount || y >= pc.instanceCount) return;
+    uint pal = pc.paletteSkip + 6u * y * pc.joints;
 
     vec4 a0 = vec4(0.0), a1 = vec4(0.0), a2 = vec4(0.0);
     vec3 n0 = vec3(0.0), n1 = vec3(0.0), n2 = vec3(0.0);
@@ -93,26 +79,14 @@ void main() {
         for (uint c = 0u; c < 4u; ++c) {
             float w = ww[c];
             if (w == 0.0) continue;
-            uint e = 6u * jj[c];
-            if (SHARED_PALETTE) {
-                a0 += w * sharedPalette[e];
-                a1 += w * sharedPalette[e + 1u];
-                a2 += w * sharedPalette[e + 2u];
-                if (NORMALS) {
-                    n0 += w * sharedPalette[e + 3u].xyz;
-                    n1 += w * sharedPalette[e + 4u].xyz;
-                    n2 += w * sharedPalette[e + 5u].xyz;
-                }
-            } else {
-                e += pal;
-                a0 += w * palette.p[e];
-                a1 += w * palette.p[e + 1u];
-                a2 += w * palette.p[e + 2u];
-                if (NORMALS) {
-                    n0 += w * palette.p[e + 3u].xyz;
-                    n1 += w * palette.p[e + 4u].xyz;
-                    n2 += w * palette.p[e + 5u].xyz;
-                }
+            uint e = pal + 6u * jj[c];
+            a0 += w * palette.p[e];
+            a1 += w * palette.p[e + 1u];
+            a2 += w * palette.p[e + 2u];
+            if (NORMALS) {
+                n0 += w * palette.p[e + 3u].xyz;
+                n1 += w * palette.p[e + 4u].xyz;
+                n2 += w * palette.p[e + 5u].xyz;
             }
         }
     }

@@ -187,18 +187,14 @@ TEST_P(gpu_skinning, MatchesCpuReferenceForEveryInfluenceCount) {
     }
 }
 
-// Up to 170 joints an instance's palette is staged in shared memory; past that the shader reads
-// it from the buffer: both paths against the reference.
-TEST_P(gpu_skinning, SkeletonsPastTheSharedPaletteMatchToo) {
+// A large skeleton (1,000 joints: 96 KB of palette an instance) against the reference.
+TEST_P(gpu_skinning, LargeSkeletonsMatchToo) {
     Context& ctx = openCase();
-    for (std::size_t J : {std::size_t(170), std::size_t(171), std::size_t(1000)}) {
-        SCOPED_TRACE("joints " + std::to_string(J));
-        const Scene s = randomScene(J, 700, 8, J, 3);
-        Outputs gpu(700 * 3);
-        const Status st = gpuJob(s, gpu, true).run(ctx);
-        ASSERT_TRUE(st.ok()) << st.error().message;
-        expectMatches(s, gpu, cpuReference(s));
-    }
+    const Scene s = randomScene(1000, 700, 8, 1000, 3);
+    Outputs gpu(700 * 3);
+    const Status st = gpuJob(s, gpu, true).run(ctx);
+    ASSERT_TRUE(st.ok()) << st.error().message;
+    expectMatches(s, gpu, cpuReference(s));
 }
 
 TEST_P(gpu_skinning, SkipsNormalsAndTangentsWhenNotAsked) {

@@ -64,10 +64,6 @@ static_assert(offsetof(SkinPush, outTangentSkip) == 44);
 constexpr std::uint32_t kSpecInfluences = 1;
 constexpr std::uint32_t kSpecNormals = 2;
 constexpr std::uint32_t kSpecTangents = 3;
-constexpr std::uint32_t kSpecSharedPalette = 4;
-// skin.comp's PALETTE_CAP: an instance's palette of up to 1024 vec4s (170 joints) is staged in
-// shared memory (16 KiB, the minimum every device has).
-constexpr std::uint64_t kSharedPaletteVec4s = 1024;
 
 constexpr VkDeviceSize kPaletteBytes = sizeof(SkinPaletteStd430);  // 96
 constexpr VkDeviceSize kGlobalBytes = sizeof(VQMStd430);           // 80
@@ -123,15 +119,13 @@ class SkinningState final : public Context::JobState {
     }
 
     Result<const ComputePipeline*> skinPipeline(const Context& ctx, std::uint32_t influences,
-                                                bool normals, bool tangents, bool shared) {
-        const std::uint32_t key =
-            influences * 8 + (normals ? 1 : 0) + (tangents ? 2 : 0) + (shared ? 4 : 0);
+                                                bool normals, bool tangents) {
+        const std::uint32_t key = influences * 4 + (normals ? 1 : 0) + (tangents ? 2 : 0);
         auto it = skinPipes.find(key);
         if (it == skinPipes.end()) {
-            const std::array<SpecConstant, 4> constants{{{kSpecInfluences, influences},
+            const std::array<SpecConstant, 3> constants{{{kSpecInfluences, influences},
                                                          {kSpecNormals, normals ? 1u : 0u},
-                                                         {kSpecTangents, tangents ? 1u : 0u},
-                                                         {kSpecSharedPalette, shared ? 1u : 0u}}};
+                                                         {kSpecTangents, tangents ? 1u : 0u}}};
             auto p = ComputePipeline::create(ctx, skinLayout, shaders::skin(), constants);
             if (!p) return p.error();
             it = skinPipes.emplace(key, std::move(*p)).first;
@@ -295,8 +289,7 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
         return s;
     if (auto s = SkinningState::ensureSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s)
         return s;
-    const bool shared = 6 * J <= kSharedPaletteVec4s;
-    auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT, shared);
+    auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT);
     if (!pipe) return pipe.error();
 
     auto cbr = st.submission.begin();
