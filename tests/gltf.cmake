@@ -13,3 +13,7 @@ if(TARGET vqm_cli)
     target_compile_definitions(test_cli_skin PRIVATE VQM_TEST_GPU=1)
   endif()
 endif()
+if(TARGET vqm_gpu)
+  vqm_add_test(test_gltf_gpu SOURCES ${CMAKE_CURRENT_LIST_DIR}/test_gltf_gpu.cpp LIBS vqm::gltf vqm::gpu
+    PROPERTIES TIMEOUT 300 LABELS gpu)
+endif()
