@@ -33,7 +33,7 @@ layout(std430, set = 0, binding = 2) writeonly buffer Palette {
 layout(push_constant) uniform Push {
     uint count;        // offset  0: entries in this chunk
     uint joints;       // offset  4: joints per instance
-    uint first;        // offset  8: index of the chunk's first entry in the whole palette
+    uint first;        // offset  8: joint of the chunk's first entry
     uint globalsSkip;  // offset 12: vec4s before the chunk's first global in binding 0
     uint paletteSkip;  // offset 16: vec4s before the chunk's first entry in binding 2
 } pc;

@@ -320,7 +320,7 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             PalettePush push;
             push.count = static_cast<std::uint32_t>(n);
             push.joints = static_cast<std::uint32_t>(J);
-            push.first = static_cast<std::uint32_t>(first);
+            push.first = static_cast<std::uint32_t>(first % J);  // the joint of entry 0
             push.globalsSkip = g.skip;
             push.paletteSkip = p.skip;
             st.paletteLayout.push(cb, push);
