@@ -626,8 +626,8 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         if (auto s = (*writer)->begin(); !s) return s;
         result.times.write += secondsSince(t0);
         // PLY's other elements and LAS's bytes after the points are copied around the points.
-        const bool ply = !inLayout.elements.empty();
-        if (ply)
+        const bool records = !inLayout.elements.empty();
+        if (records)
             for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
                 if (auto s = copyElement(**reader, shard ? nullptr : writer->get(), e); !s)
                     return s;
@@ -639,7 +639,7 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
                 !s)
                 return s;
         if (!shard) {
-            if (ply)
+            if (records)
                 for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
                     if (auto s = copyElement(**reader, writer->get(), e); !s) return s;
             t0 = Clock::now();

@@ -8,6 +8,13 @@
 
 namespace vqm::io::detail {
 
+// A reader whose open() has read its header, as the PointReader openPointReader returns.
+template <typename R>
+Result<std::unique_ptr<PointReader>> openedReader(std::unique_ptr<R> r) {
+    if (auto s = r->open(); !s) return s.error();
+    return std::unique_ptr<PointReader>(std::move(r));
+}
+
 Result<std::unique_ptr<PointReader>> openLasReader(int fd, std::string name);
 std::unique_ptr<PointWriter> makeLasWriter(int fd, std::string name, const PointLayout& layout);
 Result<PointLayout> lasOutputLayout(const PointLayout& in);

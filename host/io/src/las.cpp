@@ -124,6 +124,11 @@ class LasReader final : public PointReader {
                 !std::isfinite(info->offset[k]))
                 return bad("scale factor or offset " + std::to_string(k) +
                            " is zero or not finite");
+            // Every int32 must decode to a finite coordinate, or a point becomes inf (fuzz_las).
+            if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
+                return bad("scale factor " + std::to_string(k) + " (" +
+                           std::to_string(info->scale[k]) +
+                           ") makes int32 coordinates overflow a double");
             info->bounds[3 + k] = get<double>(h + kBounds + 16 * k);  // max
             info->bounds[k] = get<double>(h + kBounds + 16 * k + 8);  // min
         }
@@ -415,9 +420,7 @@ Status fitLasOffset(PointLayout& out, const std::array<double, 3>& lo,
 namespace detail {
 
 Result<std::unique_ptr<PointReader>> openLasReader(int fd, std::string name) {
-    auto r = std::make_unique<LasReader>(fd, std::move(name));
-    if (auto s = r->open(); !s) return s.error();
-    return std::unique_ptr<PointReader>(std::move(r));
+    return openedReader(std::make_unique<LasReader>(fd, std::move(name)));
 }
 
 std::unique_ptr<PointWriter> makeLasWriter(int fd, std::string name, const PointLayout& layout) {

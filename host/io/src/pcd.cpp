@@ -545,9 +545,7 @@ class PcdWriter final : public PointWriter {
 namespace detail {
 
 Result<std::unique_ptr<PointReader>> openPcdReader(int fd, std::string name) {
-    auto r = std::make_unique<PcdReader>(fd, std::move(name));
-    if (auto s = r->open(); !s) return s.error();
-    return std::unique_ptr<PointReader>(std::move(r));
+    return openedReader(std::make_unique<PcdReader>(fd, std::move(name)));
 }
 
 std::unique_ptr<PointWriter> makePcdWriter(int fd, std::string name, const PointLayout& layout) {
