@@ -156,11 +156,14 @@ TEST(cli_pose, DeviceJsonMatchesTheCpuReference) {
 }
 #endif
 
-TEST(cli_skin, PlyReadsBackAsTheLibrarysSkinnedMesh) {
-    const std::string out = test::tempDir("vqm_cli_skin") + "/cesium.ply";
+// `vqm skin MODEL OUT.ply` on `device`, read back by vqm_io's PLY reader, against the library's
+// double-precision posing and skinning.
+void checkPly(const char* device, double tol) {
+    const std::string out = test::tempDir("vqm_cli_skin") + "/cesium_" + device + ".ply";
     const auto r = test::runTool(
-        {"skin", dataPath("CesiumMan.glb"), out, "--time", "1.25", "--device", "cpu"});
+        {"skin", dataPath("CesiumMan.glb"), out, "--time", "1.25", "--device", device});
     ASSERT_EQ(r.code, cli::ExitCode::success) << r.err;
+    EXPECT_TRUE(r.err.empty()) << r.err;
     const gltf::Model m = gltf::load(dataPath("CesiumMan.glb")).value();
     std::vector<glm::vec3> pos, nrm;
     librarySkin(m, 0, 1.25, pos, nrm);
@@ -185,9 +188,19 @@ TEST(cli_skin, PlyReadsBackAsTheLibrarysSkinnedMesh) {
             worst = std::max(worst, std::abs(batch.xyz[3 * v + std::size_t(c)] - pos[v][c]));
             worstN = std::max(worstN, std::abs(batch.normals[3 * v + std::size_t(c)] - nrm[v][c]));
         }
-    EXPECT_LT(worst, 1e-5);  // float posing and skinning against double
-    EXPECT_LT(worstN, 1e-4);
+    EXPECT_LT(worst, tol);  // float posing and skinning against double
+    EXPECT_LT(worstN, 10 * tol);
 }
+
+TEST(cli_skin, PlyReadsBackAsTheLibrarysSkinnedMesh) {
+    checkPly("cpu", 1e-5);
+}
+
+#if VQM_TEST_GPU
+TEST(cli_skin, PlyOnTheDeviceReadsBackAsTheLibrarysSkinnedMesh) {
+    checkPly("gpu", 2e-5);
+}
+#endif
 
 TEST(cli_skin, ObjHasEveryVertexAndTriangle) {
     const std::string out = test::tempDir("vqm_cli_skin") + "/fox.obj";

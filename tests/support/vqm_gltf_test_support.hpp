@@ -252,6 +252,17 @@ inline std::vector<BrokenModel> brokenModels() {
         out.push_back({"joint_type", g.gltf(), vqm::Errc::unsupported, "JOINTS_0"});
     }
     {
+        auto g = tri();
+        g.json["bufferViews"][0]["byteStride"] = 8;  // POSITION elements are 12 bytes
+        out.push_back({"stride", g.gltf(), vqm::Errc::invalid_argument, "byte stride 8"});
+    }
+    {
+        auto g = tri();
+        g.json["accessors"][0].erase("bufferView");
+        g.json["accessors"][0]["count"] = 1u << 25;  // zeros the file does not back
+        out.push_back({"huge_count", g.gltf(), vqm::Errc::invalid_argument, "has no buffer view"});
+    }
+    {
         std::string glb = tri().glb();
         glb.resize(glb.size() - 40);  // the BIN chunk cut short
         out.push_back({"truncated_glb", glb, vqm::Errc::parse, ""});

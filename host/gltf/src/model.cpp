@@ -215,36 +215,43 @@ class Reader {
         const std::uint64_t elementBytes = std::uint64_t(d.components) * cs;
         if (d.count > (std::uint64_t(1) << 32) / elementBytes)
             return fail(Errc::invalid_argument, accName + " is too large");
-        d.values.assign(d.count * d.components, 0.0);
-
+        // Every range is checked before anything is allocated, so that a count the file does not
+        // back cannot allocate beyond it.
+        std::span<const unsigned char> bytes;
+        std::uint64_t stride = elementBytes, offset = 0;
         if (a.bufferView >= 0) {
-            auto bytes = view(a.bufferView, accName);
-            if (!bytes) return bytes.error();
+            auto v = view(a.bufferView, accName);
+            if (!v) return v.error();
+            bytes = *v;
             const tinygltf::BufferView& bv = m_.bufferViews[static_cast<std::size_t>(a.bufferView)];
-            const std::uint64_t stride = bv.byteStride == 0 ? elementBytes : bv.byteStride;
-            if (stride < elementBytes)
+            if (bv.byteStride != 0) stride = bv.byteStride;
+            if (stride < elementBytes || stride > 252)
                 return fail(Errc::invalid_argument, accName + ": byte stride " +
-                                                        std::to_string(stride) +
-                                                        " is smaller than one element (" +
-                                                        std::to_string(elementBytes) + " bytes)");
-            const std::uint64_t offset = a.byteOffset;
-            if (d.count > 0) {
-                const std::uint64_t end = offset + (d.count - 1) * stride + elementBytes;
-                if (offset > bytes->size() || end > bytes->size())
-                    return fail(Errc::index_out_of_range,
-                                accName + " (" + std::to_string(d.count) + " elements, bytes " +
-                                    std::to_string(offset) + ".." + std::to_string(end) +
-                                    ") lies outside its buffer view " +
-                                    std::to_string(a.bufferView) + " (" +
-                                    std::to_string(bytes->size()) + " bytes)");
-            }
+                                                        std::to_string(stride) + " is outside " +
+                                                        std::to_string(elementBytes) +
+                                                        "..252 (one element to the glTF maximum)");
+            offset = a.byteOffset;
+            const std::uint64_t span =
+                d.count == 0 ? 0 : (std::uint64_t(d.count) - 1) * stride + elementBytes;
+            if (offset > bytes.size() || span > bytes.size() - offset)
+                return fail(Errc::index_out_of_range,
+                            accName + " (" + std::to_string(d.count) + " elements, bytes " +
+                                std::to_string(offset) + ".." + std::to_string(offset + span) +
+                                ") lies outside its buffer view " + std::to_string(a.bufferView) +
+                                " (" + std::to_string(bytes.size()) + " bytes)");
+        } else if (d.count > (std::size_t(1) << 24)) {
+            // No buffer view: zeros (and sparse substitutions); a count this large is no model.
+            return fail(Errc::invalid_argument, accName + " has no buffer view and " +
+                                                    std::to_string(d.count) + " elements");
+        }
+        d.values.assign(d.count * d.components, 0.0);
+        if (a.bufferView >= 0)
             for (std::size_t i = 0; i < d.count; ++i) {
-                const unsigned char* p = bytes->data() + offset + i * stride;
+                const unsigned char* p = bytes.data() + offset + i * stride;
                 for (std::uint32_t c = 0; c < d.components; ++c)
                     d.values[i * d.components + c] =
                         readComponent(p + c * cs, a.componentType, a.normalized);
             }
-        }
         if (a.sparse.isSparse) {
             const std::string sp = accName + " (sparse)";
             if (a.sparse.count < 0 || static_cast<std::size_t>(a.sparse.count) > d.count)
