@@ -310,6 +310,9 @@ TEST(io_las, TruncatedAndLyingHeadersAreRefused) {
     putAt<double>(b, 131, 0.0);
     expectRefused(b, "zero or not finite", "scale 0");
     b = good;
+    putAt<double>(b, 139, 1e300);  // the y scale: 2^31 of it is no double
+    expectRefused(b, "times int32 overflows a double", "scale 1e300");
+    b = good;
     b[104] = 11;
     expectRefused(b, "format 11 is not a LAS format", "format 11");
 }

@@ -124,6 +124,9 @@ class LasReader final : public PointReader {
                 !std::isfinite(info->offset[k]))
                 return bad("scale factor or offset " + std::to_string(k) +
                            " is zero or not finite");
+            // Every int32 must decode to a finite double (else it could not be written back).
+            if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
+                return bad("scale factor " + std::to_string(k) + " times int32 overflows a double");
             // Every int32 must decode to a finite coordinate, or a point becomes inf (fuzz_las).
             if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
                 return bad("scale factor " + std::to_string(k) + " (" +
