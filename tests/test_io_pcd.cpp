@@ -210,6 +210,14 @@ TEST(io_pcd, BadInputsAreRefused) {
     expectRefused(bin.substr(0, bin.size() - 30), "60 points of 66 bytes do not fit",
                   "truncated binary");
     expectRefused(bin + "xx", "data after the last point", "binary too long");
+    expectRefused(replaced(replaced(replaced(bin, "WIDTH 60", "WIDTH 1099511627776"), "HEIGHT 1",
+                                    "HEIGHT 1099511627776"),
+                           "POINTS 60", "POINTS 0"),
+                  "more than 2^40 points", "WIDTH x HEIGHT wraps around");
+    std::string counts = "COUNT 1 1 1";
+    for (int f = 0; f < 10; ++f) counts += " 1000000";
+    expectRefused(replaced(bin, "COUNT 1 1 1 1 1 1 1 1 1 1 5 3 1", counts), "more than 16 MiB",
+                  "a 36 MB point");
     expectRefused(txt.substr(0, txt.rfind(" ", txt.size() - 12)), "the file ends inside point 59",
                   "truncated ascii");
     expectRefused(replaced(txt, "DATA ascii\n", "DATA ascii\nzz "), "is not a F4 value",

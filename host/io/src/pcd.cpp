@@ -215,6 +215,8 @@ class PcdReader final : public PointReader {
             if (f.type == 'F' && f.size != 4 && f.size != 8)
                 return fail(Errc::parse, "field '" + f.name + "' is TYPE F of size " +
                                              std::to_string(f.size) + " (4 or 8)");
+        if (info->height != 0 && info->width > (std::uint64_t(1) << 40) / info->height)
+            return fail(Errc::parse, "WIDTH x HEIGHT is more than 2^40 points");
         const std::uint64_t wh = info->width * info->height;
         if (!points) points = wh;
         if (*points != wh)
@@ -254,6 +256,11 @@ class PcdReader final : public PointReader {
         }
         if (!layout_.normals) std::fill(info->normal, info->normal + 3, -1);
         for (const auto& f : info->fields) info->recordSize += f.bytes();
+        if (info->recordSize > (std::size_t(16) << 20))
+            return fail(Errc::unsupported, "a point of " + std::to_string(info->recordSize) +
+                                               " bytes (more than 16 MiB)");
+        if (*points > (std::uint64_t(1) << 62) / info->recordSize)
+            return fail(Errc::parse, "POINTS x the point's bytes is beyond any file");
         layout_.format = FileFormat::pcd;
         layout_.count = *points;
         layout_.pcd = info;
@@ -281,7 +288,7 @@ class PcdReader final : public PointReader {
         const std::uint64_t total = *layout_.count;
         const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(
             std::min<std::size_t>(
-                maxPoints, kMaxBatchExtraBytes / std::max<std::size_t>(info_->recordSize, 1)),
+                maxPoints, std::max<std::size_t>(kMaxBatchExtraBytes / info_->recordSize, 1)),
             total - done_));
         b.xyz.resize(3 * n);
         if (layout_.normals) b.normals.resize(3 * n);
