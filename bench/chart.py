@@ -39,8 +39,9 @@ TIME_SUFFIX = re.compile(r"(/\d+)*(/(real|manual)_time)?$")
 class Series:
     """One method: {size: [items/s, ...]}, {size: [bytes/s, ...]}, its unit."""
 
-    def __init__(self, unit):
+    def __init__(self, unit, source):
         self.unit = unit
+        self.source = source  # index of the input file it first came from
         self.items = {}
         self.bytes = {}
 
@@ -86,7 +87,7 @@ def read_google_benchmark(data, series, sources):
         if size is None:
             size = 0
         unit = "joints" if method.startswith(("hierarchy", "gpu_hierarchy")) else "points"
-        s = series.setdefault(method, Series(unit))
+        s = series.setdefault(method, Series(unit, len(sources)))
         for b in bs:
             s.add(size, b.get("items_per_second", 0.0), b.get("bytes_per_second", 0.0))
     ctx = data.get("context", {})
@@ -109,12 +110,13 @@ def read_vqm_bench(data, series, sources):
     size = int(data["options"]["size"])
     host = data.get("host_memcpy")
     if host:
-        s = series.setdefault("host memcpy", Series("points"))
+        s = series.setdefault("host memcpy", Series("points", len(sources)))
         for t in times_or_median(host):
             s.add(size, host["bytes"] / t / PACKED_POINT_BYTES, host["bytes"] / t)
     for row in data.get("rows", []):
         unit = row.get("unit", "points")
-        s = series.setdefault(vqm_method(row), Series(unit if unit != "bytes" else "points"))
+        s = series.setdefault(vqm_method(row),
+                             Series(unit if unit != "bytes" else "points", len(sources)))
         for t in times_or_median(row):
             items = row["bytes"] / t / PACKED_POINT_BYTES if unit == "bytes" else row["size"] / t
             s.add(int(row["size"]) if unit != "bytes" else size, items, row["bytes"] / t)
@@ -161,8 +163,14 @@ def rate_label(x):
     return "%.3g" % x
 
 
-def roofline_bytes(series, roof_methods, size):
+def roofline_bytes(series, roof_methods, size, source=None):
+    """The roofline's bytes a second at `size`: from the same input file as the row (the same
+    run) where that file has one, else the highest of all."""
     values = [series[m].median_bytes(size) for m in roof_methods if size in series[m].bytes]
+    same = [series[m].median_bytes(size) for m in roof_methods
+            if size in series[m].bytes and series[m].source == source]
+    if same:
+        return max(same)
     return max(values) if values else None
 
 
@@ -171,8 +179,9 @@ def markdown(series, roof_methods, sources, title):
     lines = ["# " + title, ""] if title else []
     lines += ["Sources: " + "; ".join(sources), "",
               "Items a second (median), and in brackets the fraction of the roofline "
-              "(%s) at the same size, in packed points a second (its bytes a second / 24: "
-              "12 bytes read + 12 written per point)." %
+              "(%s; the one of the same input file, i.e. the same run, where it has one) at "
+              "the same size, in packed points a second (its bytes a second / 24: 12 bytes "
+              "read + 12 written per point)." %
               ", ".join(roof_methods) if roof_methods else "Items a second (median).", ""]
     lines.append("| method | unit | " + " | ".join(size_label(z) for z in sizes) + " |")
     lines.append("|---|---|" + "---:|" * len(sizes))
@@ -184,7 +193,7 @@ def markdown(series, roof_methods, sources, title):
                 cells.append("")
                 continue
             cell = rate_label(s.median_items(z))
-            roof = roofline_bytes(series, roof_methods, z)
+            roof = roofline_bytes(series, roof_methods, z, s.source)
             if roof and s.unit == "points" and z != 0:
                 cell += " (%.2f)" % (s.median_items(z) / (roof / PACKED_POINT_BYTES))
             cells.append(cell)

@@ -4,13 +4,14 @@
 # points, short repetitions with random interleaving, then bench/chart.py into OUT_DIR:
 #
 #   cpu.json gpu.json   the Google Benchmark outputs (gpu.txt, cpu.txt: their consoles)
+#   vqm.json vqm.txt    `vqm bench --size 4194304` (every device, every job; not charted)
 #   load.txt            uptime before and after each suite (the machine may be shared)
 #   bench.md bench.png  the table and the chart
 #
 # Usage: bench/run-chart.sh BUILD_DIR OUT_DIR [REPETITIONS (default 3)]
-# BUILD_DIR must hold a Release build of vqm_bench_cpu and vqm_bench_gpu.
+# BUILD_DIR must hold a Release build of vqm_bench_cpu, vqm_bench_gpu and vqm.
 set -euo pipefail
-if [ $# -lt 2 ]; then sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
+if [ $# -lt 2 ]; then sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; fi
 BUILD=$1
 OUT=$(mkdir -p "$2" && cd "$2" && pwd)
 REPS=${3:-3}
@@ -27,9 +28,13 @@ load "cpu suite start"
 load "cpu suite end"
 load "gpu suite start"
 "$BUILD/bench/vqm_bench_gpu" --vqm_staging=0 "${common[@]}" \
-    --benchmark_filter='memcpy/2t|kernel/packed/(affine|quaternion)/direct/ppi8/|kernel/packed/affine/direct/ppi1/|e2e/packed/affine/direct|texel_in' \
+    --benchmark_filter='memcpy/2t|kernel/packed/(affine|quaternion)/direct/ppi8/|kernel/packed/affine/direct/ppi1/|e2e/packed/affine/direct|texel_' \
     --benchmark_out="$OUT/gpu.json" >"$OUT/gpu.txt" 2>&1
 load "gpu suite end"
+load "vqm bench start"
+"$BUILD/host/cli/vqm" bench --size 4194304 --repetitions "$REPS" --json "$OUT/vqm.json" \
+    >"$OUT/vqm.txt" 2>&1
+load "vqm bench end"
 
 /usr/bin/python3 "$ROOT/bench/chart.py" "$OUT/cpu.json" "$OUT/gpu.json" \
     --title "vqm point transform, packed float points (read + written: 24 B per point)" \
