@@ -44,8 +44,10 @@
 
 #if VQM_BENCH_UNIFORM_EXPERIMENT
 #include <cstdint>  // before the generated headers, which lack it
-#include "transform_texel_s0.h"
-#include "transform_texel_s1.h"
+#include "transform_texel_s0_p16.h"
+#include "transform_texel_s0_p4.h"
+#include "transform_texel_s0_p8.h"
+#include "transform_texel_s1_p8.h"
 #include "transform_uniform_q16.h"
 #include "transform_uniform_q8.h"
 #include "vqm/gpu/buffer.hpp"
@@ -336,15 +338,17 @@ void BM_UniformExperiment(benchmark::State& state, std::int64_t n, std::uint32_t
 
 // transform_texel.comp: 8 points per invocation, read through a uniform texel buffer (rgba32f),
 // written through an SSBO to a second buffer.
-// texelStore: the output through a storage texel buffer (imageStore) too.
-void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore) {
+// texelStore: the output through a storage texel buffer (imageStore) too; ppi points per
+// invocation (4, 8 or 16; texelStore only with 8).
+void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore,
+                        std::uint32_t ppi) {
     Context* ctx = context(false);
     if (!ctx) {
         state.SkipWithError("no Vulkan context");
         return;
     }
-    const std::uint64_t padded = (static_cast<std::uint64_t>(n) + 7) / 8 * 8;
-    const std::uint64_t invocations = padded / 8;
+    const std::uint64_t padded = (static_cast<std::uint64_t>(n) + ppi - 1) / ppi * ppi;
+    const std::uint64_t invocations = padded / ppi;
     const std::uint64_t groups = vqm::gpu::groupCount(invocations, ctx->workgroupSize());
     if (groups > ctx->maxGroupsPerDispatch() ||
         padded * 3 / 4 > ctx->limits().maxTexelBufferElements) {
@@ -366,11 +370,12 @@ void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore
         state.SkipWithError("cannot create the experiment's buffers or layout");
         return;
     }
-    auto pipe =
-        ComputePipeline::create(*ctx, *layout,
-                                texelStore ? std::span<const std::uint32_t>(k_transform_texel_s1)
-                                           : std::span<const std::uint32_t>(k_transform_texel_s0),
-                                {});
+    const std::span<const std::uint32_t> spirv =
+        texelStore  ? std::span<const std::uint32_t>(k_transform_texel_s1_p8)
+        : ppi == 4  ? std::span<const std::uint32_t>(k_transform_texel_s0_p4)
+        : ppi == 16 ? std::span<const std::uint32_t>(k_transform_texel_s0_p16)
+                    : std::span<const std::uint32_t>(k_transform_texel_s0_p8);
+    auto pipe = ComputePipeline::create(*ctx, *layout, spirv, {});
     auto sets = DescriptorSets::create(*ctx, *layout, 1);
     if (!pipe || !sets) {
         state.SkipWithError("cannot create the experiment's pipeline");
@@ -561,10 +566,12 @@ int main(int argc, char** argv) {
                 BM_UniformExperiment, m * kM, quads)
                 ->UseManualTime();
     for (std::int64_t m : sizes)
-        for (bool texelStore : {false, true})
+        for (auto [texelStore, ppi] : {std::pair{false, 8u}, std::pair{true, 8u},
+                                       std::pair{false, 4u}, std::pair{false, 16u}})
             reg(std::string("gpu_transform/kernel/packed/affine/") +
-                    (texelStore ? "texel_io_ppi8/" : "texel_in_ppi8/") + std::to_string(m) + "M",
-                BM_TexelExperiment, m * kM, texelStore)
+                    (texelStore ? "texel_io_ppi" : "texel_in_ppi") + std::to_string(ppi) + "/" +
+                    std::to_string(m) + "M",
+                BM_TexelExperiment, m * kM, texelStore, ppi)
                 ->UseManualTime();
 #endif
 

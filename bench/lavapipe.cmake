@@ -16,14 +16,17 @@ if(TARGET vqm_bench_gpu)
       COMMENT "Compiling the lavapipe experiment shader (QUADS=${quads})" VERBATIM)
     list(APPEND vqm_bench_shader_headers ${hdr})
   endforeach()
-  foreach(store 0 1)
-    set(hdr ${vqm_bench_shader_out}/transform_texel_s${store}.h)
+  # k_transform_texel_s<TEXEL_STORE>_p<PPI>
+  foreach(variant "0;8" "1;8" "0;4" "0;16")
+    list(GET variant 0 store)
+    list(GET variant 1 ppi)
+    set(hdr ${vqm_bench_shader_out}/transform_texel_s${store}_p${ppi}.h)
     add_custom_command(OUTPUT ${hdr}
       COMMAND ${VQM_GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -DTEXEL_STORE=${store}
-              --vn k_transform_texel_s${store} -o ${hdr}
+              -DPPI=${ppi} --vn k_transform_texel_s${store}_p${ppi} -o ${hdr}
               ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
       MAIN_DEPENDENCY ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
-      COMMENT "Compiling the lavapipe texel-buffer experiment shader (TEXEL_STORE=${store})"
+      COMMENT "Compiling the lavapipe texel-buffer experiment (TEXEL_STORE=${store}, PPI=${ppi})"
       VERBATIM)
     list(APPEND vqm_bench_shader_headers ${hdr})
   endforeach()

@@ -6,7 +6,8 @@
 // a bounds check and a branch per lane and component, while a texel fetch goes through
 // gallivm's sampler code, which gathers the 8 lanes' texels without a branch per lane. The
 // stores keep the lane loop: this halves the lane-loop passes per point (6 -> 3 per 8 points).
-// With -DTEXEL_STORE=1 the output is a storage texel buffer (imageStore) too.
+// With -DTEXEL_STORE=1 the output is a storage texel buffer (imageStore) too; -DPPI=4, 8 (the
+// default) or 16 points per invocation.
 layout(local_size_x_id = 0) in;
 
 layout(std140, set = 0, binding = 0) uniform Params {
@@ -23,7 +24,7 @@ layout(std430, set = 0, binding = 1) writeonly buffer Out {
 #endif
 layout(set = 0, binding = 2) uniform samplerBuffer inPoints;  // the same layout, as texels
 layout(push_constant) uniform Push {
-    uint count;  // points in the buffers (a multiple of 8: the host pads)
+    uint count;  // points in the buffers (a multiple of PPI: the host pads)
 } pc;
 
 vec3 tf(vec3 p) {
@@ -44,10 +45,20 @@ void quad(int j) {
     STORE(j + 2, vec4(o2.z, o3));
 }
 
+#ifndef PPI
+#define PPI 8
+#endif
+
 void main() {
-    uint first = gl_GlobalInvocationID.x * 8;
+    uint first = gl_GlobalInvocationID.x * PPI;
     if (first >= pc.count) return;
     int j = int(3 * (first / 4));
     quad(j);
+#if PPI >= 8
     quad(j + 3);
+#endif
+#if PPI >= 16
+    quad(j + 6);
+    quad(j + 9);
+#endif
 }
