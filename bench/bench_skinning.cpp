@@ -6,7 +6,9 @@
 //                      created once: palette (one per joint per instance) + skinning, timed by
 //                      the device's timestamps (manual time); wall_s holds the whole call
 //                      (packing and uploading the joint globals, submission, wait).
-//   CpuMatrixLbs       the loop engines use: per instance the 4x4 joint matrices global *
+//   GpuPoseAndSkin     vqm::gpu::poseAndSkinInto from the sampled local transforms of every node:
+//                      hierarchy, palette and skinning in one submission (manual time).
+//   CpuMatrixLbs        the loop engines use: per instance the 4x4 joint matrices global *
 //                      inverseBind (glm::mat4), per vertex the weighted sum of the 4x4 matrices,
 //                      position by it, normal by its 3x3 (no inverse transpose), renormalised.
 //   CpuReference       vqm::makeSkinPalette<float> + vqm::SkinningJob<float> (inverse transpose
@@ -43,6 +45,11 @@ struct Scene {
     std::size_t vertexCount = 0, jointCount = 0;
     std::vector<vqm::Mat4<float>> inverseBinds;
     std::vector<vqm::VQM> globals;  // kInstances x jointCount
+    // For posing on the device: the node tree, the skin's joint nodes, every node's local
+    // transform per instance (kInstances x nodes).
+    std::vector<std::int32_t> parents;
+    std::vector<std::uint32_t> jointNodes;
+    std::vector<vqm::VQM> locals;
 
     vqm::SkinnedMeshView view() const {
         return {vertexCount, positions, normals, {}, influences, joints, weights};
@@ -78,6 +85,16 @@ const Scene* scene() {
                 return std::nullopt;
             }
             for (const auto& t : g) sc.globals.push_back(t.cast<float>());
+        }
+        sc.parents = model->parents();
+        for (const std::int32_t n : model->skins[p.skin].joints)
+            sc.jointNodes.push_back(static_cast<std::uint32_t>(n));
+        std::vector<vqm::gltf::PoseRequest> requests;
+        for (std::size_t i = 0; i < kInstances; ++i) requests.push_back({0, 0.00173 * double(i)});
+        sc.locals.resize(kInstances * model->nodes.size());
+        if (!vqm::gltf::sampleLocals(*model, requests, vqm::gltf::TimeMode::loop, sc.locals)) {
+            std::fprintf(stderr, "cannot sample CesiumMan\n");
+            return std::nullopt;
         }
         return sc;
     }();
@@ -137,6 +154,46 @@ void BM_GpuSkin(benchmark::State& state) {
     state.SetLabel(ctx->deviceInfo().name);
 }
 
+// Posing (the model's whole node tree, by levels), palette and skinning in one submission from
+// the sampled local transforms.
+void BM_GpuPoseAndSkin(benchmark::State& state) {
+    const Scene* s = scene();
+    vqm::gpu::Context* ctx = context();
+    if (s == nullptr || ctx == nullptr) {
+        state.SkipWithError("no CesiumMan or no Vulkan device");
+        return;
+    }
+    auto mesh = vqm::gpu::SkinnedMesh::create(*ctx, s->view(), s->inverseBinds);
+    auto skeleton = vqm::gpu::SkinSkeleton::create(*ctx, s->parents, s->jointNodes);
+    if (!mesh || !skeleton) {
+        state.SkipWithError(!mesh ? mesh.error().message.c_str()
+                                  : skeleton.error().message.c_str());
+        return;
+    }
+    auto out = vqm::gpu::skin(*ctx, *mesh, s->globals, kInstances);
+    if (!out) {
+        state.SkipWithError(out.error().message.c_str());
+        return;
+    }
+    const vqm::gpu::SkinTargets targets{
+        {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
+    double wall = 0;
+    for (auto _ : state) {
+        if (auto st =
+                vqm::gpu::poseAndSkinInto(*ctx, *mesh, *skeleton, s->locals, kInstances, targets);
+            !st) {
+            state.SkipWithError(st.error().message.c_str());
+            return;
+        }
+        const auto& rs = ctx->lastRunStats();
+        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
+        wall += rs.wallSeconds;
+    }
+    setCounts(state, *s);
+    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
+    state.counters["nodes"] = static_cast<double>(s->parents.size());
+}
+
 void BM_CpuMatrixLbs(benchmark::State& state) {
     const Scene* s = scene();
     if (s == nullptr) {
@@ -190,6 +247,7 @@ void BM_CpuReference(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_GpuSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_GpuPoseAndSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CpuMatrixLbs)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CpuReference)->UseRealTime()->Unit(benchmark::kMillisecond);
 

@@ -9,7 +9,7 @@
 //
 // Contract:
 //   - workgroup size: specialization constant 0 (never 1);
-//   - invocation g < count handles element e = g of this chunk's bindings (instance-major, joint
+//   - invocation g < count handles palette entry g of this chunk (instance-major, joint
 //     (first + g) mod joints); invocations past count do nothing (bounds guard);
 //   - every array is a vec4 array and each binding starts `*Skip` vec4s before the chunk's first
 //     element, so that the host can bind at offsets rounded to minStorageBufferOffsetAlignment.
@@ -29,6 +29,13 @@ layout(std430, set = 0, binding = 2) writeonly buffer Palette {
     vec4 p[];  // offset 0: entry e at [6 e, 6 e + 6): affine rows 0..2, normal rows 0..2
 } palette;
 
+// The node whose global transform joint j uses: the identity map when binding 0 holds one
+// transform per joint (nodes = joints), the skin's joint nodes when it holds every node of a
+// posed skeleton (nodes transforms an instance, the output of the hierarchy stage).
+layout(std430, set = 0, binding = 3) readonly buffer JointNodes {
+    uint n[];  // offset 0: entry j at 4 j bytes
+} jointNodes;
+
 // Mirror: PalettePush in host/src/skinning.cpp.
 layout(push_constant) uniform Push {
     uint count;        // offset  0: entries in this chunk
@@ -36,14 +43,19 @@ layout(push_constant) uniform Push {
     uint first;        // offset  8: joint of the chunk's first entry
     uint globalsSkip;  // offset 12: vec4s before the chunk's first global in binding 0
     uint paletteSkip;  // offset 16: vec4s before the chunk's first entry in binding 2
+    uint nodes;        // offset 20: transforms an instance in binding 0
 } pc;
 
 void main() {
     uint g = gl_GlobalInvocationID.x;
     if (g >= pc.count) return;
-    uint j = (pc.first + g) % pc.joints;
+    uint e = pc.first + g;  // entry within the chunk's instances, counted from their first joint
+    uint instance = e / pc.joints;
+    uint j = e - instance * pc.joints;
 
-    uint gi = pc.globalsSkip + 5u * g;
+    // Binding 0 starts at the chunk's first entry (identity map, so the element is g) or at an
+    // instance (first = 0, the element is the joint's node of that instance).
+    uint gi = pc.globalsSkip + 5u * (instance * pc.nodes + jointNodes.n[j] - pc.first);
     VQM t;
     t.v = globals.g[gi];
     t.q = globals.g[gi + 1u];

@@ -13,6 +13,8 @@
 // each within that bound of the oracle, so they differ by at most twice it.
 #include <cstdint>
 #include <cstring>
+#include <numeric>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -21,6 +23,7 @@
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
+#include "vqm/gpu/local_to_model.hpp"
 #include "vqm/gpu/skinning.hpp"
 #include "vqm/skinning.hpp"
 #include "vqm_gpu_test_support.hpp"
@@ -336,6 +339,100 @@ TEST_P(gpu_skinning, ThousandInstancesInOneSubmission) {
             1e-4f * (1.0f + glm::length(cpu.positions[e])))
             ++far;
     EXPECT_EQ(far, 0u);
+}
+
+// Posing and skinning in one submission (poseAndSkinInto) against the two-step path: the
+// hierarchy by gpu::LocalToModelJob (the same shader and law), the joints gathered on the host,
+// then the reference; the bounds are the reference's, with the two-step models as the pose (the
+// one-submission models differ from them only by the renormalisation of q on unpacking, an ulp).
+TEST_P(gpu_skinning, PosesAndSkinsInOneSubmission) {
+    Random rng(606);
+    const std::size_t nodes = 30, J = 19, I = 40, V = 900;
+    const std::vector<std::int32_t> parents = randomForest(rng, int(nodes), 0.15);
+    std::vector<std::uint32_t> jointNodes(nodes);
+    std::iota(jointNodes.begin(), jointNodes.end(), 0u);
+    std::shuffle(jointNodes.begin(), jointNodes.end(), rng.engine());
+    jointNodes.resize(J);
+    std::vector<VQM> locals;
+    for (std::size_t e = 0; e < nodes * I; ++e)
+        locals.push_back(
+            VQMd(rng.vec(-1, 1), rng.unitQuat(), rng.diagonalScale(0.8, 1.25)).cast<float>());
+    Scene s;
+    s.mesh = randomSkinMesh(rng, V, 4, J);
+    s.joints = J;
+    s.instances = I;
+    for (std::size_t j = 0; j < J; ++j)
+        s.pose.inverseBinds.push_back(Mat4<float>(oracleMatrix(rng.vqm(j % 2 == 0))));
+    for (int round = 0; round < 2; ++round) {
+        SCOPED_TRACE(round == 0 ? "device limits" : "8 KiB bindings, 2 workgroups a dispatch");
+        if (round == 1) closeAndCheck();  // round 0's objects are gone: check its messages
+        auto o = options();
+        if (round == 1) {
+            o.maxBindingBytes = 8192;
+            o.maxGroupsPerDispatch = 2;
+        }
+        Context& ctx = openCase(o);
+        std::vector<VQM> models(nodes * I);
+        const vqm::gpu::LocalToModelJob hierarchy{
+            parents, nullptr, I, locals, models, vqm::gpu::HierarchyStrategy::levels};
+        ASSERT_TRUE(hierarchy.run(ctx).ok());
+        s.pose.globals.clear();
+        for (std::size_t i = 0; i < I; ++i)
+            for (std::size_t j = 0; j < J; ++j)
+                s.pose.globals.push_back(models[i * nodes + jointNodes[j]]);
+        s.palette.assign(J * I, {});
+        ASSERT_TRUE(makeSkinPalette<float>(s.pose.globals, s.pose.inverseBinds, I, s.palette).ok());
+
+        auto mesh = vqm::gpu::SkinnedMesh::create(ctx, s.mesh.view(), s.pose.inverseBinds);
+        ASSERT_TRUE(mesh.ok()) << mesh.error().message;
+        auto skeleton = vqm::gpu::SkinSkeleton::create(ctx, parents, jointNodes);
+        ASSERT_TRUE(skeleton.ok()) << skeleton.error().message;
+        auto out = vqm::gpu::skin(ctx, *mesh, s.pose.globals, I);  // buffers of the right size
+        ASSERT_TRUE(out.ok()) << out.error().message;
+        const vqm::gpu::SkinTargets targets{
+            {out->positions.handle(), 0}, {out->normals.handle(), 0}, {out->tangents.handle(), 0}};
+        // Overwrite the two-step results so that only the one-submission path can match.
+        Random other(1);
+        const auto wrong = randomSkinPose<float>(other, J, I).globals;
+        ASSERT_TRUE(vqm::gpu::skinInto(ctx, *mesh, wrong, I, targets).ok());
+        const Status st = vqm::gpu::poseAndSkinInto(ctx, *mesh, *skeleton, locals, I, targets);
+        ASSERT_TRUE(st.ok()) << st.error().message;
+        EXPECT_EQ(ctx.lastRunStats().submissions, 1u);
+        if (round == 1) {
+            EXPECT_GT(ctx.lastRunStats().chunks, 10u);
+        }
+        Outputs gpu(0);
+        gpu.positions = asVectors<glm::vec3>(readBack(ctx, out->positions.handle(), 0, I * V * 12));
+        gpu.normals = asVectors<glm::vec3>(readBack(ctx, out->normals.handle(), 0, I * V * 12));
+        gpu.tangents = asVectors<glm::vec4>(readBack(ctx, out->tangents.handle(), 0, I * V * 16));
+        expectMatches(s, gpu, cpuReference(s));
+
+        // Refusals.
+        const auto code = [&](const Status& r) { return r.ok() ? Errc::device : r.error().code; };
+        EXPECT_EQ(code(vqm::gpu::poseAndSkinInto(
+                      ctx, *mesh, *skeleton, std::span(locals).first(nodes * I - 1), I, targets)),
+                  Errc::size_mismatch);
+        std::vector<VQM> bad = locals;
+        bad[nodes + 3] = VQM(VQM::Unchecked{}, Vec3<float>(INFINITY, 0, 0), Quat<float>(1, 0, 0, 0),
+                             Mat3<float>(1));
+        const Status nf = vqm::gpu::poseAndSkinInto(ctx, *mesh, *skeleton, bad, I, targets);
+        ASSERT_FALSE(nf.ok());
+        EXPECT_EQ(nf.error().code, Errc::non_finite);
+        EXPECT_NE(nf.error().message.find("node 3 of instance 1"), std::string::npos)
+            << nf.error().message;
+        auto fewer = vqm::gpu::SkinSkeleton::create(ctx, parents, std::span(jointNodes).first(5));
+        ASSERT_TRUE(fewer.ok());
+        EXPECT_EQ(code(vqm::gpu::poseAndSkinInto(ctx, *mesh, *fewer, locals, I, targets)),
+                  Errc::size_mismatch);
+        std::vector<std::uint32_t> outside = jointNodes;
+        outside[4] = nodes;
+        EXPECT_EQ(vqm::gpu::SkinSkeleton::create(ctx, parents, outside).error().code,
+                  Errc::index_out_of_range);
+        std::vector<std::int32_t> cycle = parents;
+        cycle[0] = 0;
+        EXPECT_EQ(vqm::gpu::SkinSkeleton::create(ctx, cycle, jointNodes).error().code,
+                  Errc::hierarchy_cycle);
+    }
 }
 
 TEST_P(gpu_skinning, RefusesBadInput) {

@@ -6,11 +6,15 @@
 #include <cstring>
 #include <map>
 #include <new>
+#include <numeric>
 #include <optional>
 #include <string>
 #include <utility>
 
+#include "local_to_model_shader.hpp"
 #include "shaders.hpp"
+#include "vqm/hierarchy.hpp"
+
 #include "vqm/gpu/compute.hpp"
 #include "vqm/std430.hpp"
 
@@ -24,8 +28,21 @@ struct SkinnedMesh::Impl {
     static const Buffer& joints(const SkinnedMesh& m) { return m.joints_; }
     static const Buffer& weights(const SkinnedMesh& m) { return m.weights_; }
     static const Buffer& inverseBinds(const SkinnedMesh& m) { return m.inverseBinds_; }
+    static const Buffer& identity(const SkinnedMesh& m) { return m.identity_; }
     static Status create(Context& ctx, SkinnedMesh& m, const SkinnedMeshView& view,
                          std::span<const AffineStd430> inverseBinds);
+};
+
+// The skeleton's buffers and levels, for the runner below.
+struct SkinSkeleton::Impl {
+    static const Buffer& parents(const SkinSkeleton& k) { return k.parents_; }
+    static const Buffer& order(const SkinSkeleton& k) { return k.order_; }
+    static const Buffer& jointNodes(const SkinSkeleton& k) { return k.jointNodes_; }
+    static const std::vector<std::uint32_t>& levelStart(const SkinSkeleton& k) {
+        return k.levelStart_;
+    }
+    static Status create(Context& ctx, SkinSkeleton& k, std::span<const std::int32_t> parents,
+                         std::span<const std::uint32_t> jointNodes, const HierarchyLevels& lv);
 };
 
 namespace {
@@ -37,8 +54,10 @@ struct PalettePush {
     std::uint32_t first = 0;        // offset  8
     std::uint32_t globalsSkip = 0;  // offset 12
     std::uint32_t paletteSkip = 0;  // offset 16
+    std::uint32_t nodes = 0;        // offset 20
 };
-static_assert(sizeof(PalettePush) == 20);
+static_assert(sizeof(PalettePush) == 24);
+static_assert(offsetof(PalettePush, nodes) == 20);
 static_assert(offsetof(PalettePush, paletteSkip) == 16);
 
 // Mirror of the `Push` block of shaders/skin.comp.
@@ -98,7 +117,7 @@ class SkinningState final : public Context::JobState {
     static Result<std::unique_ptr<SkinningState>> create(Context& ctx) {
         auto s = std::make_unique<SkinningState>();
         constexpr VkDescriptorType S = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-        auto pl = ComputeLayout::create(ctx, {S, S, S}, sizeof(PalettePush));
+        auto pl = ComputeLayout::create(ctx, {S, S, S, S}, sizeof(PalettePush));
         if (!pl) return pl.error();
         s->paletteLayout = std::move(*pl);
         auto sl = ComputeLayout::create(ctx, {S, S, S, S, S, S, S, S, S}, sizeof(SkinPush));
@@ -107,6 +126,15 @@ class SkinningState final : public Context::JobState {
         auto pp = ComputePipeline::create(ctx, s->paletteLayout, shaders::skinPalette(), {});
         if (!pp) return pp.error();
         s->palettePipe.emplace(std::move(*pp));
+        auto hl =
+            ComputeLayout::create(ctx, {S, S, S, S}, sizeof(local_to_model_shader::PushConstants));
+        if (!hl) return hl.error();
+        s->hierarchyLayout = std::move(*hl);
+        const std::array<SpecConstant, 1> mode{
+            {{local_to_model_shader::kSpecMode, local_to_model_shader::kModeLevels}}};
+        auto hp = ComputePipeline::create(ctx, s->hierarchyLayout, shaders::localToModel(), mode);
+        if (!hp) return hp.error();
+        s->hierarchyPipe.emplace(std::move(*hp));
         auto ts = TimestampQueries::create(ctx, 2);
         if (!ts) return ts.error();
         s->timestamps = std::move(*ts);
@@ -143,8 +171,9 @@ class SkinningState final : public Context::JobState {
         return {};
     }
 
-    ComputeLayout paletteLayout, skinLayout;
+    ComputeLayout paletteLayout, skinLayout, hierarchyLayout;
     std::optional<ComputePipeline> palettePipe;
+    std::optional<ComputePipeline> hierarchyPipe;  // local_to_model.comp, levels mode
     std::map<std::uint32_t, ComputePipeline> skinPipes;
     Held globals;   // joint globals (VQMStd430) or, with a host palette, nothing
     Held palette;   // the palette (SkinPaletteStd430)
@@ -152,7 +181,7 @@ class SkinningState final : public Context::JobState {
     Held readback;  // staging path, host outputs: the results copied back
     Held dummy;     // bound where a shader binding is unused
     TimestampQueries timestamps;
-    DescriptorSets paletteSets, skinSets;
+    DescriptorSets paletteSets, skinSets, hierarchySets;
     Submission submission;  // destroyed first: it waits for the device
 };
 
@@ -182,19 +211,26 @@ struct HostOutputs {
     void* data[3] = {nullptr, nullptr, nullptr};
 };
 
-// Where the palette comes from: joint globals (computed on the device) or a host palette.
+// Where the palette comes from: joint globals (computed on the device), a host palette, or the
+// locals of a skeleton posed on the device first.
 struct PaletteSource {
     std::span<const VQM> globals;
     std::span<const SkinPaletteStd430> palette;
+    const SkinSkeleton* skeleton = nullptr;
+    std::span<const VQM> locals;  // with a skeleton: nodes x instances
 };
 
-Status checkGlobals(std::span<const VQM> globals, std::size_t joints) {
+// Every transform finite; the message names the element ("joint 2 of instance 1: joint global
+// has ...").
+Status checkGlobals(std::span<const VQM> globals, std::size_t perInstance,
+                    const char* element = "joint", const char* what = "joint global") {
     for (std::size_t e = 0; e < globals.size(); ++e) {
         const VQM& g = globals[e];
         if (!detail::finite(g.v()) || !detail::finite(g.q()) || !detail::finite(g.M()))
-            return makeError(Errc::non_finite, "joint " + std::to_string(e % joints) +
-                                                   " of instance " + std::to_string(e / joints) +
-                                                   ": joint global has a NaN or infinite entry");
+            return makeError(Errc::non_finite,
+                             std::string(element) + " " + std::to_string(e % perInstance) +
+                                 " of instance " + std::to_string(e / perInstance) + ": " + what +
+                                 " has a NaN or infinite entry");
     }
     return {};
 }
@@ -226,12 +262,49 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
     const std::uint64_t maxGroupsY =
         std::min<std::uint64_t>(maxGroupsX, ctx.limits().maxComputeWorkGroupCount[1]);
 
-    // Palette chunks: entries within one binding of globals and of palette, and one dispatch.
+    // Palette chunks: entries within one binding of globals and of palette, and one dispatch;
+    // with a skeleton, whole instances (binding 0 holds all their nodes).
+    using SK = SkinSkeleton::Impl;
+    const SkinSkeleton* sk = src.skeleton;
+    const std::uint64_t N = sk ? sk->nodeCount() : J;  // transforms an instance in `globals`
     const std::uint64_t entries = J * instances;
     const bool onDevice = src.palette.empty();
-    const std::uint64_t perPalette = std::max<std::uint64_t>(
+    std::uint64_t perPalette = std::max<std::uint64_t>(
         1, std::min({L / kPaletteBytes, L / kGlobalBytes, maxGroupsX * wg}));
+    if (sk) {
+        const std::uint64_t perInstances =
+            std::min({L / (N * kGlobalBytes), L / (J * kPaletteBytes), maxGroupsX * wg / J});
+        if (perInstances == 0)
+            return makeError(Errc::unsupported, "one instance of the skeleton (" +
+                                                    std::to_string(N) +
+                                                    " nodes) does not fit one storage binding");
+        perPalette = perInstances * J;
+    }
     const std::size_t paletteChunks = onDevice ? (entries + perPalette - 1) / perPalette : 0;
+
+    // Hierarchy chunks (skeleton only): whole instances within one binding, at offsets that keep
+    // minStorageBufferOffsetAlignment (local_to_model.comp indexes from its binding's start).
+    std::uint64_t perHierarchy = instances;
+    if (sk) {
+        const std::uint64_t instanceBytes = N * kGlobalBytes;
+        const std::uint64_t fit = maxBinding / instanceBytes;
+        if (fit == 0)
+            return makeError(Errc::unsupported, "one instance of the skeleton (" +
+                                                    std::to_string(N) +
+                                                    " nodes) does not fit one storage binding");
+        if (instances > fit) {
+            const std::uint64_t align =
+                std::max<VkDeviceSize>(1, ctx.limits().minStorageBufferOffsetAlignment);
+            const std::uint64_t step = align / std::gcd(align, instanceBytes);
+            if (fit < step)
+                return makeError(Errc::unsupported,
+                                 "skeleton instances cannot be chunked at the device's offset "
+                                 "alignment; pose fewer instances a call");
+            perHierarchy = fit / step * step;
+        }
+    }
+    const std::size_t hierarchyChunks =
+        sk ? static_cast<std::size_t>((instances + perHierarchy - 1) / perHierarchy) : 0;
 
     // Skin chunks: a vertex range of the mesh within one binding per attribute and per output
     // and one dispatch row; whole-mesh chunks then take as many instances as fit.
@@ -249,7 +322,8 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
 
     // Inputs of this run: the globals (or the palette) into shader memory, directly or staged.
     const VkDeviceSize paletteBytes = entries * kPaletteBytes;
-    const VkDeviceSize inputBytes = onDevice ? entries * kGlobalBytes : paletteBytes;
+    const VkDeviceSize inputBytes =
+        sk ? N * instances * kGlobalBytes : (onDevice ? entries * kGlobalBytes : paletteBytes);
     const MemoryUse use = shaderMemory(ctx);
     if (auto s =
             st.palette.ensure(ctx, paletteBytes, kShaderUsage, onDevice ? MemoryUse::device : use);
@@ -264,7 +338,10 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             !s)
             return s;
     const Buffer& inputHost = stats.staged ? st.upload.buffer : inputTarget;
-    if (onDevice) {
+    if (sk) {
+        auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
+        for (std::size_t e = 0; e < src.locals.size(); ++e) packed[e] = pack(src.locals[e]);
+    } else if (onDevice) {
         auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
         for (std::size_t e = 0; e < entries; ++e) packed[e] = pack(src.globals[e]);
     } else {
@@ -289,6 +366,10 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
         return s;
     if (auto s = SkinningState::ensureSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s)
         return s;
+    if (auto s =
+            SkinningState::ensureSets(ctx, st.hierarchySets, st.hierarchyLayout, hierarchyChunks);
+        !s)
+        return s;
     auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT);
     if (!pipe) return pipe.error();
 
@@ -300,22 +381,77 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
     if (stats.staged) {
         VkBufferCopy c{0, 0, inputBytes};
         vkCmdCopyBuffer(cb, st.upload.buffer.handle(), inputTarget.handle(), 1, &c);
-        // Makes the uploaded globals (or palette) visible to the dispatches.
+        // Makes the uploaded globals, locals or palette visible to the dispatches (the posing
+        // stage also overwrites the locals in place).
         memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
     }
     if (timed) st.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
 
+    if (sk) {
+        // Posing: local_to_model.comp's levels, in place in `globals`, as gpu::LocalToModelJob.
+        const std::vector<std::uint32_t>& levelStart = SK::levelStart(*sk);
+        const VkDeviceSize instanceBytes = N * kGlobalBytes;
+        for (std::size_t c = 0; c < hierarchyChunks; ++c) {
+            const std::uint64_t ni = std::min(perHierarchy, instances - c * perHierarchy);
+            const BufferBinding data{st.globals.buffer.handle(), c * perHierarchy * instanceBytes,
+                                     ni * instanceBytes};
+            // Binding 1 is unused by the levels mode: the chunk's own range, as in
+            // local_to_model.cpp.
+            st.hierarchySets.write(c, {data,
+                                       data,
+                                       {SK::parents(*sk).handle(), 0, VK_WHOLE_SIZE},
+                                       {SK::order(*sk).handle(), 0, VK_WHOLE_SIZE}});
+        }
+        const std::uint64_t maxInvocations = maxGroupsX * wg;
+        for (std::size_t d = 1; d + 1 < levelStart.size(); ++d) {
+            if (d > 1)
+                // Orders one level's writes before the next level reads its parents.
+                memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                              VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                              VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+            local_to_model_shader::PushConstants push;
+            push.joints = static_cast<std::uint32_t>(N);
+            push.levelFirst = levelStart[d];
+            push.levelSize = levelStart[d + 1] - levelStart[d];
+            for (std::size_t c = 0; c < hierarchyChunks; ++c) {
+                const std::uint64_t ni = std::min(perHierarchy, instances - c * perHierarchy);
+                const std::uint64_t n = ni * push.levelSize;
+                st.hierarchyPipe->bind(cb, st.hierarchyLayout, st.hierarchySets[c]);
+                push.count = static_cast<std::uint32_t>(n);
+                for (std::uint64_t base = 0; base < n; base += maxInvocations) {
+                    push.base = static_cast<std::uint32_t>(base);
+                    st.hierarchyLayout.push(cb, push);
+                    vkCmdDispatch(cb,
+                                  static_cast<std::uint32_t>(
+                                      groupCount(std::min(maxInvocations, n - base), wg)),
+                                  1, 1);
+                    ++stats.dispatches;
+                }
+            }
+        }
+        // Makes the model transforms visible to the palette dispatches.
+        memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
+    }
+
     if (onDevice) {
         const BufferBinding ib{I::inverseBinds(mesh).handle(), 0, J * kInverseBindBytes};
+        const BufferBinding map{sk ? SK::jointNodes(*sk).handle() : I::identity(mesh).handle(), 0,
+                                std::max<VkDeviceSize>(16, J * 4)};
         for (std::size_t c = 0; c < paletteChunks; ++c) {
             const std::uint64_t first = c * perPalette;
             const std::uint64_t n = std::min(perPalette, entries - first);
-            const Bound g =
-                bindAt(ctx, st.globals.buffer.handle(), first * kGlobalBytes, n * kGlobalBytes, 16);
+            // Binding 0: the chunk's entries (first = its first entry's joint), or with a
+            // skeleton its instances' nodes (chunks are whole instances, first = 0).
+            const Bound g = sk ? bindAt(ctx, st.globals.buffer.handle(),
+                                        first / J * N * kGlobalBytes, n / J * N * kGlobalBytes, 16)
+                               : bindAt(ctx, st.globals.buffer.handle(), first * kGlobalBytes,
+                                        n * kGlobalBytes, 16);
             const Bound p = bindAt(ctx, st.palette.buffer.handle(), first * kPaletteBytes,
                                    n * kPaletteBytes, 16);
-            st.paletteSets.write(c, {g.binding, ib, p.binding});
+            st.paletteSets.write(c, {g.binding, ib, p.binding, map});
             st.palettePipe->bind(cb, st.paletteLayout, st.paletteSets[c]);
             PalettePush push;
             push.count = static_cast<std::uint32_t>(n);
@@ -323,6 +459,7 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             push.first = static_cast<std::uint32_t>(first % J);  // the joint of entry 0
             push.globalsSkip = g.skip;
             push.paletteSkip = p.skip;
+            push.nodes = static_cast<std::uint32_t>(N);
             st.paletteLayout.push(cb, push);
             vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(n, wg)), 1, 1);
             ++stats.dispatches;
@@ -406,7 +543,7 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT | VK_ACCESS_HOST_READ_BIT);
     }
     ++stats.submissions;
-    stats.chunks = paletteChunks + skinChunks;
+    stats.chunks = hierarchyChunks + paletteChunks + skinChunks;
     if (auto s = st.submission.submit(); !s) return s;
     if (auto s = st.submission.wait(); !s) return s;
     if (timed) {
@@ -427,15 +564,8 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
     return {};
 }
 
-Status checkTargets(const Context& ctx, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
-                    std::size_t instances, const SkinTargets& t) {
-    std::size_t n = 0;
-    if (__builtin_mul_overflow(mesh.jointCount(), instances, &n))
-        return makeError(Errc::invalid_argument, "joint count times instances overflows");
-    if (jointGlobals.size() != n)
-        return makeError(Errc::size_mismatch, "joint globals hold " +
-                                                  std::to_string(jointGlobals.size()) +
-                                                  " entries, expected " + std::to_string(n));
+Status checkTargetBuffers(const Context& ctx, const SkinnedMesh& mesh, std::size_t instances,
+                          const SkinTargets& t) {
     if (t.positions.buffer == VK_NULL_HANDLE)
         return makeError(Errc::invalid_argument, "skinning needs a position target buffer");
     if (t.normals.buffer != VK_NULL_HANDLE && !mesh.hasNormals())
@@ -465,6 +595,19 @@ Status checkTargets(const Context& ctx, const SkinnedMesh& mesh, std::span<const
                                  " bytes cannot hold " + std::to_string(need) +
                                  " bytes at offset " + std::to_string(s->offset));
     }
+    return {};
+}
+
+Status checkTargets(const Context& ctx, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
+                    std::size_t instances, const SkinTargets& t) {
+    std::size_t n = 0;
+    if (__builtin_mul_overflow(mesh.jointCount(), instances, &n))
+        return makeError(Errc::invalid_argument, "joint count times instances overflows");
+    if (jointGlobals.size() != n)
+        return makeError(Errc::size_mismatch, "joint globals hold " +
+                                                  std::to_string(jointGlobals.size()) +
+                                                  " entries, expected " + std::to_string(n));
+    if (auto s = checkTargetBuffers(ctx, mesh, instances, t); !s) return s;
     return checkGlobals(jointGlobals, mesh.jointCount());
 }
 
@@ -564,6 +707,9 @@ Status SkinnedMesh::Impl::create(Context& ctx, SkinnedMesh& m, const SkinnedMesh
     if (auto s = up(m.tangents_, view.tangents.data(), view.tangents.size() * 16); !s) return s;
     if (auto s = up(m.joints_, jnt.data(), jnt.size() * 16); !s) return s;
     if (auto s = up(m.weights_, wts.data(), wts.size() * 16); !s) return s;
+    std::vector<std::uint32_t> identity(inverseBinds.size());
+    std::iota(identity.begin(), identity.end(), 0u);
+    if (auto s = up(m.identity_, identity.data(), identity.size() * 4); !s) return s;
     if (auto s = up(m.inverseBinds_, inverseBinds.data(), inverseBinds.size() * kInverseBindBytes);
         !s)
         return s;
@@ -587,6 +733,79 @@ Result<SkinnedMesh> SkinnedMesh::create(Context& context, const SkinnedMeshView&
     } catch (const std::bad_alloc&) {
         return makeError(Errc::device, "out of host memory while uploading a skinned mesh");
     }
+}
+
+Status SkinSkeleton::Impl::create(Context& ctx, SkinSkeleton& k,
+                                  std::span<const std::int32_t> parents,
+                                  std::span<const std::uint32_t> jointNodes,
+                                  const HierarchyLevels& lv) {
+    auto state = ctx.jobState<SkinningState>();
+    if (!state) return state.error();
+    const auto up = [&](Buffer& b, const void* data, VkDeviceSize bytes) -> Status {
+        auto r = uploadOnce(ctx, **state, data, bytes);
+        if (!r) return r.error();
+        b = std::move(*r);
+        return {};
+    };
+    if (auto s = up(k.parents_, parents.data(), parents.size() * 4); !s) return s;
+    if (auto s = up(k.order_, lv.order.data(), lv.order.size() * 4); !s) return s;
+    if (auto s = up(k.jointNodes_, jointNodes.data(), jointNodes.size() * 4); !s) return s;
+    k.levelStart_ = lv.levelStart;
+    k.nodes_ = parents.size();
+    k.joints_ = jointNodes.size();
+    return {};
+}
+
+Result<SkinSkeleton> SkinSkeleton::create(Context& context, std::span<const std::int32_t> parents,
+                                          std::span<const std::uint32_t> jointNodes) {
+    auto lv = analyzeHierarchy(parents);
+    if (!lv) return lv.error();
+    for (std::size_t j = 0; j < jointNodes.size(); ++j)
+        if (jointNodes[j] >= parents.size())
+            return makeError(Errc::index_out_of_range,
+                             "joint " + std::to_string(j) + " names node " +
+                                 std::to_string(jointNodes[j]) + ", but the skeleton has " +
+                                 std::to_string(parents.size()) + " nodes");
+    try {
+        SkinSkeleton k;
+        if (auto s = Impl::create(context, k, parents, jointNodes, *lv); !s) return s.error();
+        return k;
+    } catch (const std::bad_alloc&) {
+        return makeError(Errc::device, "out of host memory while uploading a skeleton");
+    }
+}
+
+Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                       std::span<const VQM> locals, std::size_t instances,
+                       const SkinTargets& targets) {
+    const auto start = std::chrono::steady_clock::now();
+    if (skeleton.jointCount() != mesh.jointCount())
+        return makeError(Errc::size_mismatch,
+                         "the skeleton has " + std::to_string(skeleton.jointCount()) +
+                             " joints, the mesh's skin " + std::to_string(mesh.jointCount()));
+    std::size_t n = 0;
+    if (__builtin_mul_overflow(skeleton.nodeCount(), instances, &n) || locals.size() != n)
+        return makeError(Errc::size_mismatch, "locals hold " + std::to_string(locals.size()) +
+                                                  " transforms, expected " +
+                                                  std::to_string(skeleton.nodeCount()) +
+                                                  " nodes x " + std::to_string(instances));
+    if (auto s = checkGlobals(locals, skeleton.nodeCount(), "node", "local transform"); !s)
+        return s;
+    if (auto s = checkTargetBuffers(context, mesh, instances, targets); !s) return s;
+    auto state = context.jobState<SkinningState>();
+    if (!state) return state.error();
+    RunStats stats;
+    PaletteSource src;
+    src.skeleton = &skeleton;
+    src.locals = locals;
+    if (auto s = runSkinning(context, **state, mesh, src, instances, targets, nullptr, stats); !s) {
+        (void)(*state)->submission.wait();
+        return s;
+    }
+    stats.wallSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    context.setLastRunStats(stats);
+    return {};
 }
 
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,

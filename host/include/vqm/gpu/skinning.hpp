@@ -5,8 +5,9 @@
 // Per run, the device first computes the palette once per joint per instance from the joint
 // globals (skin_palette.comp: toMatrix(global) * inverseBind, and the inverse transpose for
 // normals, as vqm::makeSkinPalette), then skins every vertex of every instance
-// (skin.comp), in one submission for all instances. Posing (local to model space) is
-// gpu::LocalToModelJob's work: run it first and pass its model transforms as jointGlobals.
+// (skin.comp), in one submission for all instances. Joint globals come from the host
+// (skinInto, skin, SkinningJob: e.g. gpu::LocalToModelJob's output), or poseAndSkinInto poses
+// the skeleton from local transforms on the device first, in the same submission.
 //
 // Limits: any vertex and instance count (chunked at maxStorageBufferRange and
 // maxComputeWorkGroupCount, ContextOptions::maxBindingBytes / maxGroupsPerDispatch lower them for
@@ -18,6 +19,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/context.hpp"
@@ -61,8 +63,32 @@ class SkinnedMesh {
     std::uint32_t influences_ = 0;
     bool hasNormals_ = false, hasTangents_ = false;
     // skin.comp's layout: a vec4 a vertex for positions, normals, tangents; joints (uvec4) and
-    // weights (vec4, divided by their sum) in groups of 4; inverse binds as AffineStd430 rows.
-    Buffer positions_, normals_, tangents_, joints_, weights_, inverseBinds_;
+    // weights (vec4, divided by their sum) in groups of 4; inverse binds as AffineStd430 rows;
+    // the identity joint-to-node map of skin_palette.comp.
+    Buffer positions_, normals_, tangents_, joints_, weights_, inverseBinds_, identity_;
+};
+
+// A skeleton uploaded once for posing on the device: the node hierarchy (parents[n] = -1 for a
+// root, else a node index; any order, validated as a forest) and jointNodes[j], the node of skin
+// joint j (glTF skin.joints). Move-only; destroy before its Context.
+class SkinSkeleton {
+  public:
+    static Result<SkinSkeleton> create(Context& context, std::span<const std::int32_t> parents,
+                                       std::span<const std::uint32_t> jointNodes);
+
+    SkinSkeleton() = default;
+    SkinSkeleton(SkinSkeleton&&) noexcept = default;
+    SkinSkeleton& operator=(SkinSkeleton&&) noexcept = default;
+
+    std::size_t nodeCount() const noexcept { return nodes_; }
+    std::size_t jointCount() const noexcept { return joints_; }
+
+    struct Impl;  // for host/src/skinning.cpp
+
+  private:
+    std::size_t nodes_ = 0, joints_ = 0;
+    std::vector<std::uint32_t> levelStart_;  // vqm::HierarchyLevels::levelStart
+    Buffer parents_, order_, jointNodes_;
 };
 
 // Where skinned output goes in a buffer the caller owns: created with
@@ -90,6 +116,17 @@ struct SkinTargets {
 // limit above), device.
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets);
+
+// Poses and skins in one submission: the model transforms of every node of every instance from
+// locals[i * nodeCount + n] (the levels of gpu::LocalToModelJob, same shader and law), joint j's
+// global = model of node jointNodes[j], then palette and skinning as skinInto. Nothing comes back
+// to the host in between. Errors as skinInto, plus size_mismatch (locals, or a skeleton with
+// another joint count than the mesh), non_finite (a local), unsupported (one instance of the
+// skeleton larger than a storage binding, or instance chunks that cannot keep the device's
+// offset alignment).
+Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                       std::span<const VQM> locals, std::size_t instances,
+                       const SkinTargets& targets);
 
 // The same into buffers the call creates and returns: device-local, and also host-visible and
 // mapped on unified-memory devices (Buffer::mapped() non-null). Usage: storage, transfer src,
