@@ -120,6 +120,25 @@ void setCounts(benchmark::State& state, const Scene& s) {
     state.counters["vertices"] = static_cast<double>(vertices);
 }
 
+// The timed loop of the GPU rows: manual time from the device's timestamps (the wall time where
+// the queue has none), wall_s the whole call.
+template <typename Run>
+void timeGpuRuns(benchmark::State& state, const vqm::gpu::Context& ctx, const Scene& s, Run run) {
+    double wall = 0;
+    for (auto _ : state) {
+        if (auto st = run(); !st) {
+            state.SkipWithError(st.error().message.c_str());
+            return;
+        }
+        const auto& rs = ctx.lastRunStats();
+        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
+        wall += rs.wallSeconds;
+    }
+    setCounts(state, s);
+    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
+    state.SetLabel(ctx.deviceInfo().name);
+}
+
 void BM_GpuSkin(benchmark::State& state) {
     const Scene* s = scene();
     vqm::gpu::Context* ctx = context();
@@ -139,19 +158,8 @@ void BM_GpuSkin(benchmark::State& state) {
     }
     const vqm::gpu::SkinTargets targets{
         {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
-    double wall = 0;
-    for (auto _ : state) {
-        if (auto st = vqm::gpu::skinInto(*ctx, *mesh, s->globals, kInstances, targets); !st) {
-            state.SkipWithError(st.error().message.c_str());
-            return;
-        }
-        const auto& rs = ctx->lastRunStats();
-        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
-        wall += rs.wallSeconds;
-    }
-    setCounts(state, *s);
-    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
-    state.SetLabel(ctx->deviceInfo().name);
+    timeGpuRuns(state, *ctx, *s,
+                [&] { return vqm::gpu::skinInto(*ctx, *mesh, s->globals, kInstances, targets); });
 }
 
 // Posing (the model's whole node tree, by levels), palette and skinning in one submission from
@@ -177,20 +185,9 @@ void BM_GpuPoseAndSkin(benchmark::State& state) {
     }
     const vqm::gpu::SkinTargets targets{
         {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
-    double wall = 0;
-    for (auto _ : state) {
-        if (auto st =
-                vqm::gpu::poseAndSkinInto(*ctx, *mesh, *skeleton, s->locals, kInstances, targets);
-            !st) {
-            state.SkipWithError(st.error().message.c_str());
-            return;
-        }
-        const auto& rs = ctx->lastRunStats();
-        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
-        wall += rs.wallSeconds;
-    }
-    setCounts(state, *s);
-    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
+    timeGpuRuns(state, *ctx, *s, [&] {
+        return vqm::gpu::poseAndSkinInto(*ctx, *mesh, *skeleton, s->locals, kInstances, targets);
+    });
     state.counters["nodes"] = static_cast<double>(s->parents.size());
 }
 

@@ -735,6 +735,28 @@ Result<SkinnedMesh> SkinnedMesh::create(Context& context, const SkinnedMeshView&
     }
 }
 
+namespace {
+
+// runSkinning into device targets, then the run's stats (wall time from `start`); on failure no
+// submission is left pending.
+Status runOnDevice(Context& context, const SkinnedMesh& mesh, PaletteSource src,
+                   std::size_t instances, const SkinTargets& targets,
+                   std::chrono::steady_clock::time_point start) {
+    auto state = context.jobState<SkinningState>();
+    if (!state) return state.error();
+    RunStats stats;
+    if (auto s = runSkinning(context, **state, mesh, src, instances, targets, nullptr, stats); !s) {
+        (void)(*state)->submission.wait();
+        return s;
+    }
+    stats.wallSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    context.setLastRunStats(stats);
+    return {};
+}
+
+}  // namespace
+
 Status SkinSkeleton::Impl::create(Context& ctx, SkinSkeleton& k,
                                   std::span<const std::int32_t> parents,
                                   std::span<const std::uint32_t> jointNodes,
@@ -792,39 +814,17 @@ Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkel
     if (auto s = checkGlobals(locals, skeleton.nodeCount(), "node", "local transform"); !s)
         return s;
     if (auto s = checkTargetBuffers(context, mesh, instances, targets); !s) return s;
-    auto state = context.jobState<SkinningState>();
-    if (!state) return state.error();
-    RunStats stats;
     PaletteSource src;
     src.skeleton = &skeleton;
     src.locals = locals;
-    if (auto s = runSkinning(context, **state, mesh, src, instances, targets, nullptr, stats); !s) {
-        (void)(*state)->submission.wait();
-        return s;
-    }
-    stats.wallSeconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    context.setLastRunStats(stats);
-    return {};
+    return runOnDevice(context, mesh, src, instances, targets, start);
 }
 
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets) {
     const auto start = std::chrono::steady_clock::now();
     if (auto s = checkTargets(context, mesh, jointGlobals, instances, targets); !s) return s;
-    auto state = context.jobState<SkinningState>();
-    if (!state) return state.error();
-    RunStats stats;
-    if (auto s = runSkinning(context, **state, mesh, {jointGlobals, {}}, instances, targets,
-                             nullptr, stats);
-        !s) {
-        (void)(*state)->submission.wait();
-        return s;
-    }
-    stats.wallSeconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    context.setLastRunStats(stats);
-    return {};
+    return runOnDevice(context, mesh, {jointGlobals, {}}, instances, targets, start);
 }
 
 namespace {
