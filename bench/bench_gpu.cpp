@@ -34,6 +34,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "bench_tree.hpp"
@@ -44,10 +45,11 @@
 
 #if VQM_BENCH_UNIFORM_EXPERIMENT
 #include <cstdint>  // before the generated headers, which lack it
-#include "transform_texel_s0_p16.h"
-#include "transform_texel_s0_p4.h"
-#include "transform_texel_s0_p8.h"
-#include "transform_texel_s1_p8.h"
+#include "transform_texel_s0_p16_g1.h"
+#include "transform_texel_s0_p4_g1.h"
+#include "transform_texel_s0_p8_g0.h"
+#include "transform_texel_s0_p8_g1.h"
+#include "transform_texel_s1_p8_g1.h"
 #include "transform_uniform_q16.h"
 #include "transform_uniform_q8.h"
 #include "vqm/gpu/buffer.hpp"
@@ -339,15 +341,17 @@ void BM_UniformExperiment(benchmark::State& state, std::int64_t n, std::uint32_t
 // transform_texel.comp: 8 points per invocation, read through a uniform texel buffer (rgba32f),
 // written through an SSBO to a second buffer.
 // texelStore: the output through a storage texel buffer (imageStore) too; ppi points per
-// invocation (4, 8 or 16; texelStore only with 8).
-void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore,
-                        std::uint32_t ppi) {
+// invocation (4, 8 or 16; texelStore only with 8); guard: the shader's bounds guard (without
+// it, ppi 8 only, the buffers hold whole workgroups' points).
+void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore, std::uint32_t ppi,
+                        bool guard) {
     Context* ctx = context(false);
     if (!ctx) {
         state.SkipWithError("no Vulkan context");
         return;
     }
-    const std::uint64_t padded = (static_cast<std::uint64_t>(n) + ppi - 1) / ppi * ppi;
+    const std::uint64_t unit = guard ? ppi : std::uint64_t(ppi) * ctx->workgroupSize();
+    const std::uint64_t padded = (static_cast<std::uint64_t>(n) + unit - 1) / unit * unit;
     const std::uint64_t invocations = padded / ppi;
     const std::uint64_t groups = vqm::gpu::groupCount(invocations, ctx->workgroupSize());
     if (groups > ctx->maxGroupsPerDispatch() ||
@@ -371,10 +375,11 @@ void BM_TexelExperiment(benchmark::State& state, std::int64_t n, bool texelStore
         return;
     }
     const std::span<const std::uint32_t> spirv =
-        texelStore  ? std::span<const std::uint32_t>(k_transform_texel_s1_p8)
-        : ppi == 4  ? std::span<const std::uint32_t>(k_transform_texel_s0_p4)
-        : ppi == 16 ? std::span<const std::uint32_t>(k_transform_texel_s0_p16)
-                    : std::span<const std::uint32_t>(k_transform_texel_s0_p8);
+        texelStore  ? std::span<const std::uint32_t>(k_transform_texel_s1_p8_g1)
+        : !guard    ? std::span<const std::uint32_t>(k_transform_texel_s0_p8_g0)
+        : ppi == 4  ? std::span<const std::uint32_t>(k_transform_texel_s0_p4_g1)
+        : ppi == 16 ? std::span<const std::uint32_t>(k_transform_texel_s0_p16_g1)
+                    : std::span<const std::uint32_t>(k_transform_texel_s0_p8_g1);
     auto pipe = ComputePipeline::create(*ctx, *layout, spirv, {});
     auto sets = DescriptorSets::create(*ctx, *layout, 1);
     if (!pipe || !sets) {
@@ -566,12 +571,15 @@ int main(int argc, char** argv) {
                 BM_UniformExperiment, m * kM, quads)
                 ->UseManualTime();
     for (std::int64_t m : sizes)
-        for (auto [texelStore, ppi] : {std::pair{false, 8u}, std::pair{true, 8u},
-                                       std::pair{false, 4u}, std::pair{false, 16u}})
+        for (auto [texelStore, ppi, guard] :
+             {std::tuple{false, 8u, true}, std::tuple{true, 8u, true}, std::tuple{false, 4u, true},
+              std::tuple{false, 16u, true}, std::tuple{false, 8u, false}})
             reg(std::string("gpu_transform/kernel/packed/affine/") +
-                    (texelStore ? "texel_io_ppi" : "texel_in_ppi") + std::to_string(ppi) + "/" +
-                    std::to_string(m) + "M",
-                BM_TexelExperiment, m * kM, texelStore, ppi)
+                    (texelStore ? "texel_io_ppi"
+                     : guard    ? "texel_in_ppi"
+                                : "texel_in_noguard_ppi") +
+                    std::to_string(ppi) + "/" + std::to_string(m) + "M",
+                BM_TexelExperiment, m * kM, texelStore, ppi, guard)
                 ->UseManualTime();
 #endif
 

@@ -16,14 +16,21 @@ if(TARGET vqm_bench_gpu)
       COMMENT "Compiling the lavapipe experiment shader (QUADS=${quads})" VERBATIM)
     list(APPEND vqm_bench_shader_headers ${hdr})
   endforeach()
-  # k_transform_texel_s<TEXEL_STORE>_p<PPI>
-  foreach(variant "0;8" "1;8" "0;4" "0;16")
+  # k_transform_texel_s<TEXEL_STORE>_p<PPI>_g<guard>
+  foreach(variant "0;8;1" "1;8;1" "0;4;1" "0;16;1" "0;8;0")
     list(GET variant 0 store)
     list(GET variant 1 ppi)
-    set(hdr ${vqm_bench_shader_out}/transform_texel_s${store}_p${ppi}.h)
+    list(GET variant 2 guard)
+    if(guard)
+      set(noguard 0)
+    else()
+      set(noguard 1)
+    endif()
+    set(name transform_texel_s${store}_p${ppi}_g${guard})
+    set(hdr ${vqm_bench_shader_out}/${name}.h)
     add_custom_command(OUTPUT ${hdr}
       COMMAND ${VQM_GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -DTEXEL_STORE=${store}
-              -DPPI=${ppi} --vn k_transform_texel_s${store}_p${ppi} -o ${hdr}
+              -DPPI=${ppi} -DNO_GUARD=${noguard} --vn k_${name} -o ${hdr}
               ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
       MAIN_DEPENDENCY ${CMAKE_CURRENT_LIST_DIR}/shaders/transform_texel.comp
       COMMENT "Compiling the lavapipe texel-buffer experiment (TEXEL_STORE=${store}, PPI=${ppi})"

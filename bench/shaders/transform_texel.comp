@@ -7,7 +7,8 @@
 // gallivm's sampler code, which gathers the 8 lanes' texels without a branch per lane. The
 // stores keep the lane loop: this halves the lane-loop passes per point (6 -> 3 per 8 points).
 // With -DTEXEL_STORE=1 the output is a storage texel buffer (imageStore) too; -DPPI=4, 8 (the
-// default) or 16 points per invocation.
+// default) or 16 points per invocation; -DNO_GUARD=1 leaves out the bounds guard (the host pads
+// the buffers to whole workgroups), so that no exec mask is live around the accesses.
 layout(local_size_x_id = 0) in;
 
 layout(std140, set = 0, binding = 0) uniform Params {
@@ -51,7 +52,9 @@ void quad(int j) {
 
 void main() {
     uint first = gl_GlobalInvocationID.x * PPI;
+#if !NO_GUARD
     if (first >= pc.count) return;
+#endif
     int j = int(3 * (first / 4));
     quad(j);
 #if PPI >= 8
