@@ -264,7 +264,7 @@ TEST(cli_skin, UsageErrorsExitTwo) {
     const std::string model = dataPath("RiggedSimple.glb");
     const std::string out = test::tempDir("vqm_cli_skin") + "/usage.ply";
     const std::string stl = test::tempDir("vqm_cli_skin") + "/x.stl";
-    const std::vector<std::vector<std::string_view>> cases{
+    std::vector<std::vector<std::string_view>> cases{
         {"skin", model},
         {"skin", model, stl},
         {"skin", model, out, "--time", "soon"},
@@ -275,8 +275,11 @@ TEST(cli_skin, UsageErrorsExitTwo) {
         {"pose", model, "--instances", "3"},
         {"pose", model, "--animation", "Dance"},
         {"pose", model, "--time"},
-        {"pose", model, "--device", "no-such-device-anywhere"},
     };
+#if VQM_TEST_GPU
+    // A device name that matches none is a typo (usage); without Vulkan it is a failure.
+    cases.push_back({"pose", model, "--device", "no-such-device-anywhere"});
+#endif
     for (const auto& args : cases) {
         std::string joined;
         for (auto a : args) joined += std::string(a) + " ";

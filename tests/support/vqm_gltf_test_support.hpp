@@ -216,6 +216,12 @@ inline std::vector<BrokenModel> brokenModels() {
                        "unsupported interpolation 'QUADRATIC'"});
     }
     {
+        SkinnedTriangle t;
+        t.interpolation = "LIN\nEAR";  // the file's text is escaped into one line
+        out.push_back({"interpolation_newline", t.build().gltf(), vqm::Errc::unsupported,
+                       "unsupported interpolation 'LIN\\x0aEAR'"});
+    }
+    {
         auto g = tri();
         g.json["nodes"][1]["children"] = {0};
         out.push_back({"cycle", g.gltf(), vqm::Errc::hierarchy_cycle, "cycle"});
@@ -250,6 +256,19 @@ inline std::vector<BrokenModel> brokenModels() {
         g.json["accessors"][1]["componentType"] = 5126;  // float joints
         g.json["accessors"][1]["count"] = 0;
         out.push_back({"joint_type", g.gltf(), vqm::Errc::unsupported, "JOINTS_0"});
+    }
+    {
+        auto g = tri();
+        g.json["accessors"][1]["normalized"] = true;  // joints are indices, never normalized
+        out.push_back({"normalized_joints", g.gltf(), vqm::Errc::unsupported, "JOINTS_0"});
+    }
+    {
+        auto g = tri();
+        const std::vector<std::uint8_t> w{255, 0, 0, 0, 255, 0, 0, 0, 128, 127, 0, 0};
+        g.accessor(w, 5121, "VEC4", 4);  // unsigned byte weights, but not normalized
+        g.json["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"] =
+            static_cast<int>(g.json["accessors"].size()) - 1;
+        out.push_back({"unnormalized_weights", g.gltf(), vqm::Errc::unsupported, "WEIGHTS_0"});
     }
     {
         auto g = tri();

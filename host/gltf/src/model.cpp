@@ -60,6 +60,22 @@ std::string oneLine(std::string s) {
     return s;
 }
 
+// A string from the file, fit for a one-line message: control characters escaped, long ones cut.
+std::string printable(const std::string& text) {
+    std::string out;
+    for (unsigned char c : text.substr(0, 60)) {
+        if (c < 0x20 || c == 0x7f) {
+            static const char* hex = "0123456789abcdef";
+            out += "\\x";
+            out += hex[c >> 4];
+            out += hex[c & 15];
+        } else {
+            out += static_cast<char>(c);
+        }
+    }
+    return text.size() > 60 ? out + "..." : out;
+}
+
 // Images are not needed for skinning: keep them undecoded (and never fail on them).
 bool skipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
                const unsigned char*, int, void*) {
@@ -163,8 +179,10 @@ class Reader {
   public:
     Reader(const tinygltf::Model& m, std::string name) : m_(m), name_(std::move(name)) {}
 
+    // One line whatever the file's strings hold (names, paths: a "\n" in one split the message;
+    // fuzz_gltf).
     Error fail(Errc code, const std::string& what) const {
-        return makeError(code, name_ + ": " + what);
+        return makeError(code, oneLine(name_ + ": " + what));
     }
 
     // The byte range [offset, offset + length) of buffer view `index`, checked against its
@@ -310,7 +328,7 @@ class Reader {
         const bool typeOk = std::find(types.begin(), types.end(), d->componentType) != types.end();
         const bool normOk = d->componentType == TINYGLTF_COMPONENT_TYPE_FLOAT ||
                             (allowNormalized ? d->normalized : !d->normalized);
-        if (!typeOk || (!normOk && allowNormalized))
+        if (!typeOk || !normOk)
             return fail(Errc::unsupported, what + ": accessor " + std::to_string(index) +
                                                " has component type " +
                                                componentTypeName(d->componentType) +
@@ -509,8 +527,8 @@ Status readAnimations(const tinygltf::Model& g, const Reader& rd, Model& out) {
                 out.warnings.push_back(cw + ": morph target weights are not supported; ignored");
                 continue;
             } else
-                return rd.fail(Errc::unsupported,
-                               cw + ": unsupported target path '" + ch.target_path + "'");
+                return rd.fail(Errc::unsupported, cw + ": unsupported target path '" +
+                                                      printable(ch.target_path) + "'");
             const std::size_t si = static_cast<std::size_t>(ch.sampler);
             if (samplerPath[si] &&
                 ((*samplerPath[si] == Path::rotation) != (path == Path::rotation)))
@@ -531,7 +549,7 @@ Status readAnimations(const tinygltf::Model& g, const Reader& rd, Model& out) {
                 sd.interpolation = Interpolation::cubicSpline;
             else
                 return rd.fail(Errc::unsupported, sw + ": unsupported interpolation '" +
-                                                      ss.interpolation +
+                                                      printable(ss.interpolation) +
                                                       "' (LINEAR, STEP and CUBICSPLINE are)");
             auto in = rd.accessor(ss.input, sw + " input", 1, {kFloat}, false);
             if (!in) return in.error();
@@ -720,8 +738,8 @@ Result<Model> loadFromMemory(std::span<const unsigned char> bytes, const std::st
             Errc::parse,
             name + ": " + (err.empty() ? std::string("not a valid glTF file") : oneLine(err)));
     for (const std::string& ext : g.extensionsRequired)
-        return makeError(Errc::unsupported,
-                         name + ": requires extension " + ext + ", which vqm does not support");
+        return makeError(Errc::unsupported, name + ": requires extension " + printable(ext) +
+                                                ", which vqm does not support");
     Reader rd(g, name);
     Model model;
     if (auto s = readNodes(g, rd, model); !s) return s.error();
