@@ -28,7 +28,7 @@ load "cpu suite start"
 load "cpu suite end"
 load "gpu suite start"
 "$BUILD/bench/vqm_bench_gpu" --vqm_staging=0 "${common[@]}" \
-    --benchmark_filter='memcpy/2t|kernel/packed/(affine|quaternion)/direct/ppi8/|kernel/packed/affine/direct/ppi1/|e2e/packed/affine/direct|texel_' \
+    --benchmark_filter='memcpy/2t|kernel/packed/(affine|quaternion)/direct/ppi8/|kernel/packed/affine/direct/ppi1/|e2e/packed/affine/direct|texel_(in|io)_ppi8/' \
     --benchmark_out="$OUT/gpu.json" >"$OUT/gpu.txt" 2>&1
 load "gpu suite end"
 load "vqm bench start"

@@ -428,11 +428,15 @@ Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::siz
     return row;
 }
 
-// Runs a GPU job `repetitions` times (after the warm-ups): wall time into the end-to-end row,
-// GPU timestamps into the kernel row; the kernel row is kept only when the queue has timestamps.
+// Runs a GPU job `repetitions` times (after the warm-ups): wall time into an end-to-end copy of
+// `row`, GPU timestamps into a kernel copy; the kernel row is kept only when the queue has
+// timestamps.
 template <typename Job>
 Status timeGpuJob(DeviceReport& report, gpu::Context& ctx, const Job& job, std::size_t repetitions,
-                  Row kernel, Row e2e) {
+                  const Row& row) {
+    Row kernel = row, e2e = row;
+    kernel.timing = "kernel";
+    e2e.timing = "e2e";
     auto s = repeat(repetitions, [&](bool record) -> Status {
         const auto t0 = Clock::now();
         auto r = job.run(ctx);
@@ -473,52 +477,40 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
             const std::string formName =
                 form == gpu::TransformForm::quaternion ? "quaternion" : "affine";
             const double bytes = 2.0 * double(size * stride * sizeof(float));
-            Row kernel =
-                makeRow(dev, "transform_points", layout, formName, "kernel", size, "points", bytes);
-            Row e2e =
-                makeRow(dev, "transform_points", layout, formName, "e2e", size, "points", bytes);
+            const Row row =
+                makeRow(dev, "transform_points", layout, formName, "", size, "points", bytes);
             gpu::TransformPointsJob job;
             job.transform = transform;
             job.input = {in.data(), size, stride};
             job.output = {out.data(), size, stride};
             job.form = form;
-            if (auto s =
-                    timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
-                !s)
-                return s;
+            if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
         }
     }
     for (auto& c : hierarchies) {
         const double bytes = 2.0 * double(c.locals.size() * sizeof(VQM));
-        Row kernel = makeRow(dev, "local_to_model", c.layout, "-", "kernel", c.locals.size(),
-                             "joints", bytes);
-        Row e2e =
-            makeRow(dev, "local_to_model", c.layout, "-", "e2e", c.locals.size(), "joints", bytes);
+        const Row row =
+            makeRow(dev, "local_to_model", c.layout, "-", "", c.locals.size(), "joints", bytes);
         gpu::LocalToModelJob job;
         job.parents = c.parents;
         job.levels = &c.levels;
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
-        if (auto s = timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
-            !s)
-            return s;
+        if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
     }
     {
         // Skinning with the host's palette: the kernel, and end to end (the mesh uploaded, the
         // vertices skinned and read back) as a caller of gpu::SkinningJob sees it.
         const double bytes = double(size) * SkinningCase::bytesPerVertex();
-        Row kernel = makeRow(dev, "skinning", "lbs4", "-", "kernel", size, "vertices", bytes);
-        Row e2e = makeRow(dev, "skinning", "lbs4", "-", "e2e", size, "vertices", bytes);
+        const Row row = makeRow(dev, "skinning", "lbs4", "-", "", size, "vertices", bytes);
         gpu::SkinningJob job;
         job.mesh = skinning.mesh();
         job.jointCount = kTreeJoints;
         job.palette = skinning.palette;
         job.positions = skinning.outPositions;
         job.normals = skinning.outNormals;
-        if (auto s = timeGpuJob(report, ctx, job, repetitions, std::move(kernel), std::move(e2e));
-            !s)
-            return s;
+        if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
     }
     return {};
 }
