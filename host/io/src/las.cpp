@@ -303,7 +303,9 @@ class LasWriter final : public PointWriter {
             unsigned char* p = buf_.data() + i * rl;
             for (int k = 0; k < 3; ++k) {
                 const double v = b.xyz.empty() ? double(b.xyzFloat[3 * i + k]) : b.xyz[3 * i + k];
-                const double q = std::nearbyint((v - info_.offset[k]) / info_.scale[k]);
+                // rint, not nearbyint: glibc's nearbyint saves and restores the FP environment per
+                // call
+                const double q = std::rint((v - info_.offset[k]) / info_.scale[k]);
                 if (!(q >= -2147483648.0 && q <= 2147483647.0))
                     return makeError(
                         Errc::parse,
