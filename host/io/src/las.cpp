@@ -127,11 +127,6 @@ class LasReader final : public PointReader {
             // Every int32 must decode to a finite double (else it could not be written back).
             if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
                 return bad("scale factor " + std::to_string(k) + " times int32 overflows a double");
-            // Every int32 must decode to a finite coordinate, or a point becomes inf (fuzz_las).
-            if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
-                return bad("scale factor " + std::to_string(k) + " (" +
-                           std::to_string(info->scale[k]) +
-                           ") makes int32 coordinates overflow a double");
             info->bounds[3 + k] = get<double>(h + kBounds + 16 * k);  // max
             info->bounds[k] = get<double>(h + kBounds + 16 * k + 8);  // min
         }
