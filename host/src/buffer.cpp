@@ -1,5 +1,7 @@
 #include "vqm/gpu/buffer.hpp"
 
+#include <atomic>
+#include <cstdlib>
 #include <string>
 
 namespace vqm::gpu {
@@ -63,6 +65,18 @@ std::uint32_t pickMemoryType(const VkPhysicalDeviceMemoryProperties& mem, std::u
     return best;
 }
 
+// vkAllocateMemory, with a test hook for the fault tests (tests/test_faults.cpp): with
+// VQM_TEST_FAIL_DEVICE_ALLOCATION=N in the environment the first N allocations of the process
+// reach the driver and every later one reports VK_ERROR_OUT_OF_DEVICE_MEMORY, as a device out of
+// memory would. Unset (always, outside the tests) it costs one getenv per buffer.
+VkResult allocateMemory(VkDevice device, const VkMemoryAllocateInfo& info, VkDeviceMemory* memory) {
+    static std::atomic<long> allocations{0};
+    if (const char* limit = std::getenv("VQM_TEST_FAIL_DEVICE_ALLOCATION");
+        limit != nullptr && *limit != '\0' && allocations.fetch_add(1) >= std::atol(limit))
+        return VK_ERROR_OUT_OF_DEVICE_MEMORY;
+    return vkAllocateMemory(device, &info, nullptr, memory);
+}
+
 }  // namespace
 
 Result<Buffer> Buffer::create(const Context& context, VkDeviceSize bytes, VkBufferUsageFlags usage,
@@ -91,7 +105,7 @@ Result<Buffer> Buffer::create(const Context& context, VkDeviceSize bytes, VkBuff
     alloc.allocationSize = req.size;
     alloc.memoryTypeIndex = type;
     VkDeviceMemory memory = VK_NULL_HANDLE;
-    if (auto s = check(vkAllocateMemory(device, &alloc, nullptr, &memory), "vkAllocateMemory"); !s)
+    if (auto s = check(allocateMemory(device, alloc, &memory), "vkAllocateMemory"); !s)
         return s.error();
     b.memory_ = UniqueDeviceMemory(device, memory);
     if (auto s = check(vkBindBufferMemory(device, buffer, memory, 0), "vkBindBufferMemory"); !s)

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <limits>
 #include <optional>
+#include <string_view>
 
 #include "vqm/hierarchy.hpp"
 
@@ -711,6 +712,34 @@ Status readPrimitives(const tinygltf::Model& g, const Reader& rd, Model& out) {
     return {};
 }
 
+// tinygltf turns JSON into its Value recursively (extras, extensions), so a document nested
+// deeper than this overflows the stack (100,000 nested arrays in an extras did, found by
+// test_faults); glTF itself nests fewer than 10 levels.
+constexpr std::size_t kMaxJsonDepth = 512;
+
+// The deepest nesting of arrays and objects in `json` (strings skipped).
+std::size_t jsonDepth(std::string_view json) {
+    std::size_t depth = 0, deepest = 0;
+    bool inString = false, escape = false;
+    for (const char c : json) {
+        if (inString) {
+            if (escape)
+                escape = false;
+            else if (c == '\\')
+                escape = true;
+            else if (c == '"')
+                inString = false;
+        } else if (c == '"') {
+            inString = true;
+        } else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+        } else if ((c == ']' || c == '}') && depth > 0) {
+            --depth;
+        }
+    }
+    return deepest;
+}
+
 }  // namespace
 
 Result<Model> loadFromMemory(std::span<const unsigned char> bytes, const std::string& name,
@@ -722,6 +751,16 @@ Result<Model> loadFromMemory(std::span<const unsigned char> bytes, const std::st
     tinygltf::Model g;
     std::string err, warn;
     const bool glb = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+    // The JSON: all of a .gltf, the first chunk of a .glb (its length checked by tinygltf later).
+    std::string_view json(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    if (glb) {
+        std::uint32_t length = 0;
+        if (bytes.size() >= 20) std::memcpy(&length, bytes.data() + 12, 4);
+        json = json.substr(std::min<std::size_t>(20, json.size()), length);
+    }
+    if (jsonDepth(json) > kMaxJsonDepth)
+        return makeError(Errc::parse, name + ": JSON nested deeper than " +
+                                          std::to_string(kMaxJsonDepth) + " levels");
     const auto size = static_cast<unsigned int>(bytes.size());
     bool ok = false;
     try {
