@@ -262,17 +262,20 @@ class Runner {
         // The index buffers are the same for every batch: written once.
         std::byte* dst0 = staged_ ? st_.staging.mapped() + indexOffset_[0] : st_.index[0].mapped();
         const VkDeviceSize off0 = staged_ ? indexOffset_[0] : 0;
-        if (jump_)
-            std::memcpy(dst0, table_.data(), indexBytes_[0]);
-        else
-            std::memcpy(dst0, job_.parents.data(), indexBytes_[0]);
+        // No copy of 0 bytes: memcpy from an empty span's null data() is undefined (UBSan).
+        if (indexBytes_[0] != 0) {
+            if (jump_)
+                std::memcpy(dst0, table_.data(), indexBytes_[0]);
+            else
+                std::memcpy(dst0, job_.parents.data(), indexBytes_[0]);
+        }
         const Buffer& b0 = staged_ ? st_.staging : st_.index[0];
         if (auto s = b0.flush(off0, std::max<VkDeviceSize>(1, indexBytes_[0])); !s) return s;
         if (!jump_) {
             std::byte* dst1 =
                 staged_ ? st_.staging.mapped() + indexOffset_[1] : st_.index[1].mapped();
             const VkDeviceSize off1 = staged_ ? indexOffset_[1] : 0;
-            std::memcpy(dst1, lv_.order.data(), indexBytes_[1]);
+            if (indexBytes_[1] != 0) std::memcpy(dst1, lv_.order.data(), indexBytes_[1]);
             const Buffer& b1 = staged_ ? st_.staging : st_.index[1];
             if (auto s = b1.flush(off1, std::max<VkDeviceSize>(1, indexBytes_[1])); !s) return s;
         }
