@@ -5,9 +5,8 @@
 # whole ctest suite there (arguments go to ctest, e.g. -R gpu). Any sanitizer report makes its
 # test, and so this script, fail.
 #
-# LeakSanitizer reads scripts/lsan.supp, which names third-party libraries only (Mesa's
-# lavapipe and the LLVM it JIT-compiles with, the Vulkan loader, the validation layer); a leak
-# whose stack holds none of them fails.
+# LeakSanitizer reads scripts/lsan.supp, which names third-party libraries only (today the
+# Khronos validation layer); a leak whose stack holds none of them fails.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${VQM_ASAN_BUILD_DIR:-$root/build-asan}"
