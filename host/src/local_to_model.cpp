@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "job_buffers.hpp"
 #include "local_to_model_shader.hpp"
 #include "shaders.hpp"
 #include "vqm/gpu/buffer.hpp"
@@ -81,28 +82,6 @@ class LocalToModelState final : public Context::JobState {
             slot.emplace(std::move(*p));
         }
         return &*slot;
-    }
-
-    // Grows `b` to at least `bytes` (buffers are only replaced, never shrunk, and freed before
-    // their replacement is allocated so that memory stays bounded by one set).
-    static Status ensure(const Context& ctx, Buffer& b, VkDeviceSize bytes,
-                         VkBufferUsageFlags usage, MemoryUse use, MemoryUse& held) {
-        if (b && b.size() >= bytes && held == use) return {};
-        b = {};
-        auto n = Buffer::create(ctx, bytes, usage, use);
-        if (!n) return n.error();
-        b = std::move(*n);
-        held = use;
-        return {};
-    }
-
-    Status ensureSets(const Context& ctx, std::size_t count) {
-        if (sets.size() >= count) return {};
-        sets = {};
-        auto s = DescriptorSets::create(ctx, layout, static_cast<std::uint32_t>(count));
-        if (!s) return s.error();
-        sets = std::move(*s);
-        return {};
     }
 
     ComputeLayout layout;
@@ -231,15 +210,15 @@ class Runner {
         indexBytes_[1] = jump_ ? 0 : joints_ * sizeof(std::uint32_t);
         for (std::size_t i = 0; i < 2; ++i) {
             if (i == 0 || jump_) {
-                if (auto s = LocalToModelState::ensure(ctx_, st_.data[i], dataBytes, kShaderUsage,
-                                                       use, st_.use[i]);
+                if (auto s = job_buffers::grow(ctx_, st_.data[i], dataBytes, kShaderUsage, use,
+                                               st_.use[i]);
                     !s)
                     return s;
             }
             // A binding needs a buffer even when the table is empty (a forest of roots): >= 16.
             const VkDeviceSize ib = std::max<VkDeviceSize>(16, indexBytes_[i]);
-            if (auto s = LocalToModelState::ensure(ctx_, st_.index[i], ib, kShaderUsage, use,
-                                                   st_.use[2 + i]);
+            if (auto s =
+                    job_buffers::grow(ctx_, st_.index[i], ib, kShaderUsage, use, st_.use[2 + i]);
                 !s)
                 return s;
         }
@@ -247,14 +226,16 @@ class Runner {
         indexOffset_[1] = indexOffset_[0] + align16(indexBytes_[0]);
         if (staged_) {
             const VkDeviceSize need = indexOffset_[1] + std::max<VkDeviceSize>(16, indexBytes_[1]);
-            if (auto s = LocalToModelState::ensure(
+            if (auto s = job_buffers::grow(
                     ctx_, st_.staging, need,
                     VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
                     MemoryUse::readback, st_.stagingUse);
                 !s)
                 return s;
         }
-        if (auto s = st_.ensureSets(ctx_, jump_ ? 2 * chunks : chunks); !s) return s;
+        if (auto s = job_buffers::growSets(ctx_, st_.sets, st_.layout, jump_ ? 2 * chunks : chunks);
+            !s)
+            return s;
         auto pipe = st_.pipeline(ctx_, jump_ ? kModeJump : kModeLevels);
         if (!pipe) return pipe.error();
         pipe_ = *pipe;

@@ -11,6 +11,7 @@
 #include <string>
 #include <utility>
 
+#include "job_buffers.hpp"
 #include "local_to_model_shader.hpp"
 #include "shaders.hpp"
 #include "vqm/hierarchy.hpp"
@@ -101,14 +102,7 @@ struct Held {
     MemoryUse use{};
 
     Status ensure(const Context& ctx, VkDeviceSize bytes, VkBufferUsageFlags usage, MemoryUse u) {
-        bytes = std::max<VkDeviceSize>(bytes, 16);
-        if (buffer && buffer.size() >= bytes && use == u) return {};
-        buffer = {};  // freed before its replacement: memory stays bounded by one set
-        auto b = Buffer::create(ctx, bytes, usage, u);
-        if (!b) return b.error();
-        buffer = std::move(*b);
-        use = u;
-        return {};
+        return job_buffers::grow(ctx, buffer, std::max<VkDeviceSize>(bytes, 16), usage, u, use);
     }
 };
 
@@ -159,16 +153,6 @@ class SkinningState final : public Context::JobState {
             it = skinPipes.emplace(key, std::move(*p)).first;
         }
         return &it->second;
-    }
-
-    static Status ensureSets(const Context& ctx, DescriptorSets& sets, const ComputeLayout& layout,
-                             std::size_t count) {
-        if (sets.size() >= count) return {};
-        sets = {};
-        auto s = DescriptorSets::create(ctx, layout, static_cast<std::uint32_t>(count));
-        if (!s) return s.error();
-        sets = std::move(*s);
-        return {};
     }
 
     ComputeLayout paletteLayout, skinLayout, hierarchyLayout;
@@ -361,13 +345,10 @@ Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, Pal
             return s;
 
     if (auto s = st.submission.wait(); !s) return s;
-    if (auto s = SkinningState::ensureSets(ctx, st.paletteSets, st.paletteLayout, paletteChunks);
-        !s)
+    if (auto s = job_buffers::growSets(ctx, st.paletteSets, st.paletteLayout, paletteChunks); !s)
         return s;
-    if (auto s = SkinningState::ensureSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s)
-        return s;
-    if (auto s =
-            SkinningState::ensureSets(ctx, st.hierarchySets, st.hierarchyLayout, hierarchyChunks);
+    if (auto s = job_buffers::growSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s) return s;
+    if (auto s = job_buffers::growSets(ctx, st.hierarchySets, st.hierarchyLayout, hierarchyChunks);
         !s)
         return s;
     auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT);
