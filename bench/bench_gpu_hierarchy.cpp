@@ -13,10 +13,9 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
-#include <cstdio>
-#include <memory>
 #include <vector>
 
+#include "bench_context.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/local_to_model.hpp"
 #include "vqm/hierarchy.hpp"
@@ -35,18 +34,6 @@ struct Rng {
         return lo + (hi - lo) * static_cast<float>(s >> 40) * (1.0f / 16777216.0f);
     }
 };
-
-vqm::gpu::Context* context() {
-    static std::unique_ptr<vqm::gpu::Context> ctx = [] {
-        auto c = vqm::gpu::Context::create({});
-        if (!c) {
-            std::fprintf(stderr, "no Vulkan context: %s\n", c.error().message.c_str());
-            return std::unique_ptr<vqm::gpu::Context>();
-        }
-        return std::make_unique<vqm::gpu::Context>(std::move(*c));
-    }();
-    return ctx.get();
-}
 
 std::vector<VQM> locals(std::size_t n, Rng& rng) {
     std::vector<VQM> v;
@@ -78,7 +65,7 @@ std::vector<std::int32_t> chain(std::size_t n) {
 
 void runGpu(benchmark::State& state, const std::vector<std::int32_t>& parents,
             std::size_t instances, HierarchyStrategy strategy) {
-    vqm::gpu::Context* ctx = context();
+    vqm::gpu::Context* ctx = vqm::bench::defaultContext();
     if (ctx == nullptr) {
         state.SkipWithError("no Vulkan device");
         return;

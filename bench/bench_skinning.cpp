@@ -20,11 +20,12 @@
 
 #include <cstdint>
 #include <cstdio>
-#include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "bench_context.hpp"
 #include "vqm/gltf/model.hpp"
 #include "vqm/gltf/pose.hpp"
 #include "vqm/gpu/context.hpp"
@@ -101,18 +102,6 @@ const Scene* scene() {
     return s ? &*s : nullptr;
 }
 
-vqm::gpu::Context* context() {
-    static std::unique_ptr<vqm::gpu::Context> ctx = [] {
-        auto c = vqm::gpu::Context::create({});
-        if (!c) {
-            std::fprintf(stderr, "no Vulkan context: %s\n", c.error().message.c_str());
-            return std::unique_ptr<vqm::gpu::Context>();
-        }
-        return std::make_unique<vqm::gpu::Context>(std::move(*c));
-    }();
-    return ctx.get();
-}
-
 void setCounts(benchmark::State& state, const Scene& s) {
     const auto vertices = static_cast<std::int64_t>(s.vertexCount * kInstances);
     state.SetItemsProcessed(state.iterations() * vertices);
@@ -139,54 +128,62 @@ void timeGpuRuns(benchmark::State& state, const vqm::gpu::Context& ctx, const Sc
     state.SetLabel(ctx.deviceInfo().name);
 }
 
-void BM_GpuSkin(benchmark::State& state) {
-    const Scene* s = scene();
-    vqm::gpu::Context* ctx = context();
-    if (s == nullptr || ctx == nullptr) {
+// What both GPU rows run on: the scene, the mesh uploaded once and target buffers created once
+// (one vqm::gpu::skin call), reused by every run; nothing (the row skipped with the reason) where
+// one is missing.
+struct GpuScene {
+    const Scene* scene = nullptr;
+    vqm::gpu::Context* ctx = nullptr;
+    vqm::gpu::SkinnedMesh mesh;
+    vqm::gpu::SkinnedBuffers out;
+    vqm::gpu::SkinTargets targets;
+};
+std::optional<GpuScene> gpuScene(benchmark::State& state) {
+    GpuScene g;
+    g.scene = scene();
+    g.ctx = vqm::bench::defaultContext();
+    if (g.scene == nullptr || g.ctx == nullptr) {
         state.SkipWithError("no CesiumMan or no Vulkan device");
-        return;
+        return std::nullopt;
     }
-    auto mesh = vqm::gpu::SkinnedMesh::create(*ctx, s->view(), s->inverseBinds);
+    auto mesh = vqm::gpu::SkinnedMesh::create(*g.ctx, g.scene->view(), g.scene->inverseBinds);
     if (!mesh) {
         state.SkipWithError(mesh.error().message.c_str());
-        return;
+        return std::nullopt;
     }
-    auto out = vqm::gpu::skin(*ctx, *mesh, s->globals, kInstances);  // the buffers, reused
+    g.mesh = std::move(*mesh);
+    auto out = vqm::gpu::skin(*g.ctx, g.mesh, g.scene->globals, kInstances);
     if (!out) {
         state.SkipWithError(out.error().message.c_str());
-        return;
+        return std::nullopt;
     }
-    const vqm::gpu::SkinTargets targets{
-        {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
-    timeGpuRuns(state, *ctx, *s,
-                [&] { return vqm::gpu::skinInto(*ctx, *mesh, s->globals, kInstances, targets); });
+    g.out = std::move(*out);
+    g.targets = {{g.out.positions.handle(), 0}, {g.out.normals.handle(), 0}, {}};
+    return g;
+}
+
+void BM_GpuSkin(benchmark::State& state) {
+    auto g = gpuScene(state);
+    if (!g) return;
+    timeGpuRuns(state, *g->ctx, *g->scene, [&] {
+        return vqm::gpu::skinInto(*g->ctx, g->mesh, g->scene->globals, kInstances, g->targets);
+    });
 }
 
 // Posing (the model's whole node tree, by levels), palette and skinning in one submission from
 // the sampled local transforms.
 void BM_GpuPoseAndSkin(benchmark::State& state) {
-    const Scene* s = scene();
-    vqm::gpu::Context* ctx = context();
-    if (s == nullptr || ctx == nullptr) {
-        state.SkipWithError("no CesiumMan or no Vulkan device");
+    auto g = gpuScene(state);
+    if (!g) return;
+    const Scene* s = g->scene;
+    auto skeleton = vqm::gpu::SkinSkeleton::create(*g->ctx, s->parents, s->jointNodes);
+    if (!skeleton) {
+        state.SkipWithError(skeleton.error().message.c_str());
         return;
     }
-    auto mesh = vqm::gpu::SkinnedMesh::create(*ctx, s->view(), s->inverseBinds);
-    auto skeleton = vqm::gpu::SkinSkeleton::create(*ctx, s->parents, s->jointNodes);
-    if (!mesh || !skeleton) {
-        state.SkipWithError(!mesh ? mesh.error().message.c_str()
-                                  : skeleton.error().message.c_str());
-        return;
-    }
-    auto out = vqm::gpu::skin(*ctx, *mesh, s->globals, kInstances);
-    if (!out) {
-        state.SkipWithError(out.error().message.c_str());
-        return;
-    }
-    const vqm::gpu::SkinTargets targets{
-        {out->positions.handle(), 0}, {out->normals.handle(), 0}, {}};
-    timeGpuRuns(state, *ctx, *s, [&] {
-        return vqm::gpu::poseAndSkinInto(*ctx, *mesh, *skeleton, s->locals, kInstances, targets);
+    timeGpuRuns(state, *g->ctx, *s, [&] {
+        return vqm::gpu::poseAndSkinInto(*g->ctx, g->mesh, *skeleton, s->locals, kInstances,
+                                         g->targets);
     });
     state.counters["nodes"] = static_cast<double>(s->parents.size());
 }
