@@ -235,12 +235,7 @@ TEST(io_las, TheIndependentCheckerReadsEveryGeneratedOutput) {
 
 // Expects opening (or reading) `bytes` as LAS to fail with a message containing `want`.
 void expectRefused(const std::string& bytes, const std::string& want, const std::string& what) {
-    const std::string path = tempPath("bad.las");
-    writeBytes(path, bytes);
-    auto r = test::readAllPoints(path);
-    ASSERT_FALSE(r.ok()) << what;
-    EXPECT_NE(r.error().message.find(path), std::string::npos) << r.error().message;
-    EXPECT_NE(r.error().message.find(want), std::string::npos) << what << ": " << r.error().message;
+    test::expectReadRefused(tempPath("bad.las"), bytes, want, what);
 }
 
 TEST(io_las, LazIsRefusedByName) {
@@ -258,6 +253,13 @@ TEST(io_las, LazIsRefusedByName) {
     expectRefused(b, "LAZ", "laszip VLR");
 }
 
+// `bytes` with the value `v` written at byte `at` (a header field made to lie).
+template <typename T>
+std::string patched(std::string bytes, std::size_t at, T v) {
+    putAt<T>(bytes, at, v);
+    return bytes;
+}
+
 TEST(io_las, TruncatedAndLyingHeadersAreRefused) {
     LasSpec s;
     s.minor = 4;
@@ -271,50 +273,31 @@ TEST(io_las, TruncatedAndLyingHeadersAreRefused) {
     expectRefused(good.substr(0, f.pointOffset + 5 * f.recordLength + 7), "point records of",
                   "truncated in the points");
     expectRefused("PLYX" + good.substr(4), "not a LAS file", "signature");
-    std::string b = good;
-    putAt<std::uint16_t>(b, 94, 227);
-    expectRefused(b, "header size 227 is smaller than LAS 1.4's 375", "header size");
-    b = good;
-    putAt<std::uint32_t>(b, 96, static_cast<std::uint32_t>(good.size() + 100));
-    expectRefused(b, "is past the end of the file", "offset to points");
-    b = good;
-    putAt<std::uint32_t>(b, 96, 300);
-    expectRefused(b, "is inside the 375-byte header", "offset inside the header");
-    b = good;
-    putAt<std::uint64_t>(b, 247, f.count * 1000);
-    putAt<std::uint32_t>(b, 107, 0);
-    expectRefused(b, "need", "count x length beyond the file");
-    b = good;
-    putAt<std::uint32_t>(b, 107, 7);
-    expectRefused(b, "disagree", "legacy and 64-bit counts");
-    b = good;
-    putAt<std::uint16_t>(b, 105, 20);
-    expectRefused(b, "shorter than format 7's 36 bytes", "record length");
-    b = good;
-    putAt<std::uint32_t>(b, 100, 5);
-    expectRefused(b, "runs past the offset to point data", "VLR count");
-    b = good;
-    putAt<std::uint16_t>(b, 375 + 20, 60000);
-    expectRefused(b, "runs past the offset to point data", "VLR length");
-    b = good;
-    putAt<std::uint32_t>(b, 243, 9);
-    expectRefused(b, "EVLR 2 of 9 runs past the end of the file", "EVLR count");
-    b = good;
-    putAt<std::uint64_t>(b, 235, 12);
-    expectRefused(b, "start of the first EVLR", "EVLR start");
-    b = good;
-    b[104] = 6;
-    b[25] = 2;
-    expectRefused(b, "format 6 needs LAS 1.4", "format of another version");
-    b = good;
-    putAt<double>(b, 131, 0.0);
-    expectRefused(b, "zero or not finite", "scale 0");
-    b = good;
-    putAt<double>(b, 139, 1e300);  // the y scale: 2^31 of it is no double
-    expectRefused(b, "times int32 overflows a double", "scale 1e300");
-    b = good;
-    b[104] = 11;
-    expectRefused(b, "format 11 is not a LAS format", "format 11");
+    expectRefused(patched<std::uint16_t>(good, 94, 227),
+                  "header size 227 is smaller than LAS 1.4's 375", "header size");
+    expectRefused(patched<std::uint32_t>(good, 96, static_cast<std::uint32_t>(good.size() + 100)),
+                  "is past the end of the file", "offset to points");
+    expectRefused(patched<std::uint32_t>(good, 96, 300), "is inside the 375-byte header",
+                  "offset inside the header");
+    expectRefused(patched<std::uint32_t>(patched<std::uint64_t>(good, 247, f.count * 1000), 107, 0),
+                  "need", "count x length beyond the file");
+    expectRefused(patched<std::uint32_t>(good, 107, 7), "disagree", "legacy and 64-bit counts");
+    expectRefused(patched<std::uint16_t>(good, 105, 20), "shorter than format 7's 36 bytes",
+                  "record length");
+    expectRefused(patched<std::uint32_t>(good, 100, 5), "runs past the offset to point data",
+                  "VLR count");
+    expectRefused(patched<std::uint16_t>(good, 375 + 20, 60000),
+                  "runs past the offset to point data", "VLR length");
+    expectRefused(patched<std::uint32_t>(good, 243, 9), "EVLR 2 of 9 runs past the end of the file",
+                  "EVLR count");
+    expectRefused(patched<std::uint64_t>(good, 235, 12), "start of the first EVLR", "EVLR start");
+    expectRefused(patched<std::uint8_t>(patched<std::uint8_t>(good, 104, 6), 25, 2),
+                  "format 6 needs LAS 1.4", "format of another version");
+    expectRefused(patched<double>(good, 131, 0.0), "zero or not finite", "scale 0");
+    expectRefused(patched<double>(good, 139, 1e300),  // the y scale: 2^31 of it is no double
+                  "times int32 overflows a double", "scale 1e300");
+    expectRefused(patched<std::uint8_t>(good, 104, 11), "format 11 is not a LAS format",
+                  "format 11");
 }
 
 }  // namespace

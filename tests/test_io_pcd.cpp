@@ -175,12 +175,7 @@ TEST(io_pcd, GeneratedCloudsOfEveryFieldKindRoundTripInEveryEncoding) {
 
 // Expects reading `bytes` as PCD to fail with a message containing `want`.
 void expectRefused(const std::string& bytes, const std::string& want, const std::string& what) {
-    const std::string path = tempPath("bad.pcd");
-    writeBytes(path, bytes);
-    auto r = test::readAllPoints(path);
-    ASSERT_FALSE(r.ok()) << what;
-    EXPECT_NE(r.error().message.find(path), std::string::npos) << r.error().message;
-    EXPECT_NE(r.error().message.find(want), std::string::npos) << what << ": " << r.error().message;
+    test::expectReadRefused(tempPath("bad.pcd"), bytes, want, what);
 }
 
 std::string replaced(std::string s, const std::string& from, const std::string& to) {

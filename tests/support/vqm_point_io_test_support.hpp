@@ -11,7 +11,10 @@
 #include <optional>
 #include <string>
 
+#include <gtest/gtest.h>
+
 #include "vqm/io/point_file.hpp"
+#include "vqm_file_test_support.hpp"
 
 namespace vqm::test {
 
@@ -112,6 +115,18 @@ inline Result<io::PointBatch> readAllPoints(const std::string& in,
     }
     if (auto s = (*r)->finish(); !s) return s.error();
     return all;
+}
+
+// Expects `bytes`, written to `path` (its extension names the format), to be refused on opening or
+// reading (readAllPoints) with a message that names the file and contains `want`; `what` names
+// the case in a failure.
+inline void expectReadRefused(const std::string& path, const std::string& bytes,
+                              const std::string& want, const std::string& what) {
+    writeBytes(path, bytes);
+    auto r = readAllPoints(path);
+    ASSERT_FALSE(r.ok()) << what;
+    EXPECT_NE(r.error().message.find(path), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find(want), std::string::npos) << what << ": " << r.error().message;
 }
 
 // The standard output of `python3 SCRIPT FILE` (the independent checkers in
