@@ -324,7 +324,8 @@ class gpu_pipeline_cache : public GpuTest {
         vqm::gpu::TransformPointsJob job;
         job.input = vqm::packed(std::span<const float>(p));
         job.output = vqm::packed(std::span<float>(out));
-        ASSERT_TRUE(job.run(ctx));
+        const auto status = job.run(ctx);
+        ASSERT_TRUE(status) << status.error().message;
         EXPECT_EQ(out, p);  // the identity is exact
     }
     std::filesystem::path writeValidCache() {

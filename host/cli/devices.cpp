@@ -122,6 +122,8 @@ Result<gpu::Context> openVulkanContext(std::uint32_t index,
     o.device = gpu::DeviceSelector::byIndex(index);
     if (sink) {
         o.validation = true;
+        // The same checks as the in-process GPU tests: synchronization hazards count too.
+        o.synchronizationValidation = true;
         o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
             sink->count.fetch_add(1);
             reportError(sink->errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
