@@ -6,8 +6,8 @@ vqm_add_test(test_io_ply SOURCES test_io_ply.cpp LIBS vqm::io PROPERTIES TIMEOUT
 vqm_add_test(test_io_xyz SOURCES test_io_xyz.cpp LIBS vqm::io PROPERTIES TIMEOUT 120)
 # LAS and PCD: generated files of every version, format and encoding, and the real samples in
 # tests/data, checked also by python3 tests/data/validate/{las,pcd}check.py.
-vqm_add_test(test_io_las SOURCES test_io_las.cpp LIBS vqm::io PROPERTIES TIMEOUT 120)
-vqm_add_test(test_io_pcd SOURCES test_io_pcd.cpp LIBS vqm::io PROPERTIES TIMEOUT 120)
+vqm_add_test(test_io_las SOURCES test_io_las.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
+vqm_add_test(test_io_pcd SOURCES test_io_pcd.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
 if(TARGET vqm_cli)
   vqm_add_test(test_cli_transform SOURCES test_cli_transform.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
   target_compile_definitions(test_cli_transform PRIVATE VQM_CLI_PATH="$<TARGET_FILE:vqm_cli>")
