@@ -33,6 +33,7 @@
 #include "vqm/vqm.hpp"
 
 #if VQM_CLI_GPU
+#include "gpu_engine.hpp"
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
@@ -727,27 +728,17 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
     }
 #if VQM_CLI_GPU
     for (std::uint32_t index : vulkan) {
-        gpu::ContextOptions o;
-        o.device = gpu::DeviceSelector::byIndex(index);
-        o.pipelineCache = false;
-        auto count = std::make_shared<std::atomic<unsigned>>(0);
+        std::shared_ptr<ValidationSink> sink;
         if (validationRequested()) {
-            o.validation = true;
-            const int errFd = fds.err;
-            o.onValidationMessage = [count, errFd](const gpu::ValidationMessage& m) {
-                count->fetch_add(1);
-                reportError(errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
-                                       printable(m.text, 400));
-            };
+            sink = std::make_shared<ValidationSink>();
+            sink->errFd = fds.err;
         }
         {
-            auto ctx = gpu::Context::create(o);
+            gpu::ContextOptions o;
+            o.pipelineCache = false;
+            auto ctx = openVulkanContext(index, sink, o);
             if (!ctx) {
-                std::string message = ctx.error().message;
-                for (char& c : message)
-                    if (c == '\n') c = ' ';
-                reportError(fds.err, "bench: cannot open Vulkan device " + std::to_string(index) +
-                                         ": " + message);
+                reportError(fds.err, "bench: " + ctx.error().message);
                 return ExitCode::failure;
             }
             DeviceReport r;
@@ -759,7 +750,7 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
             }
             reports.push_back(std::move(r));
         }
-        validationMessages += count->load();
+        if (sink) validationMessages += sink->count.load();
     }
 #else
     if (!vulkan.empty()) {

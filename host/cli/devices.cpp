@@ -117,8 +117,8 @@ DeviceInventory probeDevices() {
 
 #if VQM_CLI_GPU
 Result<gpu::Context> openVulkanContext(std::uint32_t index,
-                                       const std::shared_ptr<ValidationSink>& sink) {
-    gpu::ContextOptions o;
+                                       const std::shared_ptr<ValidationSink>& sink,
+                                       gpu::ContextOptions o) {
     o.device = gpu::DeviceSelector::byIndex(index);
     if (sink) {
         o.validation = true;

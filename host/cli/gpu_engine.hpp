@@ -28,7 +28,8 @@ std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
 // A context on the Vulkan device `index` (as DevicePlan::index), with the Khronos validation
 // layer on and reporting to `sink` when given (as openEngine does). The error is one line.
 Result<gpu::Context> openVulkanContext(std::uint32_t index,
-                                       const std::shared_ptr<ValidationSink>& sink);
+                                       const std::shared_ptr<ValidationSink>& sink,
+                                       gpu::ContextOptions options = {});
 
 // How --summary names a Vulkan device: "lavapipe: llvmpipe (LLVM 15.0.6, 256 bits)" for Mesa's
 // software device, "vulkan discrete [1]: NVIDIA H100 80GB HBM3" otherwise.
