@@ -189,6 +189,8 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
     return ExitCode::success;
 }
 
+}  // namespace
+
 bool writeAll(int fd, std::string_view text) {
     while (!text.empty()) {
         const ssize_t n = ::write(fd, text.data(), text.size());
@@ -198,8 +200,6 @@ bool writeAll(int fd, std::string_view text) {
     }
     return true;
 }
-
-}  // namespace
 
 ExitCode writeText(const StreamFds& fds, std::string_view text) {
     if (writeAll(fds.out, text)) return ExitCode::success;

@@ -103,5 +103,7 @@ void reportError(int fd, std::string_view message);
 // Writes text to fds.out (--help, --version, JSON reports): success, or one error line and
 // failure when standard output fails (vqm --help > /dev/full).
 ExitCode writeText(const StreamFds& fds, std::string_view text);
+// Writes all of `text` to `fd`, retrying short writes and EINTR; false on any other failure.
+bool writeAll(int fd, std::string_view text);
 
 }  // namespace vqm::cli

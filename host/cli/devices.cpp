@@ -18,16 +18,6 @@
 namespace vqm::cli {
 namespace {
 
-bool writeAll(int fd, std::string_view text) {
-    while (!text.empty()) {
-        const ssize_t n = ::write(fd, text.data(), text.size());
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return false;
-        text.remove_prefix(static_cast<std::size_t>(n));
-    }
-    return true;
-}
-
 #if VQM_CLI_GPU
 DeviceCandidate::Type candidateType(gpu::DeviceType t) {
     using T = DeviceCandidate::Type;
