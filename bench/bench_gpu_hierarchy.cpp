@@ -4,7 +4,7 @@
 //            jumping, and the CPU reference on the same input.
 //   Chain    one 100,000-deep chain by pointer jumping (17 rounds); a 4,000-deep chain by levels
 //            (one dispatch per level: its time per dispatch is the dispatch cost of the
-//            strategy's cost model, host/src/local_to_model.cpp).
+//            strategy's cost model, host/gpu/src/local_to_model.cpp).
 //
 // GPU rows use manual time: the GPU time of the dispatches from timestamp queries
 // (RunStats::kernelSeconds), so packing on the host and copies are left out; the wall_s counter

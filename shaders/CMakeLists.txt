@@ -1,7 +1,7 @@
 # GLSL compute shaders, compiled at build time into headers in the build tree (never the source
 # tree): each <name>.comp becomes <build>/shaders/include/vqm/shaders/<name>.h holding
 # `const uint32_t k_<name>[]`, validated by spirv-val on the way. The headers lack <cstdint>;
-# host/src/shaders.cpp includes them after it, and is the only file that does.
+# host/gpu/src/shaders.cpp includes them after it, and is the only file that does.
 #
 # Targets:
 #   vqm_shaders  INTERFACE: the include directory of the generated headers, and the build-order

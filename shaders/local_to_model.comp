@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Local to model space for many instances of one joint hierarchy: the GPU twin of
-// vqm::LocalToModelJob<float>, driven by host/src/local_to_model.cpp. Transforms are stored
+// vqm::LocalToModelJob<float>, driven by host/gpu/src/local_to_model.cpp. Transforms are stored
 // instance-major (element i * joints + j); the parent array is per joint, shared by every
 // instance. The host cuts the instances into chunks that fit one storage binding, so the shader
 // sees one chunk: `instances` whole instances starting at element 0 of its bindings.
@@ -58,7 +58,7 @@ layout(std430, set = 0, binding = 3) readonly buffer Order {
     uint j[];  // offset 0: entry k at 4 k bytes
 } order;
 
-// Mirror: PushConstants in host/src/local_to_model.cpp.
+// Mirror: PushConstants in host/gpu/src/local_to_model.cpp.
 layout(push_constant) uniform Push {
     uint base;          // offset  0: first invocation of this dispatch
     uint count;         // offset  4: invocations of the whole level or round in this chunk

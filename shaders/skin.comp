@@ -1,6 +1,6 @@
 #version 450
 // Linear blend skinning on the device: the GPU twin of vqm::SkinningJob<float>, driven by
-// host/src/skinning.cpp. Invocation (x, y) skins vertex x of this chunk for instance y of it:
+// host/gpu/src/skinning.cpp. Invocation (x, y) skins vertex x of this chunk for instance y of it:
 //   w_k = weight_k / sum(weights)              (divided on the host at upload, in float as the
 //                                               CPU reference does; zero weights skipped)
 //   position' = (sum w_k A_k) (position, 1)
@@ -27,7 +27,7 @@ layout(constant_id = 2) const bool NORMALS = false;
 layout(constant_id = 3) const bool TANGENTS = false;
 const uint GROUPS = (INFLUENCES + 3u) / 4u;  // joint and weight vec4s per vertex
 
-// The mesh as SkinnedMesh stores it on the device (host/src/skinning.cpp): one vec4 per vertex
+// The mesh as SkinnedMesh stores it on the device (host/gpu/src/skinning.cpp): one vec4 per vertex
 // for position, normal and tangent, and GROUPS uvec4 joints and vec4 weights per vertex, the
 // weights already divided by their sum on the host (padding slots: joint 0, weight 0). Fewer,
 // wider loads: lavapipe pays a loop over the SIMD lanes for every storage-buffer access
@@ -44,7 +44,7 @@ layout(std430, set = 0, binding = 6) writeonly buffer OutPositions { float f[]; 
 layout(std430, set = 0, binding = 7) writeonly buffer OutNormals { float f[]; } outNormals;
 layout(std430, set = 0, binding = 8) writeonly buffer OutTangents { float f[]; } outTangents;
 
-// Mirror: SkinPush in host/src/skinning.cpp.
+// Mirror: SkinPush in host/gpu/src/skinning.cpp.
 layout(push_constant) uniform Push {
     uint vertexCount;      // offset  0: vertices in this chunk
     uint instanceCount;    // offset  4: instances in this chunk

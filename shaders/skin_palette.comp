@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Skinning palettes on the device: the GPU twin of vqm::makeSkinPalette<float>, driven by
-// host/src/skinning.cpp. One invocation per joint per instance (never per vertex):
+// host/gpu/src/skinning.cpp. One invocation per joint per instance (never per vertex):
 //   A = toMatrix(global) * inverseBind        (glTF 2.0 Skins: joint matrix)
 //   palette = { rows of A's top 3x4, rows of the inverse transpose of A's 3x3 }
 // with the inverse transpose replaced by zero for a singular A (|det| <= FLT_EPSILON times the
@@ -36,7 +36,7 @@ layout(std430, set = 0, binding = 3) readonly buffer JointNodes {
     uint n[];  // offset 0: entry j at 4 j bytes
 } jointNodes;
 
-// Mirror: PalettePush in host/src/skinning.cpp.
+// Mirror: PalettePush in host/gpu/src/skinning.cpp.
 layout(push_constant) uniform Push {
     uint count;        // offset  0: entries in this chunk
     uint joints;       // offset  4: joints per instance

@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // Formula (1) over one chunk of points, in place: p <- T(p), and optionally n <- N n / |N n|
 // with N = R M^-T (MATH.md 3.10). The GPU twin of vqm::TransformPointsJob<float>; the host
-// (host/src/transform_points.cpp) cuts an input of any size into chunks that fit one binding and
+// (host/gpu/src/transform_points.cpp) cuts an input of any size into chunks that fit one binding and
 // one dispatch of at most maxComputeWorkGroupCount[0] groups, so the shader sees one chunk.
 //
 // Contract:
@@ -33,7 +33,7 @@ layout(constant_id = 4) const uint POINTS_PER_INVOCATION = 1;
 const uint FORM_QUATERNION = 0;
 const uint FORM_AFFINE = 1;
 
-// Mirror: TransformParamsStd430 in host/src/transform_points.cpp (std140 equals std430 here:
+// Mirror: TransformParamsStd430 in host/gpu/src/transform_points.cpp (std140 equals std430 here:
 // every member is a vec4).
 layout(std140, set = 0, binding = 0) uniform Params {
     VQM transform;          // offset   0
@@ -59,7 +59,7 @@ layout(std430, set = 0, binding = 2) buffer NormalsVec4 {
     vec4 xyzw[];
 } normalsVec4;
 
-// Mirror: PushConstants in host/src/transform_points.cpp.
+// Mirror: PushConstants in host/gpu/src/transform_points.cpp.
 layout(push_constant) uniform Push {
     uint count;  // offset 0: points in the chunk
 } pc;

@@ -1,5 +1,5 @@
 # Fault tests (test_faults: suites faults, faults_gpu): a device out of memory (the
-# VQM_TEST_FAIL_DEVICE_ALLOCATION hook of host/src/buffer.cpp), no Vulkan driver or loader, a full
+# VQM_TEST_FAIL_DEVICE_ALLOCATION hook of host/gpu/src/buffer.cpp), no Vulkan driver or loader, a full
 # disk, SIGKILL mid-transform, and inputs at the limits, on the built vqm binary and in process.
 # `ctest -R faults` selects them.
 if(TARGET vqm_cli)

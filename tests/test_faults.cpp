@@ -1,5 +1,5 @@
 // Fault tests: what vqm does when the world fails under it. A device that runs out of memory (the
-// test hook VQM_TEST_FAIL_DEVICE_ALLOCATION of host/src/buffer.cpp), a missing Vulkan driver or
+// test hook VQM_TEST_FAIL_DEVICE_ALLOCATION of host/gpu/src/buffer.cpp), a missing Vulkan driver or
 // loader, a full disk while writing (RLIMIT_FSIZE in a child with SIGXFSZ ignored), SIGKILL in the
 // middle of a transform, and inputs at the limits (counts past 32 bits, headers claiming more than
 // the file holds, zero-length files, deeply nested or enormous glTF JSON). Every error is one line

@@ -1,5 +1,5 @@
 // Linear blend skinning (glTF 2.0, Skins): the joint palette and the CPU reference skinning job
-// that the GPU job (host/include/vqm/gpu/skinning.hpp) is tested against.
+// that the GPU job (host/gpu/include/vqm/gpu/skinning.hpp) is tested against.
 //
 // The joint matrix of joint j is global(j) * inverseBind(j); the transform of the skinned mesh's
 // own node is ignored, as the glTF specification requires, so skinned output is in the space of

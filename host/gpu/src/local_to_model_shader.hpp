@@ -1,6 +1,6 @@
 // The host side of shaders/local_to_model.comp that more than one job needs: its push constants
-// and specialization constants (host/src/local_to_model.cpp, and the posing stage of
-// host/src/skinning.cpp, which records the same levels dispatches into its own submission).
+// and specialization constants (host/gpu/src/local_to_model.cpp, and the posing stage of
+// host/gpu/src/skinning.cpp, which records the same levels dispatches into its own submission).
 #pragma once
 
 #include <cstddef>

@@ -1,5 +1,5 @@
 // Buffers and descriptor sets that a job's state (Context::JobState) keeps between runs and grows
-// on demand, never shrinking them: host/src/local_to_model.cpp and host/src/skinning.cpp.
+// on demand, never shrinking them: host/gpu/src/local_to_model.cpp and host/gpu/src/skinning.cpp.
 #pragma once
 
 #include <cstddef>

@@ -71,7 +71,7 @@ struct SpecConstant {
 class ComputePipeline {
   public:
     // Builds the pipeline through the context's pipeline cache. `spirv` is the embedded module
-    // (host/src/shaders.hpp); constant 0 defaults to context.workgroupSize().
+    // (host/gpu/src/shaders.hpp); constant 0 defaults to context.workgroupSize().
     static Result<ComputePipeline> create(const Context& context, const ComputeLayout& layout,
                                           std::span<const std::uint32_t> spirv,
                                           std::span<const SpecConstant> constants,

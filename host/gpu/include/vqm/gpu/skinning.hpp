@@ -55,7 +55,7 @@ class SkinnedMesh {
     VkDeviceSize normalBytes() const noexcept { return 12 * VkDeviceSize(vertexCount_); }
     VkDeviceSize tangentBytes() const noexcept { return 16 * VkDeviceSize(vertexCount_); }
 
-    struct Impl;  // the buffers, for host/src/skinning.cpp
+    struct Impl;  // the buffers, for host/gpu/src/skinning.cpp
 
   private:
     friend struct Impl;
@@ -83,7 +83,7 @@ class SkinSkeleton {
     std::size_t nodeCount() const noexcept { return nodes_; }
     std::size_t jointCount() const noexcept { return joints_; }
 
-    struct Impl;  // for host/src/skinning.cpp
+    struct Impl;  // for host/gpu/src/skinning.cpp
 
   private:
     std::size_t nodes_ = 0, joints_ = 0;
