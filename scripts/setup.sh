@@ -19,7 +19,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libtinygltf-dev
   liblzf-dev                      # LZF of PCD's binary_compressed
   clang-14 libclang-rt-14-dev      # scripts/fuzz.sh: libFuzzer with ASan and UBSan
-  python3
+  python3 universal-ctags         # scripts/function-lengths.sh
   python3-matplotlib              # bench/chart.py (for /usr/bin/python3)
 )
 
