@@ -30,9 +30,9 @@ const uint GROUPS = (INFLUENCES + 3u) / 4u;  // joint and weight vec4s per verte
 // The mesh as SkinnedMesh stores it on the device (host/gpu/src/skinning.cpp): one vec4 per vertex
 // for position, normal and tangent, and GROUPS uvec4 joints and vec4 weights per vertex, the
 // weights already divided by their sum on the host (padding slots: joint 0, weight 0). Fewer,
-// wider loads: lavapipe pays a loop over the SIMD lanes for every storage-buffer access
-// (bench/NOTES.md, Skinning). The palette is read straight from its buffer: staging an
-// instance's palette in shared memory measured slower on lavapipe (its barrier).
+// wider loads: lavapipe pays a loop over the SIMD lanes for every storage-buffer access. The
+// palette is read straight from its buffer, not staged in shared memory, whose barrier costs
+// more than the loads it saves (bench/NOTES.md, Skinning).
 layout(std430, set = 0, binding = 0) readonly buffer Positions { vec4 p[]; } positions;
 layout(std430, set = 0, binding = 1) readonly buffer Normals { vec4 n[]; } normals;
 layout(std430, set = 0, binding = 2) readonly buffer Tangents { vec4 t[]; } tangents;
