@@ -1,5 +1,6 @@
 // Tests for native.hpp: every native code path against the reference jobs (jobs.hpp), which are
-// the oracle (STYLE.md 4), on seeded random inputs; tail sizes; unaligned, in-place, strided,
+// the oracle (docs/STYLE.md, "The oracle"), on seeded random inputs; tail sizes; unaligned,
+// in-place, strided,
 // vec4 and mixed layouts; cached and streaming stores; one and several threads; the hierarchy
 // over many instances; and the same errors as the reference for every invalid input.
 //

@@ -1,7 +1,8 @@
 // The Vulkan context: instance (optionally with the Khronos validation layer and a debug
 // messenger), the device the caller picked or the best one, a compute queue, a pipeline cache
 // persisted on disk, and the long-lived per-job state (pipelines, reusable buffers) of the GPU
-// jobs. Jobs describe one batch; everything that outlives a batch lives here (STYLE.md 2).
+// jobs. Jobs describe one batch; everything that outlives a batch lives here (docs/STYLE.md,
+// "Contexts").
 //
 // A Context is used by one thread at a time; two threads need two contexts. It is movable; every
 // object it hands out (buffers, pipelines, job state) must be destroyed before it.
