@@ -8,11 +8,8 @@ vqm_add_test(test_io_xyz SOURCES test_io_xyz.cpp LIBS vqm::io PROPERTIES TIMEOUT
 # tests/data, checked also by python3 tests/data/validate/{las,pcd}check.py.
 vqm_add_test(test_io_las SOURCES test_io_las.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
 vqm_add_test(test_io_pcd SOURCES test_io_pcd.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
+include(${CMAKE_CURRENT_LIST_DIR}/support/vqm_cli_binary_test.cmake)
 if(TARGET vqm_cli)
-  vqm_add_test(test_cli_transform SOURCES test_cli_transform.cpp LIBS vqm::io PROPERTIES TIMEOUT 300)
-  target_compile_definitions(test_cli_transform PRIVATE VQM_CLI_PATH="$<TARGET_FILE:vqm_cli>")
-  add_dependencies(test_cli_transform vqm_cli)
-  if(TARGET vqm_gpu)
-    target_compile_definitions(test_cli_transform PRIVATE VQM_TEST_GPU=1)
-  endif()
+  vqm_add_cli_binary_test(test_cli_transform SOURCES test_cli_transform.cpp LIBS vqm::io
+    PROPERTIES TIMEOUT 300)
 endif()
