@@ -2,7 +2,8 @@
 # No Vulkan, no transforms: the vqm command and tests (and fuzzers) link it. PCD's
 # binary_compressed is LZF by liblzf (Debian liblzf-dev, scripts/setup.sh).
 find_package(liblzf CONFIG REQUIRED)
-add_library(vqm_io STATIC src/byte_stream.cpp src/point_file.cpp src/las.cpp src/pcd.cpp)
+add_library(vqm_io STATIC src/byte_stream.cpp src/point_file.cpp src/ply.cpp src/xyz.cpp src/raw.cpp
+  src/las.cpp src/pcd.cpp)
 add_library(vqm::io ALIAS vqm_io)
 target_include_directories(vqm_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vqm_io PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings liblzf::liblzf)

@@ -1,17 +1,46 @@
 #include "byte_stream.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <type_traits>
 
 namespace vqm::io::detail {
 
 Error ioError(const std::string& name, const char* what, int err) {
     return makeError(Errc::io, name + ": " + what + " failed: " + std::strerror(err));
+}
+
+std::optional<std::uint64_t> regularFileSize(int fd) {
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode)) return static_cast<std::uint64_t>(st.st_size);
+    return std::nullopt;
+}
+
+std::vector<std::string_view> words(std::string_view line, std::string_view separators) {
+    std::vector<std::string_view> w;
+    std::size_t i = 0;
+    while (i < line.size()) {
+        i = std::min(line.find_first_not_of(separators, i), line.size());
+        const std::size_t j = std::min(line.find_first_of(separators, i), line.size());
+        if (j > i) w.push_back(line.substr(i, j - i));
+        i = j;
+    }
+    return w;
+}
+
+std::string clip(std::string_view s) {
+    std::string out;
+    for (char c : s.substr(0, 40))
+        out += (static_cast<unsigned char>(c) < 32 || c == 127) ? '?' : c;
+    if (s.size() > 40) out += "...";
+    return out;
 }
 
 Status ByteReader::fill() {
@@ -174,11 +203,28 @@ bool parseInt(std::string_view text, unsigned char* dst) {
     std::memcpy(dst, &v, sizeof v);
     return true;
 }
-template <typename T>
-T load(const unsigned char* p) {
-    T v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
+// f(T{}) for the C++ type T of t: one switch over the scalar types for every conversion below.
+template <typename F>
+auto withType(ScalarType t, F&& f) {
+    switch (t) {
+        case ScalarType::int8:
+            return f(std::int8_t{});
+        case ScalarType::uint8:
+            return f(std::uint8_t{});
+        case ScalarType::int16:
+            return f(std::int16_t{});
+        case ScalarType::uint16:
+            return f(std::uint16_t{});
+        case ScalarType::int32:
+            return f(std::int32_t{});
+        case ScalarType::uint32:
+            return f(std::uint32_t{});
+        case ScalarType::float32:
+            return f(float{});
+        case ScalarType::float64:
+            break;
+    }
+    return f(double{});
 }
 template <typename T>
 void appendChars(T v, std::string& out) {
@@ -196,85 +242,25 @@ bool parseFloat(std::string_view text, float& out) {
 }
 
 bool parseScalar(std::string_view text, ScalarType t, unsigned char* dst) {
-    switch (t) {
-        case ScalarType::int8:
-            return parseInt<std::int8_t>(text, dst);
-        case ScalarType::uint8:
-            return parseInt<std::uint8_t>(text, dst);
-        case ScalarType::int16:
-            return parseInt<std::int16_t>(text, dst);
-        case ScalarType::uint16:
-            return parseInt<std::uint16_t>(text, dst);
-        case ScalarType::int32:
-            return parseInt<std::int32_t>(text, dst);
-        case ScalarType::uint32:
-            return parseInt<std::uint32_t>(text, dst);
-        case ScalarType::float32: {
-            float f;
-            if (!parseFloat(text, f)) return false;
-            std::memcpy(dst, &f, 4);
+    return withType(t, [&](auto tag) {
+        using T = decltype(tag);
+        if constexpr (std::is_floating_point_v<T>) {
+            T v;
+            if (!parseFloating(text, v)) return false;
+            std::memcpy(dst, &v, sizeof v);
             return true;
+        } else {
+            return parseInt<T>(text, dst);
         }
-        case ScalarType::float64: {
-            double d;
-            if (!parseDouble(text, d)) return false;
-            std::memcpy(dst, &d, 8);
-            return true;
-        }
-    }
-    return false;
+    });
 }
 
 double loadScalar(const unsigned char* p, ScalarType t) {
-    switch (t) {
-        case ScalarType::int8:
-            return load<std::int8_t>(p);
-        case ScalarType::uint8:
-            return load<std::uint8_t>(p);
-        case ScalarType::int16:
-            return load<std::int16_t>(p);
-        case ScalarType::uint16:
-            return load<std::uint16_t>(p);
-        case ScalarType::int32:
-            return load<std::int32_t>(p);
-        case ScalarType::uint32:
-            return load<std::uint32_t>(p);
-        case ScalarType::float32:
-            return load<float>(p);
-        case ScalarType::float64:
-            return load<double>(p);
-    }
-    return 0.0;
+    return withType(t, [&](auto tag) { return static_cast<double>(loadAs<decltype(tag)>(p)); });
 }
 
 void storeScalar(double v, ScalarType t, unsigned char* dst) {
-    auto put = [&](auto x) { std::memcpy(dst, &x, sizeof x); };
-    switch (t) {
-        case ScalarType::int8:
-            put(static_cast<std::int8_t>(v));
-            break;
-        case ScalarType::uint8:
-            put(static_cast<std::uint8_t>(v));
-            break;
-        case ScalarType::int16:
-            put(static_cast<std::int16_t>(v));
-            break;
-        case ScalarType::uint16:
-            put(static_cast<std::uint16_t>(v));
-            break;
-        case ScalarType::int32:
-            put(static_cast<std::int32_t>(v));
-            break;
-        case ScalarType::uint32:
-            put(static_cast<std::uint32_t>(v));
-            break;
-        case ScalarType::float32:
-            put(static_cast<float>(v));
-            break;
-        case ScalarType::float64:
-            put(v);
-            break;
-    }
+    withType(t, [&](auto tag) { storeAs(dst, static_cast<decltype(tag)>(v)); });
 }
 
 void formatDouble(double v, std::string& out) {
@@ -285,32 +271,8 @@ void formatFloat(float v, std::string& out) {
 }
 
 void formatScalar(const unsigned char* p, ScalarType t, std::string& out) {
-    switch (t) {
-        case ScalarType::int8:
-            appendChars(int(load<std::int8_t>(p)), out);
-            break;
-        case ScalarType::uint8:
-            appendChars(unsigned(load<std::uint8_t>(p)), out);
-            break;
-        case ScalarType::int16:
-            appendChars(load<std::int16_t>(p), out);
-            break;
-        case ScalarType::uint16:
-            appendChars(load<std::uint16_t>(p), out);
-            break;
-        case ScalarType::int32:
-            appendChars(load<std::int32_t>(p), out);
-            break;
-        case ScalarType::uint32:
-            appendChars(load<std::uint32_t>(p), out);
-            break;
-        case ScalarType::float32:
-            appendChars(load<float>(p), out);
-            break;
-        case ScalarType::float64:
-            appendChars(load<double>(p), out);
-            break;
-    }
+    // Unary + promotes the 8-bit types to int, which to_chars writes as a number.
+    withType(t, [&](auto tag) { appendChars(+loadAs<decltype(tag)>(p), out); });
 }
 
 }  // namespace vqm::io::detail

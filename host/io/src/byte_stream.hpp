@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -19,6 +20,26 @@ static_assert(std::endian::native == std::endian::little,
 constexpr std::size_t kBlock = std::size_t(1) << 20;
 
 Error ioError(const std::string& name, const char* what, int err);
+
+// The size of the regular file open on fd; nullopt for a pipe, a terminal or a failed fstat.
+std::optional<std::uint64_t> regularFileSize(int fd);
+
+// The words of a line, split at any of `separators`.
+std::vector<std::string_view> words(std::string_view line, std::string_view separators);
+// At most 40 characters of s for a message, control characters as '?', "..." when cut.
+std::string clip(std::string_view s);
+
+// A T from the (little-endian, unaligned) bytes at p, and back.
+template <typename T>
+T loadAs(const unsigned char* p) {
+    T v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+template <typename T>
+void storeAs(unsigned char* p, T v) {
+    std::memcpy(p, &v, sizeof v);
+}
 
 class ByteReader {
   public:

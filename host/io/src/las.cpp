@@ -1,12 +1,13 @@
 // LAS 1.0-1.4 reader and writer (las.hpp). Hand-written: Debian 12 packages no LAS library.
 #include "vqm/io/las.hpp"
 
-#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include "byte_stream.hpp"
 #include "formats.hpp"
@@ -23,17 +24,6 @@ constexpr std::size_t kVersionMinor = 25, kHeaderSize = 94, kPointOffset = 96, k
                       kOffset = 155, kBounds = 179, kWaveformStart = 227, kEvlrStart = 235,
                       kEvlrCount = 243, kCount64 = 247;
 constexpr std::size_t kVlrHeader = 54, kEvlrHeader = 60;
-
-template <typename T>
-T get(const unsigned char* p) {
-    T v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-}
-template <typename T>
-void set(unsigned char* p, T v) {
-    std::memcpy(p, &v, sizeof v);
-}
 
 std::string userId(const unsigned char* p) {  // 16 bytes, NUL padded
     std::size_t n = 0;
@@ -65,156 +55,22 @@ class LasReader final : public PointReader {
   public:
     LasReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {}
 
+    // Reads the public header and the VLRs and checks them, and the EVLRs, against the file.
     Status open() {
         auto info = std::make_shared<LasInfo>();
-        const std::string& name = in_.name();
-        auto bad = [&](const std::string& what) {
-            return makeError(Errc::parse, name + ": " + what);
-        };
-        std::optional<std::uint64_t> fileSize;
-        struct stat st {};
-        if (::fstat(fd_, &st) == 0 && S_ISREG(st.st_mode))
-            fileSize = static_cast<std::uint64_t>(st.st_size);
-
-        auto got = in_.want(227);
-        if (!got) return got.error();
-        if (*got < 4 || std::memcmp(in_.data(), "LASF", 4) != 0)
-            return bad("not a LAS file (no 'LASF' signature)");
-        if (*got < 227)
-            return bad("the file ends inside the LAS header (" + std::to_string(*got) +
-                       " of 227 bytes; truncated)");
-        const unsigned char* h = in_.data();
-        const unsigned major = h[24], minor = h[kVersionMinor];
-        if (major != 1 || minor > 4)
-            return makeError(Errc::unsupported, name + ": LAS " + std::to_string(major) + "." +
-                                                    std::to_string(minor) +
-                                                    " is not supported (1.0 to 1.4)");
-        const unsigned formatByte = h[kFormat];
-        if ((formatByte & 0xC0) != 0) return lazError(name);
-        const std::size_t headerSize = get<std::uint16_t>(h + kHeaderSize);
-        const std::size_t minHeader = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
-        if (headerSize < minHeader)
-            return bad("header size " + std::to_string(headerSize) + " is smaller than LAS 1." +
-                       std::to_string(minor) + "'s " + std::to_string(minHeader) + " bytes");
-        info->versionMinor = minor;
-        info->pointFormat = formatByte & 0x3F;
-        info->recordLength = get<std::uint16_t>(h + kRecordLength);
-        info->pointOffset = get<std::uint32_t>(h + kPointOffset);
-        const std::uint32_t vlrCount = get<std::uint32_t>(h + kVlrCount);
-        const unsigned f = info->pointFormat;
-        if (f > 10)
-            return makeError(Errc::unsupported, name + ": point data record format " +
-                                                    std::to_string(f) +
-                                                    " is not a LAS format (0 to 10)");
-        const unsigned needMinor = f >= 6 ? 4 : f >= 4 ? 3 : 0;
-        if (minor < needMinor)
-            return bad("point data record format " + std::to_string(f) + " needs LAS 1." +
-                       std::to_string(needMinor) + ", the header says 1." + std::to_string(minor));
-        if (info->recordLength < lasMinimumRecordLength(f))
-            return bad("point record length " + std::to_string(info->recordLength) +
-                       " is shorter than format " + std::to_string(f) + "'s " +
-                       std::to_string(lasMinimumRecordLength(f)) + " bytes");
-        if (info->pointOffset < headerSize)
-            return bad("offset to point data " + std::to_string(info->pointOffset) +
-                       " is inside the " + std::to_string(headerSize) + "-byte header");
-        for (int k = 0; k < 3; ++k) {
-            info->scale[k] = get<double>(h + kScale + 8 * k);
-            info->offset[k] = get<double>(h + kOffset + 8 * k);
-            if (!std::isfinite(info->scale[k]) || info->scale[k] == 0.0 ||
-                !std::isfinite(info->offset[k]))
-                return bad("scale factor or offset " + std::to_string(k) +
-                           " is zero or not finite");
-            // Every int32 must decode to a finite double (else it could not be written back).
-            if (!std::isfinite(std::abs(info->scale[k]) * 2147483648.0 + std::abs(info->offset[k])))
-                return bad("scale factor " + std::to_string(k) + " times int32 overflows a double");
-            info->bounds[3 + k] = get<double>(h + kBounds + 16 * k);  // max
-            info->bounds[k] = get<double>(h + kBounds + 16 * k + 8);  // min
-        }
-        // The header, whole (a header larger than the standard's keeps its extra bytes).
-        info->header.resize(headerSize);
-        if (auto r = in_.read(info->header.data(), headerSize); !r || *r < headerSize)
-            return r ? bad("the file ends inside the LAS header (truncated)") : r.error();
-        h = info->header.data();
-        const std::uint64_t legacy = get<std::uint32_t>(h + kLegacyCount);
-        info->count = legacy;
-        std::uint64_t evlrStart = 0;
-        std::uint32_t evlrCount = 0;
-        if (minor >= 4) {
-            const std::uint64_t n64 = get<std::uint64_t>(h + kCount64);
-            if (n64 != 0 && legacy != 0 && n64 != legacy)
-                return bad("the legacy point count " + std::to_string(legacy) +
-                           " and the 64-bit count " + std::to_string(n64) + " disagree");
-            if (n64 != 0) info->count = n64;
-            evlrStart = get<std::uint64_t>(h + kEvlrStart);
-            evlrCount = get<std::uint32_t>(h + kEvlrCount);
-        }
-        const std::uint64_t pointsEnd =
-            info->pointOffset + info->count * std::uint64_t(info->recordLength);
-        if (info->count > (std::uint64_t(1) << 48))
-            return bad("a point count of " + std::to_string(info->count) + " is not credible");
-        if (fileSize) {
-            if (info->pointOffset > *fileSize)
-                return bad("offset to point data " + std::to_string(info->pointOffset) +
-                           " is past the end of the file (" + std::to_string(*fileSize) +
-                           " bytes)");
-            if (pointsEnd > *fileSize)
-                return bad(std::to_string(info->count) + " point records of " +
-                           std::to_string(info->recordLength) + " bytes need " +
-                           std::to_string(pointsEnd - info->pointOffset) +
-                           " bytes after the offset to point data, the file holds " +
-                           std::to_string(*fileSize - info->pointOffset) +
-                           " (truncated, or the header's count is wrong)");
-        }
-        // The VLRs and any bytes up to the points, verbatim.
-        const std::uint64_t vlrBytes = info->pointOffset - headerSize;
-        if (!fileSize && vlrBytes > kMaxBatchExtraBytes)
-            return bad("more than 64 MiB of VLRs before the points (from a pipe)");
-        info->vlrs.resize(vlrBytes);
-        if (auto r = in_.read(info->vlrs.data(), vlrBytes); !r || *r < vlrBytes)
-            return r ? bad("the file ends before the point data (truncated)") : r.error();
-        std::size_t at = 0;
-        for (std::uint32_t i = 0; i < vlrCount; ++i) {
-            if (at + kVlrHeader > vlrBytes)
-                return bad("VLR " + std::to_string(i) + " of " + std::to_string(vlrCount) +
-                           " runs past the offset to point data");
-            const unsigned char* v = info->vlrs.data() + at;
-            const std::string user = userId(v + 2);
-            const auto id = get<std::uint16_t>(v + 18);
-            const std::size_t length = get<std::uint16_t>(v + 20);
-            if (at + kVlrHeader + length > vlrBytes)
-                return bad("VLR " + std::to_string(i) + " (" + user + " " + std::to_string(id) +
-                           ", " + std::to_string(length) +
-                           " bytes) runs past the offset to point data");
-            if (user == "laszip encoded") return lazError(name);
-            noteRecord(*info, user, id);
-            at += kVlrHeader + length;
-        }
-        // EVLRs (1.4): checked against the file, coordinate systems noted; copied as bytes.
-        if (evlrCount != 0 && fileSize) {
-            if (evlrStart < pointsEnd || evlrStart > *fileSize)
-                return bad("the start of the first EVLR, " + std::to_string(evlrStart) +
-                           ", is not between the end of the points and the end of the file");
-            std::uint64_t e = evlrStart;
-            for (std::uint32_t i = 0; i < evlrCount; ++i) {
-                unsigned char eh[kEvlrHeader];
-                if (e + kEvlrHeader > *fileSize ||
-                    ::pread(fd_, eh, kEvlrHeader, static_cast<off_t>(e)) !=
-                        static_cast<ssize_t>(kEvlrHeader))
-                    return bad("EVLR " + std::to_string(i) + " of " + std::to_string(evlrCount) +
-                               " runs past the end of the file (truncated)");
-                const auto length = get<std::uint64_t>(eh + 20);
-                if (length > *fileSize - e - kEvlrHeader)
-                    return bad("EVLR " + std::to_string(i) + " of " + std::to_string(evlrCount) +
-                               " runs past the end of the file (truncated)");
-                noteRecord(*info, userId(eh + 2), get<std::uint16_t>(eh + 18));
-                e += kEvlrHeader + length;
-            }
-        }
+        Header h;
+        h.fileSize = regularFileSize(fd_);
+        if (auto s = checkHeader(*info, h); !s) return s;
+        if (auto s = readScaleAndOffset(*info); !s) return s;
+        if (auto s = readCounts(*info, h); !s) return s;
+        if (auto s = checkAgainstFile(*info, h); !s) return s;
+        if (auto s = readVlrs(*info, h); !s) return s;
+        if (auto s = checkEvlrs(*info, h); !s) return s;
         layout_.format = FileFormat::las;
         layout_.coordType = ScalarType::float64;
         layout_.count = info->count;
         layout_.elements = {PlyElement{"point", info->count, {}},
-                            PlyElement{"trailer", fileSize ? *fileSize - pointsEnd : 0, {}}};
+                            PlyElement{"trailer", h.fileSize ? *h.fileSize - h.pointsEnd : 0, {}}};
         layout_.vertexElement = 0;
         layout_.las = info;
         info_ = info.get();
@@ -240,7 +96,7 @@ class LasReader final : public PointReader {
             const unsigned char* p = buf_.data() + i * rl;
             for (int k = 0; k < 3; ++k)
                 b.xyz[3 * i + k] =
-                    double(get<std::int32_t>(p + 4 * k)) * info_->scale[k] + info_->offset[k];
+                    double(loadAs<std::int32_t>(p + 4 * k)) * info_->scale[k] + info_->offset[k];
             std::memcpy(b.extra.data() + i * (rl - 12), p + 12, rl - 12);
             b.extraEnd[i] = (i + 1) * (rl - 12);
         }
@@ -272,6 +128,182 @@ class LasReader final : public PointReader {
     }
 
   private:
+    // What open() learns of the file on the way, beyond LasInfo.
+    struct Header {
+        std::optional<std::uint64_t> fileSize;  // a regular file's; none for a pipe
+        std::size_t size = 0;                   // the public header's declared size
+        std::uint32_t vlrCount = 0;
+        std::uint64_t evlrStart = 0;
+        std::uint32_t evlrCount = 0;
+        std::uint64_t pointsEnd = 0;  // the offset of the first byte after the point records
+    };
+
+    Error bad(const std::string& what) const {
+        return makeError(Errc::parse, in_.name() + ": " + what);
+    }
+
+    // The first 227 bytes (LAS 1.0's header), not consumed: signature, version, point format,
+    // header size, record length and offset to point data.
+    Status checkHeader(LasInfo& info, Header& hd) {
+        const std::string& name = in_.name();
+        auto got = in_.want(227);
+        if (!got) return got.error();
+        if (*got < 4 || std::memcmp(in_.data(), "LASF", 4) != 0)
+            return bad("not a LAS file (no 'LASF' signature)");
+        if (*got < 227)
+            return bad("the file ends inside the LAS header (" + std::to_string(*got) +
+                       " of 227 bytes; truncated)");
+        const unsigned char* h = in_.data();
+        const unsigned major = h[24], minor = h[kVersionMinor];
+        if (major != 1 || minor > 4)
+            return makeError(Errc::unsupported, name + ": LAS " + std::to_string(major) + "." +
+                                                    std::to_string(minor) +
+                                                    " is not supported (1.0 to 1.4)");
+        const unsigned formatByte = h[kFormat];
+        if ((formatByte & 0xC0) != 0) return lazError(name);
+        hd.size = loadAs<std::uint16_t>(h + kHeaderSize);
+        const std::size_t minHeader = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
+        if (hd.size < minHeader)
+            return bad("header size " + std::to_string(hd.size) + " is smaller than LAS 1." +
+                       std::to_string(minor) + "'s " + std::to_string(minHeader) + " bytes");
+        info.versionMinor = minor;
+        info.pointFormat = formatByte & 0x3F;
+        info.recordLength = loadAs<std::uint16_t>(h + kRecordLength);
+        info.pointOffset = loadAs<std::uint32_t>(h + kPointOffset);
+        hd.vlrCount = loadAs<std::uint32_t>(h + kVlrCount);
+        const unsigned f = info.pointFormat;
+        if (f > 10)
+            return makeError(Errc::unsupported, name + ": point data record format " +
+                                                    std::to_string(f) +
+                                                    " is not a LAS format (0 to 10)");
+        const unsigned needMinor = f >= 6 ? 4 : f >= 4 ? 3 : 0;
+        if (minor < needMinor)
+            return bad("point data record format " + std::to_string(f) + " needs LAS 1." +
+                       std::to_string(needMinor) + ", the header says 1." + std::to_string(minor));
+        if (info.recordLength < lasMinimumRecordLength(f))
+            return bad("point record length " + std::to_string(info.recordLength) +
+                       " is shorter than format " + std::to_string(f) + "'s " +
+                       std::to_string(lasMinimumRecordLength(f)) + " bytes");
+        if (info.pointOffset < hd.size)
+            return bad("offset to point data " + std::to_string(info.pointOffset) +
+                       " is inside the " + std::to_string(hd.size) + "-byte header");
+        return {};
+    }
+
+    // Scale factors, offsets and the bounding box from the header checkHeader made available.
+    Status readScaleAndOffset(LasInfo& info) {
+        const unsigned char* h = in_.data();
+        for (int k = 0; k < 3; ++k) {
+            info.scale[k] = loadAs<double>(h + kScale + 8 * k);
+            info.offset[k] = loadAs<double>(h + kOffset + 8 * k);
+            if (!std::isfinite(info.scale[k]) || info.scale[k] == 0.0 ||
+                !std::isfinite(info.offset[k]))
+                return bad("scale factor or offset " + std::to_string(k) +
+                           " is zero or not finite");
+            // Every int32 must decode to a finite double (else it could not be written back).
+            if (!std::isfinite(std::abs(info.scale[k]) * 2147483648.0 + std::abs(info.offset[k])))
+                return bad("scale factor " + std::to_string(k) + " times int32 overflows a double");
+            info.bounds[3 + k] = loadAs<double>(h + kBounds + 16 * k);  // max
+            info.bounds[k] = loadAs<double>(h + kBounds + 16 * k + 8);  // min
+        }
+        return {};
+    }
+
+    // The header, whole (a header larger than the standard's keeps its extra bytes), and its
+    // point counts and (1.4) EVLR fields.
+    Status readCounts(LasInfo& info, Header& hd) {
+        info.header.resize(hd.size);
+        if (auto r = in_.read(info.header.data(), hd.size); !r || *r < hd.size)
+            return r ? bad("the file ends inside the LAS header (truncated)") : r.error();
+        const unsigned char* h = info.header.data();
+        const std::uint64_t legacy = loadAs<std::uint32_t>(h + kLegacyCount);
+        info.count = legacy;
+        if (info.versionMinor >= 4) {
+            const std::uint64_t n64 = loadAs<std::uint64_t>(h + kCount64);
+            if (n64 != 0 && legacy != 0 && n64 != legacy)
+                return bad("the legacy point count " + std::to_string(legacy) +
+                           " and the 64-bit count " + std::to_string(n64) + " disagree");
+            if (n64 != 0) info.count = n64;
+            hd.evlrStart = loadAs<std::uint64_t>(h + kEvlrStart);
+            hd.evlrCount = loadAs<std::uint32_t>(h + kEvlrCount);
+        }
+        return {};
+    }
+
+    // The point records' extent against a credible count and the file's size.
+    Status checkAgainstFile(const LasInfo& info, Header& hd) const {
+        hd.pointsEnd = info.pointOffset + info.count * std::uint64_t(info.recordLength);
+        if (info.count > (std::uint64_t(1) << 48))
+            return bad("a point count of " + std::to_string(info.count) + " is not credible");
+        if (!hd.fileSize) return {};
+        const std::uint64_t fileSize = *hd.fileSize;
+        if (info.pointOffset > fileSize)
+            return bad("offset to point data " + std::to_string(info.pointOffset) +
+                       " is past the end of the file (" + std::to_string(fileSize) + " bytes)");
+        if (hd.pointsEnd > fileSize)
+            return bad(std::to_string(info.count) + " point records of " +
+                       std::to_string(info.recordLength) + " bytes need " +
+                       std::to_string(hd.pointsEnd - info.pointOffset) +
+                       " bytes after the offset to point data, the file holds " +
+                       std::to_string(fileSize - info.pointOffset) +
+                       " (truncated, or the header's count is wrong)");
+        return {};
+    }
+
+    // The VLRs and any bytes up to the points, verbatim; each VLR's extent checked, coordinate
+    // systems noted, LAZ refused.
+    Status readVlrs(LasInfo& info, const Header& hd) {
+        const std::uint64_t vlrBytes = info.pointOffset - hd.size;
+        if (!hd.fileSize && vlrBytes > kMaxBatchExtraBytes)
+            return bad("more than 64 MiB of VLRs before the points (from a pipe)");
+        info.vlrs.resize(vlrBytes);
+        if (auto r = in_.read(info.vlrs.data(), vlrBytes); !r || *r < vlrBytes)
+            return r ? bad("the file ends before the point data (truncated)") : r.error();
+        std::size_t at = 0;
+        for (std::uint32_t i = 0; i < hd.vlrCount; ++i) {
+            if (at + kVlrHeader > vlrBytes)
+                return bad("VLR " + std::to_string(i) + " of " + std::to_string(hd.vlrCount) +
+                           " runs past the offset to point data");
+            const unsigned char* v = info.vlrs.data() + at;
+            const std::string user = userId(v + 2);
+            const auto id = loadAs<std::uint16_t>(v + 18);
+            const std::size_t length = loadAs<std::uint16_t>(v + 20);
+            if (at + kVlrHeader + length > vlrBytes)
+                return bad("VLR " + std::to_string(i) + " (" + user + " " + std::to_string(id) +
+                           ", " + std::to_string(length) +
+                           " bytes) runs past the offset to point data");
+            if (user == "laszip encoded") return lazError(in_.name());
+            noteRecord(info, user, id);
+            at += kVlrHeader + length;
+        }
+        return {};
+    }
+
+    // EVLRs (1.4) of a regular file: checked against it, coordinate systems noted. Their bytes
+    // are copied later, as the trailer element.
+    Status checkEvlrs(LasInfo& info, const Header& hd) const {
+        if (hd.evlrCount == 0 || !hd.fileSize) return {};
+        const std::uint64_t fileSize = *hd.fileSize;
+        if (hd.evlrStart < hd.pointsEnd || hd.evlrStart > fileSize)
+            return bad("the start of the first EVLR, " + std::to_string(hd.evlrStart) +
+                       ", is not between the end of the points and the end of the file");
+        const std::string past = " of " + std::to_string(hd.evlrCount) +
+                                 " runs past the end of the file (truncated)";
+        std::uint64_t e = hd.evlrStart;
+        for (std::uint32_t i = 0; i < hd.evlrCount; ++i) {
+            unsigned char eh[kEvlrHeader];
+            if (e + kEvlrHeader > fileSize ||
+                ::pread(fd_, eh, kEvlrHeader, static_cast<off_t>(e)) !=
+                    static_cast<ssize_t>(kEvlrHeader))
+                return bad("EVLR " + std::to_string(i) + past);
+            const auto length = loadAs<std::uint64_t>(eh + 20);
+            if (length > fileSize - e - kEvlrHeader) return bad("EVLR " + std::to_string(i) + past);
+            noteRecord(info, userId(eh + 2), loadAs<std::uint16_t>(eh + 18));
+            e += kEvlrHeader + length;
+        }
+        return {};
+    }
+
     int fd_;
     ByteReader in_;
     const LasInfo* info_ = nullptr;
@@ -286,7 +318,7 @@ class LasWriter final : public PointWriter {
 
     Status begin() override {
         std::vector<unsigned char> h = info_.header;
-        for (int k = 0; k < 3; ++k) set<double>(h.data() + kOffset + 8 * k, info_.offset[k]);
+        for (int k = 0; k < 3; ++k) storeAs<double>(h.data() + kOffset + 8 * k, info_.offset[k]);
         if (auto s = out_.put(h.data(), h.size()); !s) return s;
         return out_.put(info_.vlrs.data(), info_.vlrs.size());
     }
@@ -314,7 +346,7 @@ class LasWriter final : public PointWriter {
                                        "smaller than its points?)"
                                  : " cannot be stored in LAS"));
                 const auto c = static_cast<std::int32_t>(q);
-                set<std::int32_t>(p + 4 * k, c);
+                storeAs<std::int32_t>(p + 4 * k, c);
                 lo_[k] = std::min(lo_[k], c);
                 hi_[k] = std::max(hi_[k], c);
             }
@@ -345,18 +377,18 @@ class LasWriter final : public PointWriter {
         if (points != 0) {
             unsigned char bounds[48];
             for (int k = 0; k < 3; ++k) {
-                set<double>(bounds + 16 * k, double(hi_[k]) * info_.scale[k] + info_.offset[k]);
-                set<double>(bounds + 16 * k + 8, double(lo_[k]) * info_.scale[k] + info_.offset[k]);
+                storeAs<double>(bounds + 16 * k, double(hi_[k]) * info_.scale[k] + info_.offset[k]);
+                storeAs<double>(bounds + 16 * k + 8, double(lo_[k]) * info_.scale[k] + info_.offset[k]);
             }
             if (auto s = patch(kBounds, bounds, sizeof bounds); !s) return s;
         }
         const unsigned char* h = info_.header.data();
-        if (get<std::uint32_t>(h + kLegacyCount) != 0) {
+        if (loadAs<std::uint32_t>(h + kLegacyCount) != 0) {
             const std::uint32_t legacy =
                 points <= 0xFFFFFFFFu ? static_cast<std::uint32_t>(points) : 0u;
             if (auto s = patch(kLegacyCount, &legacy, 4); !s) return s;
         }
-        if (info_.versionMinor >= 4 && get<std::uint64_t>(h + kCount64) != 0)
+        if (info_.versionMinor >= 4 && loadAs<std::uint64_t>(h + kCount64) != 0)
             if (auto s = patch(kCount64, &points, 8); !s) return s;
         return {};
     }

@@ -3,7 +3,6 @@
 #include "vqm/io/pcd.hpp"
 
 #include <lzf.h>
-#include <sys/stat.h>
 
 #include <algorithm>
 #include <charconv>
@@ -19,19 +18,6 @@ namespace vqm::io {
 using namespace detail;
 
 namespace {
-
-std::vector<std::string_view> words(std::string_view line) {
-    std::vector<std::string_view> w;
-    std::size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-        std::size_t j = i;
-        while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-        if (j > i) w.push_back(line.substr(i, j - i));
-        i = j;
-    }
-    return w;
-}
 
 bool parseCount(std::string_view s, std::uint64_t& v) {
     const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -109,177 +95,24 @@ class PcdReader final : public PointReader {
   public:
     PcdReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {}
 
+    // Reads the header up to its DATA line and checks it (and, for binary data, the file's size);
+    // a binary_compressed cloud is read and uncompressed whole.
     Status open() {
         auto info = std::make_shared<PcdInfo>();
-        const std::string& name = in_.name();
-        std::size_t lineNo = 0, headerBytes = 0;
-        auto bad = [&](const std::string& what) {
-            return makeError(Errc::parse,
-                             name + ": PCD header line " + std::to_string(lineNo) + ": " + what);
-        };
-        std::vector<std::string> seen;
-        std::vector<std::string_view> sizes, types, counts;
-        std::vector<std::string> sizeText, typeText, countText;
-        std::optional<std::uint64_t> points;
-        bool widthSeen = false, dataSeen = false;
-        std::string line;
-        while (!dataSeen) {
-            std::string_view l;
-            auto more = in_.line(l);
-            if (!more) return more.error();
-            ++lineNo;
-            if (!*more) return makeError(Errc::parse, name + ": the PCD header has no DATA line");
-            headerBytes += l.size() + 1;
-            if (headerBytes > (std::size_t(1) << 20))
-                return makeError(Errc::parse, name + ": a PCD header longer than 1 MiB");
-            line.assign(l);
-            const auto w = words(line);
-            if (w.empty() || w[0][0] == '#') {  // comments and blank lines kept
-                info->headerLines.push_back(line);
-                continue;
-            }
-            const std::string key(w[0]);
-            if (std::find(seen.begin(), seen.end(), key) != seen.end())
-                return bad(key + " given twice");
-            seen.push_back(key);
-            auto values = std::vector<std::string_view>(w.begin() + 1, w.end());
-            if (key == "VERSION" || key == "VIEWPOINT") {
-                if (key == "VIEWPOINT" && values.size() != 7)
-                    return bad("VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
-            } else if (key == "FIELDS") {
-                if (values.empty()) return bad("FIELDS names no field");
-                for (auto v : values) info->fields.push_back(PcdField{std::string(v), 'F', 4, 1});
-            } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
-                if (info->fields.empty()) return bad(key + " before FIELDS");
-                if (values.size() != info->fields.size())
-                    return bad(key + " gives " + std::to_string(values.size()) + " values for " +
-                               std::to_string(info->fields.size()) + " fields");
-                for (std::size_t f = 0; f < values.size(); ++f) {
-                    PcdField& fd = info->fields[f];
-                    std::uint64_t n = 0;
-                    if (key == "TYPE") {
-                        if (values[f].size() != 1 ||
-                            std::string_view("IUF").find(values[f][0]) == std::string_view::npos)
-                            return bad("TYPE '" + std::string(values[f].substr(0, 8)) +
-                                       "' is not I, U or F");
-                        fd.type = values[f][0];
-                    } else if (!parseCount(values[f], n) ||
-                               (key == "SIZE" ? (n != 1 && n != 2 && n != 4 && n != 8)
-                                              : (n == 0 || n > 1000000))) {
-                        return bad(key + " '" + std::string(values[f].substr(0, 12)) +
-                                   "' is not a " +
-                                   (key == "SIZE" ? "size (1, 2, 4 or 8)" : "count"));
-                    } else if (key == "SIZE") {
-                        fd.size = static_cast<unsigned>(n);
-                    } else {
-                        fd.count = static_cast<std::uint32_t>(n);
-                    }
-                }
-            } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
-                std::uint64_t n = 0;
-                if (values.size() != 1 || !parseCount(values[0], n) || n > (std::uint64_t(1) << 40))
-                    return bad(key + " needs one count");
-                if (key == "WIDTH") {
-                    info->width = n;
-                    widthSeen = true;
-                } else if (key == "HEIGHT") {
-                    info->height = n;
-                } else {
-                    points = n;
-                }
-            } else if (key == "DATA") {
-                if (values.size() != 1) return bad("expected DATA ascii|binary|binary_compressed");
-                if (values[0] == "ascii") {
-                    layout_.pcdEncoding = PcdEncoding::ascii;
-                } else if (values[0] == "binary") {
-                    layout_.pcdEncoding = PcdEncoding::binary;
-                } else if (values[0] == "binary_compressed") {
-                    layout_.pcdEncoding = PcdEncoding::binary_compressed;
-                } else {
-                    return bad("DATA '" + std::string(values[0].substr(0, 20)) +
-                               "' is not ascii, binary or binary_compressed");
-                }
-                dataSeen = true;
-                continue;
-            } else {
-                return bad("unknown keyword '" + std::string(w[0].substr(0, 20)) + "'");
-            }
-            info->headerLines.push_back(line);
-        }
-        auto fail = [&](Errc c, const std::string& what) {
-            return makeError(c, name + ": " + what);
-        };
-        if (info->fields.empty()) return fail(Errc::parse, "the PCD header has no FIELDS line");
-        if (!widthSeen) return fail(Errc::parse, "the PCD header has no WIDTH line");
-        for (const auto& f : info->fields)
-            if (f.type == 'F' && f.size != 4 && f.size != 8)
-                return fail(Errc::parse, "field '" + f.name + "' is TYPE F of size " +
-                                             std::to_string(f.size) + " (4 or 8)");
-        if (info->height != 0 && info->width > (std::uint64_t(1) << 40) / info->height)
-            return fail(Errc::parse, "WIDTH x HEIGHT is more than 2^40 points");
-        const std::uint64_t wh = info->width * info->height;
-        if (!points) points = wh;
-        if (*points != wh)
-            return fail(Errc::parse, "POINTS " + std::to_string(*points) +
-                                         " is not WIDTH x HEIGHT " + std::to_string(info->width) +
-                                         " x " + std::to_string(info->height));
-        auto find = [&](const char* n) -> int {
-            for (std::size_t f = 0; f < info->fields.size(); ++f)
-                if (info->fields[f].name == n) return static_cast<int>(f);
-            return -1;
-        };
-        const char* xyz[3] = {"x", "y", "z"};
-        for (int k = 0; k < 3; ++k) {
-            const int f = find(xyz[k]);
-            if (f < 0) return fail(Errc::parse, "the PCD file has no field " + std::string(xyz[k]));
-            const PcdField& fd = info->fields[static_cast<std::size_t>(f)];
-            if (fd.type != 'F' || fd.count != 1)
-                return fail(Errc::unsupported,
-                            std::string("field ") + xyz[k] + " must be TYPE F with COUNT 1");
-            if (k > 0 && fd.size != info->fields[static_cast<std::size_t>(info->xyz[0])].size)
-                return fail(Errc::unsupported, "fields x, y and z must have one SIZE");
-            info->xyz[k] = f;
-        }
-        layout_.coordType = info->fields[static_cast<std::size_t>(info->xyz[0])].size == 4
-                                ? ScalarType::float32
-                                : ScalarType::float64;
-        const char* nxyz[3] = {"normal_x", "normal_y", "normal_z"};
-        layout_.normals = true;
-        for (int k = 0; k < 3; ++k) {
-            const int f = find(nxyz[k]);
-            if (f < 0 || info->fields[static_cast<std::size_t>(f)].type != 'F' ||
-                info->fields[static_cast<std::size_t>(f)].count != 1) {
-                layout_.normals = false;
-                break;
-            }
-            info->normal[k] = f;
-        }
-        if (!layout_.normals) std::fill(info->normal, info->normal + 3, -1);
-        for (const auto& f : info->fields) info->recordSize += f.bytes();
-        if (info->recordSize > (std::size_t(16) << 20))
-            return fail(Errc::unsupported, "a point of " + std::to_string(info->recordSize) +
-                                               " bytes (more than 16 MiB)");
-        if (*points > (std::uint64_t(1) << 62) / info->recordSize)
-            return fail(Errc::parse, "POINTS x the point's bytes is beyond any file");
+        Header h;
+        if (auto s = readHeader(*info, h); !s) return s;
+        if (auto s = checkCounts(*info, h); !s) return s;
+        if (auto s = findCoordinates(*info); !s) return s;
+        findNormals(*info);
+        if (auto s = checkRecordSize(*info, *h.points); !s) return s;
         layout_.format = FileFormat::pcd;
-        layout_.count = *points;
+        layout_.count = *h.points;
         layout_.pcd = info;
         info_ = info.get();
         roles_ = fieldRoles(*info_, layout_.normals);
         extraPerPoint_ = extraBytes(*info_, roles_);
         if (layout_.pcdEncoding == PcdEncoding::binary_compressed) return readCompressed();
-        struct stat st {};
-        if (layout_.pcdEncoding == PcdEncoding::binary && ::fstat(fd_, &st) == 0 &&
-            S_ISREG(st.st_mode)) {
-            const auto size = static_cast<std::uint64_t>(st.st_size);
-            if (*points != 0 &&
-                (size < headerBytes || (size - headerBytes) / *points < info_->recordSize))
-                return fail(Errc::parse,
-                            std::to_string(*points) + " points of " +
-                                std::to_string(info_->recordSize) +
-                                " bytes do not fit in the file's " + std::to_string(size) +
-                                " bytes (truncated, or the header's counts are wrong)");
-        }
+        if (layout_.pcdEncoding == PcdEncoding::binary) return checkBinarySize(h.headerBytes);
         return {};
     }
 
@@ -338,6 +171,219 @@ class PcdReader final : public PointReader {
     }
 
   private:
+    using Words = std::vector<std::string_view>;
+    // Where the header is, as it is read, and what it has said so far beyond PcdInfo.
+    struct Header {
+        std::size_t lineNo = 0, headerBytes = 0;
+        std::vector<std::string> seen;  // the keywords given
+        std::optional<std::uint64_t> points;
+        bool widthSeen = false, dataSeen = false;
+    };
+
+    Error bad(const Header& h, const std::string& what) const {
+        return makeError(Errc::parse, in_.name() + ": PCD header line " +
+                                          std::to_string(h.lineNo) + ": " + what);
+    }
+    Error fail(Errc c, const std::string& what) const {
+        return makeError(c, in_.name() + ": " + what);
+    }
+
+    // The header's lines up to DATA (at most 1 MiB); every line but DATA kept in headerLines.
+    Status readHeader(PcdInfo& info, Header& h) {
+        std::string line;
+        while (!h.dataSeen) {
+            std::string_view l;
+            auto more = in_.line(l);
+            if (!more) return more.error();
+            ++h.lineNo;
+            if (!*more) return fail(Errc::parse, "the PCD header has no DATA line");
+            h.headerBytes += l.size() + 1;
+            if (h.headerBytes > (std::size_t(1) << 20))
+                return fail(Errc::parse, "a PCD header longer than 1 MiB");
+            line.assign(l);
+            const Words w = words(line, " \t\r");
+            if (w.empty() || w[0][0] == '#') {  // comments and blank lines kept
+                info.headerLines.push_back(line);
+                continue;
+            }
+            const std::string key(w[0]);
+            if (std::find(h.seen.begin(), h.seen.end(), key) != h.seen.end())
+                return bad(h, key + " given twice");
+            h.seen.push_back(key);
+            if (auto s = headerLine(info, h, key, Words(w.begin() + 1, w.end())); !s) return s;
+            if (!h.dataSeen) info.headerLines.push_back(line);
+        }
+        return {};
+    }
+
+    // One line's values, by its keyword.
+    Status headerLine(PcdInfo& info, Header& h, const std::string& key, const Words& values) {
+        if (key == "VERSION" || key == "VIEWPOINT") {
+            if (key == "VIEWPOINT" && values.size() != 7)
+                return bad(h, "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
+            return {};
+        }
+        if (key == "FIELDS") {
+            if (values.empty()) return bad(h, "FIELDS names no field");
+            for (auto v : values) info.fields.push_back(PcdField{std::string(v), 'F', 4, 1});
+            return {};
+        }
+        if (key == "SIZE" || key == "TYPE" || key == "COUNT") return fieldLine(info, h, key, values);
+        if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS")
+            return countLine(info, h, key, values);
+        if (key == "DATA") return dataLine(h, values);
+        return bad(h, "unknown keyword '" + key.substr(0, 20) + "'");
+    }
+
+    // SIZE, TYPE or COUNT: one value a field.
+    Status fieldLine(PcdInfo& info, const Header& h, const std::string& key, const Words& values) {
+        if (info.fields.empty()) return bad(h, key + " before FIELDS");
+        if (values.size() != info.fields.size())
+            return bad(h, key + " gives " + std::to_string(values.size()) + " values for " +
+                              std::to_string(info.fields.size()) + " fields");
+        for (std::size_t f = 0; f < values.size(); ++f) {
+            PcdField& fd = info.fields[f];
+            std::uint64_t n = 0;
+            if (key == "TYPE") {
+                if (values[f].size() != 1 ||
+                    std::string_view("IUF").find(values[f][0]) == std::string_view::npos)
+                    return bad(h, "TYPE '" + std::string(values[f].substr(0, 8)) +
+                                      "' is not I, U or F");
+                fd.type = values[f][0];
+            } else if (!parseCount(values[f], n) ||
+                       (key == "SIZE" ? (n != 1 && n != 2 && n != 4 && n != 8)
+                                      : (n == 0 || n > 1000000))) {
+                return bad(h, key + " '" + std::string(values[f].substr(0, 12)) + "' is not a " +
+                                  (key == "SIZE" ? "size (1, 2, 4 or 8)" : "count"));
+            } else if (key == "SIZE") {
+                fd.size = static_cast<unsigned>(n);
+            } else {
+                fd.count = static_cast<std::uint32_t>(n);
+            }
+        }
+        return {};
+    }
+
+    // WIDTH, HEIGHT or POINTS: one count.
+    Status countLine(PcdInfo& info, Header& h, const std::string& key, const Words& values) {
+        std::uint64_t n = 0;
+        if (values.size() != 1 || !parseCount(values[0], n) || n > (std::uint64_t(1) << 40))
+            return bad(h, key + " needs one count");
+        if (key == "WIDTH") {
+            info.width = n;
+            h.widthSeen = true;
+        } else if (key == "HEIGHT") {
+            info.height = n;
+        } else {
+            h.points = n;
+        }
+        return {};
+    }
+
+    // DATA ascii|binary|binary_compressed, the header's last line.
+    Status dataLine(Header& h, const Words& values) {
+        if (values.size() != 1) return bad(h, "expected DATA ascii|binary|binary_compressed");
+        if (values[0] == "ascii")
+            layout_.pcdEncoding = PcdEncoding::ascii;
+        else if (values[0] == "binary")
+            layout_.pcdEncoding = PcdEncoding::binary;
+        else if (values[0] == "binary_compressed")
+            layout_.pcdEncoding = PcdEncoding::binary_compressed;
+        else
+            return bad(h, "DATA '" + std::string(values[0].substr(0, 20)) +
+                              "' is not ascii, binary or binary_compressed");
+        h.dataSeen = true;
+        return {};
+    }
+
+    // The header's lines that must be there, float sizes, and POINTS = WIDTH x HEIGHT (POINTS
+    // is set from them when the header has none).
+    Status checkCounts(const PcdInfo& info, Header& h) const {
+        if (info.fields.empty()) return fail(Errc::parse, "the PCD header has no FIELDS line");
+        if (!h.widthSeen) return fail(Errc::parse, "the PCD header has no WIDTH line");
+        for (const auto& f : info.fields)
+            if (f.type == 'F' && f.size != 4 && f.size != 8)
+                return fail(Errc::parse, "field '" + f.name + "' is TYPE F of size " +
+                                             std::to_string(f.size) + " (4 or 8)");
+        if (info.height != 0 && info.width > (std::uint64_t(1) << 40) / info.height)
+            return fail(Errc::parse, "WIDTH x HEIGHT is more than 2^40 points");
+        const std::uint64_t wh = info.width * info.height;
+        if (!h.points) h.points = wh;
+        if (*h.points != wh)
+            return fail(Errc::parse, "POINTS " + std::to_string(*h.points) +
+                                         " is not WIDTH x HEIGHT " + std::to_string(info.width) +
+                                         " x " + std::to_string(info.height));
+        return {};
+    }
+
+    // The field named n, or -1.
+    static int fieldIndex(const PcdInfo& info, const char* n) {
+        for (std::size_t f = 0; f < info.fields.size(); ++f)
+            if (info.fields[f].name == n) return static_cast<int>(f);
+        return -1;
+    }
+
+    // x y z: TYPE F, COUNT 1, one SIZE.
+    Status findCoordinates(PcdInfo& info) {
+        const char* xyz[3] = {"x", "y", "z"};
+        for (int k = 0; k < 3; ++k) {
+            const int f = fieldIndex(info, xyz[k]);
+            if (f < 0) return fail(Errc::parse, "the PCD file has no field " + std::string(xyz[k]));
+            const PcdField& fd = info.fields[static_cast<std::size_t>(f)];
+            if (fd.type != 'F' || fd.count != 1)
+                return fail(Errc::unsupported,
+                            std::string("field ") + xyz[k] + " must be TYPE F with COUNT 1");
+            if (k > 0 && fd.size != info.fields[static_cast<std::size_t>(info.xyz[0])].size)
+                return fail(Errc::unsupported, "fields x, y and z must have one SIZE");
+            info.xyz[k] = f;
+        }
+        layout_.coordType = info.fields[static_cast<std::size_t>(info.xyz[0])].size == 4
+                                ? ScalarType::float32
+                                : ScalarType::float64;
+        return {};
+    }
+
+    // normal_x normal_y normal_z, when all three are TYPE F with COUNT 1; otherwise extras.
+    void findNormals(PcdInfo& info) {
+        const char* nxyz[3] = {"normal_x", "normal_y", "normal_z"};
+        layout_.normals = true;
+        for (int k = 0; k < 3; ++k) {
+            const int f = fieldIndex(info, nxyz[k]);
+            if (f < 0 || info.fields[static_cast<std::size_t>(f)].type != 'F' ||
+                info.fields[static_cast<std::size_t>(f)].count != 1) {
+                layout_.normals = false;
+                break;
+            }
+            info.normal[k] = f;
+        }
+        if (!layout_.normals) std::fill(info.normal, info.normal + 3, -1);
+    }
+
+    // The record's size, bounded, and the points' bytes within any file.
+    Status checkRecordSize(PcdInfo& info, std::uint64_t points) const {
+        for (const auto& f : info.fields) info.recordSize += f.bytes();
+        if (info.recordSize > (std::size_t(16) << 20))
+            return fail(Errc::unsupported, "a point of " + std::to_string(info.recordSize) +
+                                               " bytes (more than 16 MiB)");
+        if (points > (std::uint64_t(1) << 62) / info.recordSize)
+            return fail(Errc::parse, "POINTS x the point's bytes is beyond any file");
+        return {};
+    }
+
+    // DATA binary in a regular file: the points fit in what follows the header.
+    Status checkBinarySize(std::size_t headerBytes) const {
+        const auto size = regularFileSize(fd_);
+        const std::uint64_t points = *layout_.count;
+        if (size && points != 0 &&
+            (*size < headerBytes || (*size - headerBytes) / points < info_->recordSize))
+            return fail(Errc::parse, std::to_string(points) + " points of " +
+                                         std::to_string(info_->recordSize) +
+                                         " bytes do not fit in the file's " +
+                                         std::to_string(*size) +
+                                         " bytes (truncated, or the header's counts are wrong)");
+        return {};
+    }
+
     Error truncated(std::uint64_t index) const {
         return makeError(Errc::parse, in_.name() + ": the file ends inside point " +
                                           std::to_string(index) + " of " +
@@ -405,12 +451,10 @@ class PcdReader final : public PointReader {
             return makeError(Errc::parse, name + ": " + std::to_string(packed) +
                                               " compressed bytes cannot hold " +
                                               std::to_string(size));
-        struct stat st {};
-        if (::fstat(fd_, &st) == 0 && S_ISREG(st.st_mode) &&
-            packed > static_cast<std::uint64_t>(st.st_size))
+        if (const auto fileSize = regularFileSize(fd_); fileSize && packed > *fileSize)
             return makeError(Errc::parse, name + ": " + std::to_string(packed) +
                                               " compressed bytes do not fit in the file (" +
-                                              std::to_string(st.st_size) + " bytes; truncated?)");
+                                              std::to_string(*fileSize) + " bytes; truncated?)");
         std::vector<unsigned char> lzf(static_cast<std::size_t>(packed));
         got = in_.read(lzf.data(), lzf.size());
         if (!got) return got.error();
