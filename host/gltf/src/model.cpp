@@ -15,28 +15,20 @@
 
 namespace vqm::gltf {
 
+// By table, in the enumerators' order; "?" for a value outside the enumeration.
+template <std::size_t N>
+const char* nameOf(const char* const (&names)[N], std::size_t i) noexcept {
+    return i < N ? names[i] : "?";
+}
+
 const char* pathName(Path p) noexcept {
-    switch (p) {
-        case Path::translation:
-            return "translation";
-        case Path::rotation:
-            return "rotation";
-        case Path::scale:
-            return "scale";
-    }
-    return "?";
+    static const char* const names[] = {"translation", "rotation", "scale"};
+    return nameOf(names, static_cast<std::size_t>(p));
 }
 
 const char* interpolationName(Interpolation i) noexcept {
-    switch (i) {
-        case Interpolation::linear:
-            return "LINEAR";
-        case Interpolation::step:
-            return "STEP";
-        case Interpolation::cubicSpline:
-            return "CUBICSPLINE";
-    }
-    return "?";
+    static const char* const names[] = {"LINEAR", "STEP", "CUBICSPLINE"};
+    return nameOf(names, static_cast<std::size_t>(i));
 }
 
 std::vector<std::int32_t> Model::parents() const {
@@ -231,86 +223,18 @@ class Reader {
         d.count = static_cast<std::size_t>(a.count);
         d.componentType = a.componentType;
         d.normalized = a.normalized;
-        const std::uint64_t elementBytes = std::uint64_t(d.components) * cs;
-        if (d.count > (std::uint64_t(1) << 32) / elementBytes)
+        if (d.count > (std::uint64_t(1) << 32) / (std::uint64_t(d.components) * cs))
             return fail(Errc::invalid_argument, accName + " is too large");
         // Every range is checked before anything is allocated, so that a count the file does not
         // back cannot allocate beyond it.
-        std::span<const unsigned char> bytes;
-        std::uint64_t stride = elementBytes, offset = 0;
-        if (a.bufferView >= 0) {
-            auto v = view(a.bufferView, accName);
-            if (!v) return v.error();
-            bytes = *v;
-            const tinygltf::BufferView& bv = m_.bufferViews[static_cast<std::size_t>(a.bufferView)];
-            if (bv.byteStride != 0) stride = bv.byteStride;
-            if (stride < elementBytes || stride > 252)
-                return fail(Errc::invalid_argument, accName + ": byte stride " +
-                                                        std::to_string(stride) + " is outside " +
-                                                        std::to_string(elementBytes) +
-                                                        "..252 (one element to the glTF maximum)");
-            offset = a.byteOffset;
-            const std::uint64_t span =
-                d.count == 0 ? 0 : (std::uint64_t(d.count) - 1) * stride + elementBytes;
-            if (offset > bytes.size() || span > bytes.size() - offset)
-                return fail(Errc::index_out_of_range,
-                            accName + " (" + std::to_string(d.count) + " elements, bytes " +
-                                std::to_string(offset) + ".." + std::to_string(offset + span) +
-                                ") lies outside its buffer view " + std::to_string(a.bufferView) +
-                                " (" + std::to_string(bytes.size()) + " bytes)");
-        } else if (d.count > (std::size_t(1) << 24)) {
-            // No buffer view: zeros (and sparse substitutions); a count this large is no model.
-            return fail(Errc::invalid_argument, accName + " has no buffer view and " +
-                                                    std::to_string(d.count) + " elements");
-        }
+        auto dense = locate(a, accName, d);
+        if (!dense) return dense.error();
         d.values.assign(d.count * d.components, 0.0);
         if (a.bufferView >= 0)
-            for (std::size_t i = 0; i < d.count; ++i) {
-                const unsigned char* p = bytes.data() + offset + i * stride;
-                for (std::uint32_t c = 0; c < d.components; ++c)
-                    d.values[i * d.components + c] =
-                        readComponent(p + c * cs, a.componentType, a.normalized);
-            }
-        if (a.sparse.isSparse) {
-            const std::string sp = accName + " (sparse)";
-            if (a.sparse.count < 0 || static_cast<std::size_t>(a.sparse.count) > d.count)
-                return fail(Errc::index_out_of_range, sp + ": " + std::to_string(a.sparse.count) +
-                                                          " substitutions for " +
-                                                          std::to_string(d.count) + " elements");
-            const std::size_t n = static_cast<std::size_t>(a.sparse.count);
-            const int ict = a.sparse.indices.componentType;
-            if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
-                ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-                ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-                return fail(Errc::unsupported, sp + ": indices must be unsigned integers");
-            const std::uint32_t ics = componentSize(ict);
-            auto ib = view(a.sparse.indices.bufferView, sp + " indices");
-            if (!ib) return ib.error();
-            auto vb = view(a.sparse.values.bufferView, sp + " values");
-            if (!vb) return vb.error();
-            const std::uint64_t io = std::uint64_t(std::max(0, a.sparse.indices.byteOffset));
-            const std::uint64_t vo = std::uint64_t(std::max(0, a.sparse.values.byteOffset));
-            if (io > ib->size() || n * ics > ib->size() - io)
-                return fail(Errc::index_out_of_range,
-                            sp + ": the indices lie outside buffer view " +
-                                std::to_string(a.sparse.indices.bufferView));
-            if (vo > vb->size() || n * elementBytes > vb->size() - vo)
-                return fail(Errc::index_out_of_range,
-                            sp + ": the values lie outside buffer view " +
-                                std::to_string(a.sparse.values.bufferView));
-            for (std::size_t k = 0; k < n; ++k) {
-                const double target = readComponent(ib->data() + io + k * ics, ict, false);
-                if (!(target < static_cast<double>(d.count)))
-                    return fail(Errc::index_out_of_range,
-                                sp + ": substitution " + std::to_string(k) + " targets element " +
-                                    std::to_string(static_cast<std::uint64_t>(target)) + " of " +
-                                    std::to_string(d.count));
-                const std::size_t i = static_cast<std::size_t>(target);
-                for (std::uint32_t c = 0; c < d.components; ++c)
-                    d.values[i * d.components + c] = readComponent(
-                        vb->data() + vo + k * elementBytes + c * cs, a.componentType, a.normalized);
-            }
-        }
+            for (std::size_t i = 0; i < d.count; ++i)
+                readElement(dense->bytes.data() + dense->offset + i * dense->stride, d, i);
+        if (a.sparse.isSparse)
+            if (auto s = applySparse(a, accName, d); !s) return s.error();
         return d;
     }
 
@@ -347,6 +271,97 @@ class Reader {
     }
 
   private:
+    // Where an accessor's dense elements lie: element i at bytes[offset + i * stride].
+    struct Dense {
+        std::span<const unsigned char> bytes;
+        std::uint64_t stride = 0, offset = 0;
+    };
+
+    static std::uint64_t elementBytes(const Decoded& d) {
+        return std::uint64_t(d.components) * componentSize(d.componentType);
+    }
+
+    // Element i of d from its components at p.
+    static void readElement(const unsigned char* p, Decoded& d, std::size_t i) {
+        const std::uint32_t cs = componentSize(d.componentType);
+        for (std::uint32_t c = 0; c < d.components; ++c)
+            d.values[i * d.components + c] =
+                readComponent(p + c * cs, d.componentType, d.normalized);
+    }
+
+    // The buffer view, stride and offset of accessor a's elements, checked to hold all of them;
+    // without a buffer view (zeros, and sparse substitutions), a credible count.
+    Result<Dense> locate(const tinygltf::Accessor& a, const std::string& accName,
+                         const Decoded& d) const {
+        Dense dense;
+        dense.stride = elementBytes(d);
+        if (a.bufferView < 0) {
+            if (d.count > (std::size_t(1) << 24))  // a count this large is no model
+                return fail(Errc::invalid_argument, accName + " has no buffer view and " +
+                                                        std::to_string(d.count) + " elements");
+            return dense;
+        }
+        auto v = view(a.bufferView, accName);
+        if (!v) return v.error();
+        dense.bytes = *v;
+        const tinygltf::BufferView& bv = m_.bufferViews[static_cast<std::size_t>(a.bufferView)];
+        if (bv.byteStride != 0) dense.stride = bv.byteStride;
+        if (dense.stride < elementBytes(d) || dense.stride > 252)
+            return fail(Errc::invalid_argument, accName + ": byte stride " +
+                                                    std::to_string(dense.stride) + " is outside " +
+                                                    std::to_string(elementBytes(d)) +
+                                                    "..252 (one element to the glTF maximum)");
+        dense.offset = a.byteOffset;
+        const std::uint64_t span =
+            d.count == 0 ? 0 : (std::uint64_t(d.count) - 1) * dense.stride + elementBytes(d);
+        if (dense.offset > dense.bytes.size() || span > dense.bytes.size() - dense.offset)
+            return fail(Errc::index_out_of_range,
+                        accName + " (" + std::to_string(d.count) + " elements, bytes " +
+                            std::to_string(dense.offset) + ".." +
+                            std::to_string(dense.offset + span) +
+                            ") lies outside its buffer view " + std::to_string(a.bufferView) +
+                            " (" + std::to_string(dense.bytes.size()) + " bytes)");
+        return dense;
+    }
+
+    // Accessor a's sparse substitutions into d, their indices and values checked first.
+    Status applySparse(const tinygltf::Accessor& a, const std::string& accName, Decoded& d) const {
+        const std::string sp = accName + " (sparse)";
+        if (a.sparse.count < 0 || static_cast<std::size_t>(a.sparse.count) > d.count)
+            return fail(Errc::index_out_of_range, sp + ": " + std::to_string(a.sparse.count) +
+                                                      " substitutions for " +
+                                                      std::to_string(d.count) + " elements");
+        const std::size_t n = static_cast<std::size_t>(a.sparse.count);
+        const int ict = a.sparse.indices.componentType;
+        if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+            ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+            ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+            return fail(Errc::unsupported, sp + ": indices must be unsigned integers");
+        const std::uint32_t ics = componentSize(ict);
+        auto ib = view(a.sparse.indices.bufferView, sp + " indices");
+        if (!ib) return ib.error();
+        auto vb = view(a.sparse.values.bufferView, sp + " values");
+        if (!vb) return vb.error();
+        const std::uint64_t io = std::uint64_t(std::max(0, a.sparse.indices.byteOffset));
+        const std::uint64_t vo = std::uint64_t(std::max(0, a.sparse.values.byteOffset));
+        if (io > ib->size() || n * ics > ib->size() - io)
+            return fail(Errc::index_out_of_range, sp + ": the indices lie outside buffer view " +
+                                                      std::to_string(a.sparse.indices.bufferView));
+        if (vo > vb->size() || n * elementBytes(d) > vb->size() - vo)
+            return fail(Errc::index_out_of_range, sp + ": the values lie outside buffer view " +
+                                                      std::to_string(a.sparse.values.bufferView));
+        for (std::size_t k = 0; k < n; ++k) {
+            const double target = readComponent(ib->data() + io + k * ics, ict, false);
+            if (!(target < static_cast<double>(d.count)))
+                return fail(Errc::index_out_of_range,
+                            sp + ": substitution " + std::to_string(k) + " targets element " +
+                                std::to_string(static_cast<std::uint64_t>(target)) + " of " +
+                                std::to_string(d.count));
+            readElement(vb->data() + vo + k * elementBytes(d), d, static_cast<std::size_t>(target));
+        }
+        return {};
+    }
+
     const tinygltf::Model& m_;
     std::string name_;
 };
@@ -365,61 +380,58 @@ Mat4<double> matrixAt(const Decoded& d, std::size_t i) {
     return m;
 }
 
-Status readNodes(const tinygltf::Model& g, const Reader& rd, Model& out) {
-    const std::size_t n = g.nodes.size();
-    out.nodes.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-        const tinygltf::Node& s = g.nodes[i];
-        Node& d = out.nodes[i];
-        const std::string what = "node " + std::to_string(i);
-        d.name = s.name;
-        if (s.mesh >= 0 && static_cast<std::size_t>(s.mesh) >= g.meshes.size())
-            return rd.fail(
-                Errc::index_out_of_range,
-                what + " names mesh " + std::to_string(s.mesh) + ", which does not exist");
-        if (s.skin >= 0 && static_cast<std::size_t>(s.skin) >= g.skins.size())
-            return rd.fail(
-                Errc::index_out_of_range,
-                what + " names skin " + std::to_string(s.skin) + ", which does not exist");
-        d.mesh = s.mesh < 0 ? -1 : s.mesh;
-        d.skin = s.skin < 0 ? -1 : s.skin;
-        if (!s.matrix.empty()) {
-            if (s.matrix.size() != 16)
-                return rd.fail(Errc::parse, what + ": matrix must have 16 numbers");
-            Mat4<double> m;
-            for (int c = 0; c < 4; ++c)
-                for (int r = 0; r < 4; ++r) m[c][r] = s.matrix[static_cast<std::size_t>(4 * c + r)];
-            auto v = vqm::fromMatrix(m);
-            if (!v) return rd.fail(v.error().code, what + ": matrix: " + v.error().message);
-            d.local = *v;
-            d.fromMatrix = true;
-            d.matrix = m;
-            d.translation = v->v();
-            d.rotation = v->q();
-            d.scale = Vec3<double>(v->M()[0][0], v->M()[1][1], v->M()[2][2]);
-            continue;
-        }
-        if (!s.translation.empty()) {
-            if (s.translation.size() != 3)
-                return rd.fail(Errc::parse, what + ": translation must have 3 numbers");
-            d.translation = Vec3<double>(s.translation[0], s.translation[1], s.translation[2]);
-        }
-        if (!s.rotation.empty()) {
-            if (s.rotation.size() != 4)
-                return rd.fail(Errc::parse, what + ": rotation must have 4 numbers");
-            d.rotation = quatWXYZ(s.rotation[3], s.rotation[0], s.rotation[1], s.rotation[2]);
-        }
-        if (!s.scale.empty()) {
-            if (s.scale.size() != 3)
-                return rd.fail(Errc::parse, what + ": scale must have 3 numbers");
-            d.scale = Vec3<double>(s.scale[0], s.scale[1], s.scale[2]);
-        }
-        auto v = VQMd::fromTRS(d.translation, d.rotation, d.scale);
-        if (!v) return rd.fail(v.error().code, what + ": " + v.error().message);
+// Node s's references and rest transform into d (what names it).
+Status readNode(const tinygltf::Model& g, const tinygltf::Node& s, const std::string& what,
+                const Reader& rd, Node& d) {
+    d.name = s.name;
+    if (s.mesh >= 0 && static_cast<std::size_t>(s.mesh) >= g.meshes.size())
+        return rd.fail(Errc::index_out_of_range,
+                       what + " names mesh " + std::to_string(s.mesh) + ", which does not exist");
+    if (s.skin >= 0 && static_cast<std::size_t>(s.skin) >= g.skins.size())
+        return rd.fail(Errc::index_out_of_range,
+                       what + " names skin " + std::to_string(s.skin) + ", which does not exist");
+    d.mesh = s.mesh < 0 ? -1 : s.mesh;
+    d.skin = s.skin < 0 ? -1 : s.skin;
+    if (!s.matrix.empty()) {
+        if (s.matrix.size() != 16)
+            return rd.fail(Errc::parse, what + ": matrix must have 16 numbers");
+        Mat4<double> m;
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) m[c][r] = s.matrix[static_cast<std::size_t>(4 * c + r)];
+        auto v = vqm::fromMatrix(m);
+        if (!v) return rd.fail(v.error().code, what + ": matrix: " + v.error().message);
         d.local = *v;
+        d.fromMatrix = true;
+        d.matrix = m;
+        d.translation = v->v();
         d.rotation = v->q();
+        d.scale = Vec3<double>(v->M()[0][0], v->M()[1][1], v->M()[2][2]);
+        return {};
     }
-    // Parents from the children lists: each node at most one parent, and a forest.
+    if (!s.translation.empty()) {
+        if (s.translation.size() != 3)
+            return rd.fail(Errc::parse, what + ": translation must have 3 numbers");
+        d.translation = Vec3<double>(s.translation[0], s.translation[1], s.translation[2]);
+    }
+    if (!s.rotation.empty()) {
+        if (s.rotation.size() != 4)
+            return rd.fail(Errc::parse, what + ": rotation must have 4 numbers");
+        d.rotation = quatWXYZ(s.rotation[3], s.rotation[0], s.rotation[1], s.rotation[2]);
+    }
+    if (!s.scale.empty()) {
+        if (s.scale.size() != 3) return rd.fail(Errc::parse, what + ": scale must have 3 numbers");
+        d.scale = Vec3<double>(s.scale[0], s.scale[1], s.scale[2]);
+    }
+    auto v = VQMd::fromTRS(d.translation, d.rotation, d.scale);
+    if (!v) return rd.fail(v.error().code, what + ": " + v.error().message);
+    d.local = *v;
+    d.rotation = v->q();
+    return {};
+}
+
+// Parents from the children lists: each node at most one parent, and a forest.
+Status linkChildren(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    const std::size_t n = out.nodes.size();
     for (std::size_t i = 0; i < n; ++i) {
         for (int c : g.nodes[i].children) {
             if (c < 0 || static_cast<std::size_t>(c) >= n)
@@ -443,6 +455,14 @@ Status readNodes(const tinygltf::Model& g, const Reader& rd, Model& out) {
     if (auto levels = analyzeHierarchy(parents); !levels)
         return rd.fail(levels.error().code, "the node tree: " + levels.error().message);
     return {};
+}
+
+Status readNodes(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    out.nodes.resize(g.nodes.size());
+    for (std::size_t i = 0; i < g.nodes.size(); ++i)
+        if (auto s = readNode(g, g.nodes[i], "node " + std::to_string(i), rd, out.nodes[i]); !s)
+            return s;
+    return linkChildren(g, rd, out);
 }
 
 Status readSkins(const tinygltf::Model& g, const Reader& rd, Model& out) {
@@ -490,6 +510,96 @@ Status readSkins(const tinygltf::Model& g, const Reader& rd, Model& out) {
     return {};
 }
 
+// Sampler ss, read for the first channel that uses it (its path decides the output's type).
+Status readSampler(const tinygltf::AnimationSampler& ss, const std::string& sw, Path path,
+                   const Reader& rd, Sampler& sd) {
+    if (ss.interpolation == "LINEAR" || ss.interpolation.empty())
+        sd.interpolation = Interpolation::linear;
+    else if (ss.interpolation == "STEP")
+        sd.interpolation = Interpolation::step;
+    else if (ss.interpolation == "CUBICSPLINE")
+        sd.interpolation = Interpolation::cubicSpline;
+    else
+        return rd.fail(Errc::unsupported, sw + ": unsupported interpolation '" +
+                                              printable(ss.interpolation) +
+                                              "' (LINEAR, STEP and CUBICSPLINE are)");
+    auto in = rd.accessor(ss.input, sw + " input", 1, {kFloat}, false);
+    if (!in) return in.error();
+    if (in->count == 0) return rd.fail(Errc::invalid_argument, sw + " has no keys");
+    for (std::size_t i = 0; i < in->count; ++i) {
+        if (i > 0 && !(in->values[i] > in->values[i - 1]))
+            return rd.fail(
+                Errc::invalid_argument,
+                sw + ": key times are not strictly increasing (key " + std::to_string(i) + ")");
+        sd.times.push_back(static_cast<float>(in->values[i]));
+    }
+    sd.components = path == Path::rotation ? 4 : 3;
+    const std::size_t keys = in->count * (sd.interpolation == Interpolation::cubicSpline ? 3 : 1);
+    auto outAcc =
+        path == Path::rotation
+            ? rd.accessor(ss.output, sw + " output", 4, {kFloat, kI8, kU8, kI16, kU16}, true, keys)
+            : rd.accessor(ss.output, sw + " output", 3, {kFloat}, false, keys);
+    if (!outAcc) return outAcc.error();
+    for (double v : outAcc->values) sd.values.push_back(static_cast<float>(v));
+    return {};
+}
+
+// The path of channel ch (cw names it); nullopt for a morph-target weights channel, which is
+// ignored with a warning.
+Result<std::optional<Path>> channelPath(const tinygltf::AnimationChannel& ch, const std::string& cw,
+                                        const Reader& rd, Model& out) {
+    if (ch.target_path == "translation") return std::optional<Path>(Path::translation);
+    if (ch.target_path == "rotation") return std::optional<Path>(Path::rotation);
+    if (ch.target_path == "scale") return std::optional<Path>(Path::scale);
+    if (ch.target_path == "weights") {
+        out.warnings.push_back(cw + ": morph target weights are not supported; ignored");
+        return std::optional<Path>();
+    }
+    return rd.fail(Errc::unsupported,
+                   cw + ": unsupported target path '" + printable(ch.target_path) + "'");
+}
+
+// Channel c of animation s into d, with its sampler when no earlier channel used it.
+// samplerPath: the path each sampler has been read for.
+Status readChannel(const tinygltf::Animation& s, std::size_t c, const std::string& what,
+                   const Reader& rd, Model& out, Animation& d,
+                   std::vector<std::optional<Path>>& samplerPath) {
+    const tinygltf::AnimationChannel& ch = s.channels[c];
+    const std::string cw = what + " channel " + std::to_string(c);
+    if (ch.sampler < 0 || static_cast<std::size_t>(ch.sampler) >= s.samplers.size())
+        return rd.fail(
+            Errc::index_out_of_range,
+            cw + " names sampler " + std::to_string(ch.sampler) + ", which does not exist");
+    if (ch.target_node < 0) return {};  // no target node: ignored (glTF 2.0, 5.8)
+    if (static_cast<std::size_t>(ch.target_node) >= out.nodes.size())
+        return rd.fail(Errc::index_out_of_range, cw + " targets node " +
+                                                     std::to_string(ch.target_node) +
+                                                     ", which does not exist (the file has " +
+                                                     std::to_string(out.nodes.size()) + " nodes)");
+    if (out.nodes[static_cast<std::size_t>(ch.target_node)].fromMatrix &&
+        ch.target_path != "weights")
+        return rd.fail(Errc::invalid_argument,
+                       cw + " targets node " + std::to_string(ch.target_node) +
+                           ", which has a matrix (an animated node must use TRS)");
+    auto path = channelPath(ch, cw, rd, out);
+    if (!path) return path.error();
+    if (!*path) return {};
+    const std::size_t si = static_cast<std::size_t>(ch.sampler);
+    if (samplerPath[si] && ((*samplerPath[si] == Path::rotation) != (**path == Path::rotation)))
+        return rd.fail(Errc::invalid_argument, cw + ": sampler " + std::to_string(si) +
+                                                   " drives both rotation and a vec3 path");
+    d.channels.push_back({ch.target_node, **path, ch.sampler});
+    if (samplerPath[si]) return {};
+    samplerPath[si] = **path;
+    Sampler& sd = d.samplers[si];
+    const std::string sw = what + " sampler " + std::to_string(si);
+    if (auto st = readSampler(s.samplers[si], sw, **path, rd, sd); !st) return st;
+    const bool first = d.channels.size() == 1;
+    d.start = first ? sd.times.front() : std::min<double>(d.start, sd.times.front());
+    d.end = first ? sd.times.back() : std::max<double>(d.end, sd.times.back());
+    return {};
+}
+
 Status readAnimations(const tinygltf::Model& g, const Reader& rd, Model& out) {
     for (std::size_t k = 0; k < g.animations.size(); ++k) {
         const tinygltf::Animation& s = g.animations[k];
@@ -499,222 +609,177 @@ Status readAnimations(const tinygltf::Model& g, const Reader& rd, Model& out) {
         d.name = s.name;
         d.samplers.resize(s.samplers.size());
         std::vector<std::optional<Path>> samplerPath(s.samplers.size());
-        for (std::size_t c = 0; c < s.channels.size(); ++c) {
-            const tinygltf::AnimationChannel& ch = s.channels[c];
-            const std::string cw = what + " channel " + std::to_string(c);
-            if (ch.sampler < 0 || static_cast<std::size_t>(ch.sampler) >= s.samplers.size())
-                return rd.fail(
-                    Errc::index_out_of_range,
-                    cw + " names sampler " + std::to_string(ch.sampler) + ", which does not exist");
-            if (ch.target_node < 0) continue;  // no target node: ignored (glTF 2.0, 5.8)
-            if (static_cast<std::size_t>(ch.target_node) >= out.nodes.size())
-                return rd.fail(Errc::index_out_of_range,
-                               cw + " targets node " + std::to_string(ch.target_node) +
-                                   ", which does not exist (the file has " +
-                                   std::to_string(out.nodes.size()) + " nodes)");
-            if (out.nodes[static_cast<std::size_t>(ch.target_node)].fromMatrix &&
-                ch.target_path != "weights")
-                return rd.fail(Errc::invalid_argument,
-                               cw + " targets node " + std::to_string(ch.target_node) +
-                                   ", which has a matrix (an animated node must use TRS)");
-            Path path;
-            if (ch.target_path == "translation")
-                path = Path::translation;
-            else if (ch.target_path == "rotation")
-                path = Path::rotation;
-            else if (ch.target_path == "scale")
-                path = Path::scale;
-            else if (ch.target_path == "weights") {
-                out.warnings.push_back(cw + ": morph target weights are not supported; ignored");
-                continue;
-            } else
-                return rd.fail(Errc::unsupported, cw + ": unsupported target path '" +
-                                                      printable(ch.target_path) + "'");
-            const std::size_t si = static_cast<std::size_t>(ch.sampler);
-            if (samplerPath[si] &&
-                ((*samplerPath[si] == Path::rotation) != (path == Path::rotation)))
-                return rd.fail(Errc::invalid_argument, cw + ": sampler " + std::to_string(si) +
-                                                           " drives both rotation and a vec3 path");
-            d.channels.push_back({ch.target_node, path, ch.sampler});
-            if (samplerPath[si]) continue;
-            samplerPath[si] = path;
-
-            const tinygltf::AnimationSampler& ss = s.samplers[si];
-            const std::string sw = what + " sampler " + std::to_string(si);
-            Sampler& sd = d.samplers[si];
-            if (ss.interpolation == "LINEAR" || ss.interpolation.empty())
-                sd.interpolation = Interpolation::linear;
-            else if (ss.interpolation == "STEP")
-                sd.interpolation = Interpolation::step;
-            else if (ss.interpolation == "CUBICSPLINE")
-                sd.interpolation = Interpolation::cubicSpline;
-            else
-                return rd.fail(Errc::unsupported, sw + ": unsupported interpolation '" +
-                                                      printable(ss.interpolation) +
-                                                      "' (LINEAR, STEP and CUBICSPLINE are)");
-            auto in = rd.accessor(ss.input, sw + " input", 1, {kFloat}, false);
-            if (!in) return in.error();
-            if (in->count == 0) return rd.fail(Errc::invalid_argument, sw + " has no keys");
-            for (std::size_t i = 0; i < in->count; ++i) {
-                if (i > 0 && !(in->values[i] > in->values[i - 1]))
-                    return rd.fail(Errc::invalid_argument,
-                                   sw + ": key times are not strictly increasing (key " +
-                                       std::to_string(i) + ")");
-                sd.times.push_back(static_cast<float>(in->values[i]));
-            }
-            sd.components = path == Path::rotation ? 4 : 3;
-            const std::size_t perKey = sd.interpolation == Interpolation::cubicSpline ? 3 : 1;
-            auto outAcc = path == Path::rotation ? rd.accessor(ss.output, sw + " output", 4,
-                                                               {kFloat, kI8, kU8, kI16, kU16}, true,
-                                                               in->count * perKey)
-                                                 : rd.accessor(ss.output, sw + " output", 3,
-                                                               {kFloat}, false, in->count * perKey);
-            if (!outAcc) return outAcc.error();
-            for (double v : outAcc->values) sd.values.push_back(static_cast<float>(v));
-            d.start = d.channels.size() == 1 ? sd.times.front()
-                                             : std::min<double>(d.start, sd.times.front());
-            d.end =
-                d.channels.size() == 1 ? sd.times.back() : std::max<double>(d.end, sd.times.back());
-        }
+        for (std::size_t c = 0; c < s.channels.size(); ++c)
+            if (auto st = readChannel(s, c, what, rd, out, d, samplerPath); !st) return st;
         out.animations.push_back(std::move(d));
     }
     return {};
 }
 
-Status readPrimitives(const tinygltf::Model& g, const Reader& rd, Model& out) {
-    for (std::size_t ni = 0; ni < out.nodes.size(); ++ni) {
-        const Node& node = out.nodes[ni];
-        if (node.mesh < 0) continue;
-        const tinygltf::Mesh& mesh = g.meshes[static_cast<std::size_t>(node.mesh)];
-        for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
-            const tinygltf::Primitive& p = mesh.primitives[pi];
-            const auto attr = [&](const char* name) {
-                auto it = p.attributes.find(name);
-                return it == p.attributes.end() ? -1 : it->second;
-            };
-            const std::string what =
-                "mesh " + std::to_string(node.mesh) + " primitive " + std::to_string(pi);
-            if (attr("JOINTS_0") < 0 || attr("WEIGHTS_0") < 0) continue;
-            if (node.skin < 0) {
-                out.warnings.push_back(what + " has joints and weights but node " +
-                                       std::to_string(ni) + " has no skin; not skinned");
-                continue;
-            }
-            const Skin& skin = out.skins[static_cast<std::size_t>(node.skin)];
-            SkinnedPrimitive d;
-            d.node = static_cast<std::int32_t>(ni);
-            d.mesh = node.mesh;
-            d.primitive = static_cast<std::int32_t>(pi);
-            d.skin = node.skin;
-            d.meshName = mesh.name;
-            d.mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
-            if (attr("POSITION") < 0)
-                return rd.fail(Errc::invalid_argument, what + " has no POSITION");
-            auto pos = rd.accessor(attr("POSITION"), what + " POSITION", 3, {kFloat}, false);
-            if (!pos) return pos.error();
-            d.vertexCount = pos->count;
-            const std::size_t n = d.vertexCount;
-            for (std::size_t i = 0; i < n; ++i)
-                d.positions.emplace_back(pos->at(i, 0), pos->at(i, 1), pos->at(i, 2));
-            if (attr("NORMAL") >= 0) {
-                auto a = rd.accessor(attr("NORMAL"), what + " NORMAL", 3, {kFloat}, false, n);
-                if (!a) return a.error();
-                for (std::size_t i = 0; i < n; ++i)
-                    d.normals.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2));
-            }
-            if (attr("TANGENT") >= 0) {
-                auto a = rd.accessor(attr("TANGENT"), what + " TANGENT", 4, {kFloat}, false, n);
-                if (!a) return a.error();
-                for (std::size_t i = 0; i < n; ++i)
-                    d.tangents.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2), a->at(i, 3));
-            }
-            const int sets = attr("JOINTS_1") >= 0 && attr("WEIGHTS_1") >= 0 ? 2 : 1;
-            if ((attr("JOINTS_1") >= 0) != (attr("WEIGHTS_1") >= 0))
-                return rd.fail(Errc::invalid_argument,
-                               what + " has only one of JOINTS_1 and WEIGHTS_1");
-            if (attr("JOINTS_2") >= 0 || attr("WEIGHTS_2") >= 0)
-                out.warnings.push_back(what +
-                                       ": JOINTS_2/WEIGHTS_2 and above are not supported "
-                                       "(at most 8 influences); ignored");
-            d.influencesPerVertex = 4u * static_cast<std::uint32_t>(sets);
-            const std::size_t slots = d.influencesPerVertex;
-            d.joints.assign(n * slots, 0);
-            d.weights.assign(n * slots, 0.0f);
-            for (int set = 0; set < sets; ++set) {
-                const std::string js = "JOINTS_" + std::to_string(set);
-                const std::string ws = "WEIGHTS_" + std::to_string(set);
-                auto j = rd.accessor(attr(js.c_str()), what + " " + js, 4, {kU8, kU16}, false, n);
-                if (!j) return j.error();
-                auto w =
-                    rd.accessor(attr(ws.c_str()), what + " " + ws, 4, {kFloat, kU8, kU16}, true, n);
-                if (!w) return w.error();
-                for (std::size_t i = 0; i < n; ++i)
-                    for (std::uint32_t c = 0; c < 4; ++c) {
-                        const double ji = j->at(i, c), wi = w->at(i, c);
-                        if (ji >= static_cast<double>(skin.joints.size()))
-                            return rd.fail(Errc::index_out_of_range,
-                                           what + " vertex " + std::to_string(i) + ": " + js +
-                                               " names joint " +
-                                               std::to_string(static_cast<std::uint64_t>(ji)) +
-                                               ", but skin " + std::to_string(d.skin) + " has " +
-                                               std::to_string(skin.joints.size()) + " joints");
-                        if (wi < 0.0)
-                            return rd.fail(Errc::invalid_argument,
-                                           what + " vertex " + std::to_string(i) + ": " + ws +
-                                               " has a negative weight");
-                        d.joints[i * slots + 4u * static_cast<std::uint32_t>(set) + c] =
-                            static_cast<std::uint32_t>(ji);
-                        d.weights[i * slots + 4u * static_cast<std::uint32_t>(set) + c] =
-                            static_cast<float>(wi);
-                    }
-            }
-            for (std::size_t i = 0; i < n; ++i) {
-                float sum = 0.0f;
-                for (std::size_t c = 0; c < slots; ++c) sum += d.weights[i * slots + c];
-                if (!(sum > 0.0f))
-                    return rd.fail(Errc::invalid_argument, what + " vertex " + std::to_string(i) +
-                                                               ": all weights are zero");
-            }
-            if (d.mode == TINYGLTF_MODE_TRIANGLES) {
-                if (p.indices >= 0) {
-                    auto ix =
-                        rd.accessor(p.indices, what + " indices", 1, {kU8, kU16, kU32}, false);
-                    if (!ix) return ix.error();
-                    if (ix->count % 3 != 0)
-                        return rd.fail(Errc::invalid_argument,
-                                       what + ": " + std::to_string(ix->count) +
-                                           " triangle indices, not a multiple of 3");
-                    for (double v : ix->values) {
-                        if (v >= static_cast<double>(n))
-                            return rd.fail(Errc::index_out_of_range,
-                                           what + ": index " +
-                                               std::to_string(static_cast<std::uint64_t>(v)) +
-                                               " is beyond its " + std::to_string(n) + " vertices");
-                        d.indices.push_back(static_cast<std::uint32_t>(v));
-                    }
-                } else {
-                    if (n % 3 != 0)
-                        return rd.fail(Errc::invalid_argument,
-                                       what + ": " + std::to_string(n) +
-                                           " unindexed vertices, not a multiple of 3");
-                    for (std::size_t i = 0; i < n; ++i)
-                        d.indices.push_back(static_cast<std::uint32_t>(i));
-                }
-            } else {
-                out.warnings.push_back(what + ": mode " + std::to_string(d.mode) +
-                                       " is not a triangle list; skinned without faces");
-            }
-            if (!p.targets.empty())
-                out.warnings.push_back(what + ": morph targets are not supported; ignored");
-            out.primitives.push_back(std::move(d));
-        }
+// The accessor index of attribute `name` of p, or -1.
+int attribute(const tinygltf::Primitive& p, const std::string& name) {
+    auto it = p.attributes.find(name);
+    return it == p.attributes.end() ? -1 : it->second;
+}
+
+// POSITION (required), NORMAL and TANGENT (when present) into d.
+Status readVertices(const tinygltf::Primitive& p, const std::string& what, const Reader& rd,
+                    SkinnedPrimitive& d) {
+    if (attribute(p, "POSITION") < 0)
+        return rd.fail(Errc::invalid_argument, what + " has no POSITION");
+    auto pos = rd.accessor(attribute(p, "POSITION"), what + " POSITION", 3, {kFloat}, false);
+    if (!pos) return pos.error();
+    d.vertexCount = pos->count;
+    const std::size_t n = d.vertexCount;
+    for (std::size_t i = 0; i < n; ++i)
+        d.positions.emplace_back(pos->at(i, 0), pos->at(i, 1), pos->at(i, 2));
+    if (attribute(p, "NORMAL") >= 0) {
+        auto a = rd.accessor(attribute(p, "NORMAL"), what + " NORMAL", 3, {kFloat}, false, n);
+        if (!a) return a.error();
+        for (std::size_t i = 0; i < n; ++i)
+            d.normals.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2));
+    }
+    if (attribute(p, "TANGENT") >= 0) {
+        auto a = rd.accessor(attribute(p, "TANGENT"), what + " TANGENT", 4, {kFloat}, false, n);
+        if (!a) return a.error();
+        for (std::size_t i = 0; i < n; ++i)
+            d.tangents.emplace_back(a->at(i, 0), a->at(i, 1), a->at(i, 2), a->at(i, 3));
     }
     return {};
 }
 
-// tinygltf turns JSON into its Value recursively (extras, extensions), so a document nested
-// deeper than this overflows the stack (100,000 nested arrays in an extras did, found by
-// test_faults); glTF itself nests fewer than 10 levels.
+// JOINTS_set and WEIGHTS_set into slots 4 x set .. 4 x set + 3 of every vertex of d, each joint
+// checked against the skin and each weight non-negative.
+Status readInfluenceSet(const tinygltf::Primitive& p, const std::string& what, int set,
+                        const Skin& skin, const Reader& rd, SkinnedPrimitive& d) {
+    const std::size_t n = d.vertexCount, slots = d.influencesPerVertex;
+    const std::string js = "JOINTS_" + std::to_string(set);
+    const std::string ws = "WEIGHTS_" + std::to_string(set);
+    auto j = rd.accessor(attribute(p, js), what + " " + js, 4, {kU8, kU16}, false, n);
+    if (!j) return j.error();
+    auto w = rd.accessor(attribute(p, ws), what + " " + ws, 4, {kFloat, kU8, kU16}, true, n);
+    if (!w) return w.error();
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::uint32_t c = 0; c < 4; ++c) {
+            const double ji = j->at(i, c), wi = w->at(i, c);
+            if (ji >= static_cast<double>(skin.joints.size()))
+                return rd.fail(Errc::index_out_of_range,
+                               what + " vertex " + std::to_string(i) + ": " + js + " names joint " +
+                                   std::to_string(static_cast<std::uint64_t>(ji)) + ", but skin " +
+                                   std::to_string(d.skin) + " has " +
+                                   std::to_string(skin.joints.size()) + " joints");
+            if (wi < 0.0)
+                return rd.fail(Errc::invalid_argument, what + " vertex " + std::to_string(i) +
+                                                           ": " + ws + " has a negative weight");
+            const std::size_t slot = i * slots + 4u * static_cast<std::uint32_t>(set) + c;
+            d.joints[slot] = static_cast<std::uint32_t>(ji);
+            d.weights[slot] = static_cast<float>(wi);
+        }
+    return {};
+}
+
+// The joints and weights of every vertex (4, or 8 with JOINTS_1 and WEIGHTS_1), not all zero.
+Status readInfluences(const tinygltf::Primitive& p, const std::string& what, const Skin& skin,
+                      const Reader& rd, SkinnedPrimitive& d, Model& out) {
+    const bool second = attribute(p, "JOINTS_1") >= 0,
+               secondWeights = attribute(p, "WEIGHTS_1") >= 0;
+    const int sets = second && secondWeights ? 2 : 1;
+    if (second != secondWeights)
+        return rd.fail(Errc::invalid_argument, what + " has only one of JOINTS_1 and WEIGHTS_1");
+    if (attribute(p, "JOINTS_2") >= 0 || attribute(p, "WEIGHTS_2") >= 0)
+        out.warnings.push_back(what +
+                               ": JOINTS_2/WEIGHTS_2 and above are not supported "
+                               "(at most 8 influences); ignored");
+    d.influencesPerVertex = 4u * static_cast<std::uint32_t>(sets);
+    const std::size_t n = d.vertexCount, slots = d.influencesPerVertex;
+    d.joints.assign(n * slots, 0);
+    d.weights.assign(n * slots, 0.0f);
+    for (int set = 0; set < sets; ++set)
+        if (auto s = readInfluenceSet(p, what, set, skin, rd, d); !s) return s;
+    for (std::size_t i = 0; i < n; ++i) {
+        float sum = 0.0f;
+        for (std::size_t c = 0; c < slots; ++c) sum += d.weights[i * slots + c];
+        if (!(sum > 0.0f))
+            return rd.fail(Errc::invalid_argument,
+                           what + " vertex " + std::to_string(i) + ": all weights are zero");
+    }
+    return {};
+}
+
+// A triangle list's indices (0..n-1 when unindexed); other modes get none, with a warning.
+Status readTriangles(const tinygltf::Primitive& p, const std::string& what, const Reader& rd,
+                     SkinnedPrimitive& d, Model& out) {
+    const std::size_t n = d.vertexCount;
+    if (d.mode != TINYGLTF_MODE_TRIANGLES) {
+        out.warnings.push_back(what + ": mode " + std::to_string(d.mode) +
+                               " is not a triangle list; skinned without faces");
+        return {};
+    }
+    if (p.indices < 0) {
+        if (n % 3 != 0)
+            return rd.fail(Errc::invalid_argument, what + ": " + std::to_string(n) +
+                                                       " unindexed vertices, not a multiple of 3");
+        for (std::size_t i = 0; i < n; ++i) d.indices.push_back(static_cast<std::uint32_t>(i));
+        return {};
+    }
+    auto ix = rd.accessor(p.indices, what + " indices", 1, {kU8, kU16, kU32}, false);
+    if (!ix) return ix.error();
+    if (ix->count % 3 != 0)
+        return rd.fail(Errc::invalid_argument, what + ": " + std::to_string(ix->count) +
+                                                   " triangle indices, not a multiple of 3");
+    for (double v : ix->values) {
+        if (v >= static_cast<double>(n))
+            return rd.fail(Errc::index_out_of_range,
+                           what + ": index " + std::to_string(static_cast<std::uint64_t>(v)) +
+                               " is beyond its " + std::to_string(n) + " vertices");
+        d.indices.push_back(static_cast<std::uint32_t>(v));
+    }
+    return {};
+}
+
+// Primitive pi of node ni's mesh, when it has joints and weights and the node a skin.
+Status readPrimitive(const tinygltf::Model& g, std::size_t ni, std::size_t pi, const Reader& rd,
+                     Model& out) {
+    const Node& node = out.nodes[ni];
+    const tinygltf::Mesh& mesh = g.meshes[static_cast<std::size_t>(node.mesh)];
+    const tinygltf::Primitive& p = mesh.primitives[pi];
+    const std::string what =
+        "mesh " + std::to_string(node.mesh) + " primitive " + std::to_string(pi);
+    if (attribute(p, "JOINTS_0") < 0 || attribute(p, "WEIGHTS_0") < 0) return {};
+    if (node.skin < 0) {
+        out.warnings.push_back(what + " has joints and weights but node " + std::to_string(ni) +
+                               " has no skin; not skinned");
+        return {};
+    }
+    SkinnedPrimitive d;
+    d.node = static_cast<std::int32_t>(ni);
+    d.mesh = node.mesh;
+    d.primitive = static_cast<std::int32_t>(pi);
+    d.skin = node.skin;
+    d.meshName = mesh.name;
+    d.mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
+    const Skin& skin = out.skins[static_cast<std::size_t>(node.skin)];
+    if (auto s = readVertices(p, what, rd, d); !s) return s;
+    if (auto s = readInfluences(p, what, skin, rd, d, out); !s) return s;
+    if (auto s = readTriangles(p, what, rd, d, out); !s) return s;
+    if (!p.targets.empty())
+        out.warnings.push_back(what + ": morph targets are not supported; ignored");
+    out.primitives.push_back(std::move(d));
+    return {};
+}
+
+Status readPrimitives(const tinygltf::Model& g, const Reader& rd, Model& out) {
+    for (std::size_t ni = 0; ni < out.nodes.size(); ++ni) {
+        if (out.nodes[ni].mesh < 0) continue;
+        const tinygltf::Mesh& mesh = g.meshes[static_cast<std::size_t>(out.nodes[ni].mesh)];
+        for (std::size_t pi = 0; pi < mesh.primitives.size(); ++pi)
+            if (auto s = readPrimitive(g, ni, pi, rd, out); !s) return s;
+    }
+    return {};
+}
+
+// tinygltf turns JSON into its Value recursively (extras, extensions), so a deep enough document
+// overflows the stack; glTF itself nests fewer than 10 levels (test_faults holds the case).
 constexpr std::size_t kMaxJsonDepth = 512;
 
 // The deepest nesting of arrays and objects in `json` (strings skipped).

@@ -83,6 +83,32 @@ void sample(const Sampler& s, double t, double* out) {
     }
 }
 
+// The TRS at clip time t of every node that a's channels animate, into trs (marked in touched),
+// the parts no channel drives at the node's rest values.
+void sampleChannels(const Model& model, const Animation& a, double t, std::vector<Trs>& trs,
+                    std::vector<char>& touched) {
+    for (const Channel& ch : a.channels) {
+        const std::size_t n = static_cast<std::size_t>(ch.node);
+        if (!touched[n]) {
+            trs[n] = {model.nodes[n].translation, model.nodes[n].rotation, model.nodes[n].scale};
+            touched[n] = 1;
+        }
+        double v[4];
+        sample(a.samplers[static_cast<std::size_t>(ch.sampler)], t, v);
+        switch (ch.path) {
+            case Path::translation:
+                trs[n].t = Vec3<double>(v[0], v[1], v[2]);
+                break;
+            case Path::scale:
+                trs[n].s = Vec3<double>(v[0], v[1], v[2]);
+                break;
+            case Path::rotation:
+                trs[n].r = quatWXYZ(v[3], v[0], v[1], v[2]);
+                break;
+        }
+    }
+}
+
 template <typename T>
 Status sampleLocalsT(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
                      std::span<BasicVQM<T>> locals) {
@@ -107,27 +133,7 @@ Status sampleLocalsT(const Model& model, std::span<const PoseRequest> requests, 
         if (requests[i].animation < 0) continue;
         const Animation& a = model.animations[static_cast<std::size_t>(requests[i].animation)];
         const double t = clipTime(a, requests[i].time, mode);
-        for (const Channel& ch : a.channels) {
-            const std::size_t n = static_cast<std::size_t>(ch.node);
-            if (!touched[n]) {
-                trs[n] = {model.nodes[n].translation, model.nodes[n].rotation,
-                          model.nodes[n].scale};
-                touched[n] = 1;
-            }
-            double v[4];
-            sample(a.samplers[static_cast<std::size_t>(ch.sampler)], t, v);
-            switch (ch.path) {
-                case Path::translation:
-                    trs[n].t = Vec3<double>(v[0], v[1], v[2]);
-                    break;
-                case Path::scale:
-                    trs[n].s = Vec3<double>(v[0], v[1], v[2]);
-                    break;
-                case Path::rotation:
-                    trs[n].r = quatWXYZ(v[3], v[0], v[1], v[2]);
-                    break;
-            }
-        }
+        sampleChannels(model, a, t, trs, touched);
         for (const Channel& ch : a.channels) {
             const std::size_t n = static_cast<std::size_t>(ch.node);
             if (!touched[n]) continue;

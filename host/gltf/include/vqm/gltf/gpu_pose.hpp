@@ -14,7 +14,8 @@ namespace vqm::gltf {
 
 // nodeModels[i * nodes + n] = model-space transform of node n for requests[i]. `locals` is
 // scratch of the same size (the sampled local transforms are left there). Errors: those of
-// sampleLocals and of gpu::LocalToModelJob (Errc::device for a Vulkan failure).
+// sampleLocals (nothing written) and of gpu::LocalToModelJob (Errc::device for a Vulkan
+// failure; nodeModels then unspecified).
 Status poseNodesGpu(gpu::Context& context, const Model& model,
                     std::span<const PoseRequest> requests, TimeMode mode, std::span<VQM> locals,
                     std::span<VQM> nodeModels);

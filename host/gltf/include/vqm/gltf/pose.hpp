@@ -53,14 +53,15 @@ struct NodePose {
 Result<NodePose> poseNodes(const Model& model, PoseRequest request, TimeMode mode);
 
 // Picks the joints of skin `skin` out of node transforms of `instances` instances
-// (nodeModels[i * nodes + n]) into jointGlobals[i * joints + j]. Errors: size_mismatch,
-// index_out_of_range (no such skin).
+// (nodeModels[i * nodes + n]) into jointGlobals[i * joints + j]. Errors (jointGlobals
+// untouched): size_mismatch, index_out_of_range (no such skin).
 template <typename T>
 Status gatherJointGlobals(const Model& model, std::int32_t skin,
                           std::span<const BasicVQM<T>> nodeModels, std::size_t instances,
                           std::span<BasicVQM<T>> jointGlobals);
 
 // The joint matrix of glTF: toMatrix(global(joint)) * inverseBindMatrix(joint), in double.
+// Needs a valid skin (checkSkin) and joint < its joint count; nothing is checked here.
 Mat4<double> jointMatrix(const Model& model, std::int32_t skin, std::size_t joint,
                          const VQMd& jointGlobal);
 
