@@ -135,13 +135,13 @@ Result<std::string_view> ByteReader::token() {
     return t;
 }
 
-Result<bool> ByteReader::atEnd(bool skipSpace) {
+Status ByteReader::expectEnd(bool skipSpace, std::string_view whatFollows) {
     while (true) {
         if (skipSpace)
             while (avail() != 0 && isSpace(*data())) consume(1);
-        if (avail() != 0) return false;
-        if (eof_) return true;
-        if (auto s = fill(); !s) return s.error();
+        if (avail() != 0) return makeError(Errc::parse, name_ + ": " + std::string(whatFollows));
+        if (eof_) return {};
+        if (auto s = fill(); !s) return s;
     }
 }
 
@@ -202,29 +202,6 @@ bool parseInt(std::string_view text, unsigned char* dst) {
     if (ec != std::errc() || p != text.data() + text.size() || text.empty()) return false;
     std::memcpy(dst, &v, sizeof v);
     return true;
-}
-// f(T{}) for the C++ type T of t: one switch over the scalar types for every conversion below.
-template <typename F>
-auto withType(ScalarType t, F&& f) {
-    switch (t) {
-        case ScalarType::int8:
-            return f(std::int8_t{});
-        case ScalarType::uint8:
-            return f(std::uint8_t{});
-        case ScalarType::int16:
-            return f(std::int16_t{});
-        case ScalarType::uint16:
-            return f(std::uint16_t{});
-        case ScalarType::int32:
-            return f(std::int32_t{});
-        case ScalarType::uint32:
-            return f(std::uint32_t{});
-        case ScalarType::float32:
-            return f(float{});
-        case ScalarType::float64:
-            break;
-    }
-    return f(double{});
 }
 template <typename T>
 void appendChars(T v, std::string& out) {

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include "vqm/io/point_file.hpp"
@@ -28,6 +29,18 @@ std::optional<std::uint64_t> regularFileSize(int fd);
 std::vector<std::string_view> words(std::string_view line, std::string_view separators);
 // At most 40 characters of s for a message, control characters as '?', "..." when cut.
 std::string clip(std::string_view s);
+
+// f(T{}) for the C++ type T of scalar type t: one dispatch for every conversion of scalars.
+using ScalarTypes = std::tuple<std::int8_t, std::uint8_t, std::int16_t, std::uint16_t, std::int32_t,
+                               std::uint32_t, float, double>;  // in ScalarType's order
+template <std::size_t I = 0, typename F>
+auto withType(ScalarType t, F&& f) {
+    using T = std::tuple_element_t<I, ScalarTypes>;
+    if constexpr (I + 1 == std::tuple_size_v<ScalarTypes>)
+        return f(T{});
+    else
+        return static_cast<std::size_t>(t) == I ? f(T{}) : withType<I + 1>(t, f);
+}
 
 // A T from the (little-endian, unaligned) bytes at p, and back.
 template <typename T>
@@ -57,8 +70,9 @@ class ByteReader {
     Result<bool> line(std::string_view& out);
     // The next white-space separated token; empty at the end. Longer than 4096: an error.
     Result<std::string_view> token();
-    // Whether anything but white space (ascii) or anything at all follows.
-    Result<bool> atEnd(bool skipSpace);
+    // Errc::parse, "NAME: " + whatFollows, when anything but white space (skipSpace) or
+    // anything at all follows.
+    Status expectEnd(bool skipSpace, std::string_view whatFollows);
     const std::string& name() const { return name_; }
 
   private:
@@ -68,6 +82,17 @@ class ByteReader {
     std::vector<unsigned char> buf_;
     std::size_t begin_ = 0, end_ = 0;
     bool eof_ = false;
+};
+
+// The base of a reader of a file through a ByteReader: the descriptor (for fstat, seeks and
+// preads) and the buffered stream.
+class FileReader : public PointReader {
+  public:
+    FileReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {}
+
+  protected:
+    int fd_;
+    ByteReader in_;
 };
 
 class ByteWriter {

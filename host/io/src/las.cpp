@@ -51,9 +51,9 @@ Error lazError(const std::string& name) {
                                             "it to LAS first (laszip -i IN.laz -o IN.las)");
 }
 
-class LasReader final : public PointReader {
+class LasReader final : public FileReader {
   public:
-    LasReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {}
+    using FileReader::FileReader;
 
     // Reads the public header and the VLRs and checks them, and the EVLRs, against the file.
     Status open() {
@@ -287,8 +287,8 @@ class LasReader final : public PointReader {
         if (hd.evlrStart < hd.pointsEnd || hd.evlrStart > fileSize)
             return bad("the start of the first EVLR, " + std::to_string(hd.evlrStart) +
                        ", is not between the end of the points and the end of the file");
-        const std::string past = " of " + std::to_string(hd.evlrCount) +
-                                 " runs past the end of the file (truncated)";
+        const std::string past =
+            " of " + std::to_string(hd.evlrCount) + " runs past the end of the file (truncated)";
         std::uint64_t e = hd.evlrStart;
         for (std::uint32_t i = 0; i < hd.evlrCount; ++i) {
             unsigned char eh[kEvlrHeader];
@@ -304,8 +304,6 @@ class LasReader final : public PointReader {
         return {};
     }
 
-    int fd_;
-    ByteReader in_;
     const LasInfo* info_ = nullptr;
     std::vector<unsigned char> buf_;
     std::uint64_t done_ = 0;
@@ -378,7 +376,8 @@ class LasWriter final : public PointWriter {
             unsigned char bounds[48];
             for (int k = 0; k < 3; ++k) {
                 storeAs<double>(bounds + 16 * k, double(hi_[k]) * info_.scale[k] + info_.offset[k]);
-                storeAs<double>(bounds + 16 * k + 8, double(lo_[k]) * info_.scale[k] + info_.offset[k]);
+                storeAs<double>(bounds + 16 * k + 8,
+                                double(lo_[k]) * info_.scale[k] + info_.offset[k]);
             }
             if (auto s = patch(kBounds, bounds, sizeof bounds); !s) return s;
         }

@@ -91,9 +91,9 @@ std::size_t extraBytes(const PcdInfo& info, const std::vector<int>& roles) {
     return n;
 }
 
-class PcdReader final : public PointReader {
+class PcdReader final : public FileReader {
   public:
-    PcdReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {}
+    using FileReader::FileReader;
 
     // Reads the header up to its DATA line and checks it (and, for binary data, the file's size);
     // a binary_compressed cloud is read and uncompressed whole.
@@ -161,13 +161,9 @@ class PcdReader final : public PointReader {
             return makeError(Errc::invalid_argument,
                              in_.name() + ": finished before its last point");
         if (layout_.pcdEncoding == PcdEncoding::binary_compressed) return {};  // padding allowed
-        auto end = in_.atEnd(layout_.pcdEncoding == PcdEncoding::ascii);
-        if (!end) return end.error();
-        if (!*end)
-            return makeError(Errc::parse, in_.name() +
-                                              ": data after the last point (the header's "
-                                              "POINTS disagrees with the data)");
-        return {};
+        return in_.expectEnd(layout_.pcdEncoding == PcdEncoding::ascii,
+                             "data after the last point (the header's POINTS disagrees with the "
+                             "data)");
     }
 
   private:
@@ -181,8 +177,8 @@ class PcdReader final : public PointReader {
     };
 
     Error bad(const Header& h, const std::string& what) const {
-        return makeError(Errc::parse, in_.name() + ": PCD header line " +
-                                          std::to_string(h.lineNo) + ": " + what);
+        return makeError(Errc::parse, in_.name() + ": PCD header line " + std::to_string(h.lineNo) +
+                                          ": " + what);
     }
     Error fail(Errc c, const std::string& what) const {
         return makeError(c, in_.name() + ": " + what);
@@ -228,7 +224,8 @@ class PcdReader final : public PointReader {
             for (auto v : values) info.fields.push_back(PcdField{std::string(v), 'F', 4, 1});
             return {};
         }
-        if (key == "SIZE" || key == "TYPE" || key == "COUNT") return fieldLine(info, h, key, values);
+        if (key == "SIZE" || key == "TYPE" || key == "COUNT")
+            return fieldLine(info, h, key, values);
         if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS")
             return countLine(info, h, key, values);
         if (key == "DATA") return dataLine(h, values);
@@ -247,8 +244,8 @@ class PcdReader final : public PointReader {
             if (key == "TYPE") {
                 if (values[f].size() != 1 ||
                     std::string_view("IUF").find(values[f][0]) == std::string_view::npos)
-                    return bad(h, "TYPE '" + std::string(values[f].substr(0, 8)) +
-                                      "' is not I, U or F");
+                    return bad(
+                        h, "TYPE '" + std::string(values[f].substr(0, 8)) + "' is not I, U or F");
                 fd.type = values[f][0];
             } else if (!parseCount(values[f], n) ||
                        (key == "SIZE" ? (n != 1 && n != 2 && n != 4 && n != 8)
@@ -283,17 +280,15 @@ class PcdReader final : public PointReader {
     // DATA ascii|binary|binary_compressed, the header's last line.
     Status dataLine(Header& h, const Words& values) {
         if (values.size() != 1) return bad(h, "expected DATA ascii|binary|binary_compressed");
-        if (values[0] == "ascii")
-            layout_.pcdEncoding = PcdEncoding::ascii;
-        else if (values[0] == "binary")
-            layout_.pcdEncoding = PcdEncoding::binary;
-        else if (values[0] == "binary_compressed")
-            layout_.pcdEncoding = PcdEncoding::binary_compressed;
-        else
-            return bad(h, "DATA '" + std::string(values[0].substr(0, 20)) +
-                              "' is not ascii, binary or binary_compressed");
-        h.dataSeen = true;
-        return {};
+        for (const PcdEncoding e :
+             {PcdEncoding::ascii, PcdEncoding::binary, PcdEncoding::binary_compressed})
+            if (values[0] == pcdEncodingName(e)) {
+                layout_.pcdEncoding = e;
+                h.dataSeen = true;
+                return {};
+            }
+        return bad(h, "DATA '" + std::string(values[0].substr(0, 20)) +
+                          "' is not ascii, binary or binary_compressed");
     }
 
     // The header's lines that must be there, float sizes, and POINTS = WIDTH x HEIGHT (POINTS
@@ -376,11 +371,10 @@ class PcdReader final : public PointReader {
         const std::uint64_t points = *layout_.count;
         if (size && points != 0 &&
             (*size < headerBytes || (*size - headerBytes) / points < info_->recordSize))
-            return fail(Errc::parse, std::to_string(points) + " points of " +
-                                         std::to_string(info_->recordSize) +
-                                         " bytes do not fit in the file's " +
-                                         std::to_string(*size) +
-                                         " bytes (truncated, or the header's counts are wrong)");
+            return fail(Errc::parse,
+                        std::to_string(points) + " points of " + std::to_string(info_->recordSize) +
+                            " bytes do not fit in the file's " + std::to_string(*size) +
+                            " bytes (truncated, or the header's counts are wrong)");
         return {};
     }
 
@@ -470,8 +464,6 @@ class PcdReader final : public PointReader {
         return {};
     }
 
-    int fd_;
-    ByteReader in_;
     const PcdInfo* info_ = nullptr;
     std::vector<int> roles_;
     std::size_t extraPerPoint_ = 0;

@@ -28,9 +28,19 @@ std::optional<ScalarType> parseType(std::string_view t) {
     return std::nullopt;
 }
 
-class PlyReader final : public PointReader {
+constexpr PlyEncoding kEncodings[] = {PlyEncoding::ascii, PlyEncoding::binary_little_endian,
+                                      PlyEncoding::binary_big_endian};
+
+// The encoding's word on the header's format line.
+const char* encodingKeyword(PlyEncoding e) {
+    return e == PlyEncoding::ascii                  ? "ascii"
+           : e == PlyEncoding::binary_little_endian ? "binary_little_endian"
+                                                    : "binary_big_endian";
+}
+
+class PlyReader final : public FileReader {
   public:
-    PlyReader(int fd, std::string name) : in_(fd, std::move(name)) {}
+    using FileReader::FileReader;
 
     // Reads the header (its lines up to end_header), then finds x y z and the normals among the
     // vertex element's properties.
@@ -92,13 +102,9 @@ class PlyReader final : public PointReader {
 
     Status finish() override {
         if (auto s = advanceTo(layout_.elements.size()); !s) return s;
-        auto end = in_.atEnd(layout_.encoding == PlyEncoding::ascii);
-        if (!end) return end.error();
-        if (!*end)
-            return makeError(Errc::parse, in_.name() +
-                                              ": data after the last element (the header's "
-                                              "counts disagree with the data)");
-        return {};
+        return in_.expectEnd(layout_.encoding == PlyEncoding::ascii,
+                             "data after the last element (the header's counts disagree with the "
+                             "data)");
     }
 
   private:
@@ -110,8 +116,8 @@ class PlyReader final : public PointReader {
     using Words = std::vector<std::string_view>;
 
     Error headerError(const Header& h, const std::string& what) const {
-        return makeError(Errc::parse, in_.name() + ": PLY header line " +
-                                          std::to_string(h.lineNo) + ": " + what);
+        return makeError(Errc::parse, in_.name() + ": PLY header line " + std::to_string(h.lineNo) +
+                                          ": " + what);
     }
 
     // The header's lines, from "ply" to end_header (at most 1 MiB), into layout_.
@@ -165,15 +171,12 @@ class PlyReader final : public PointReader {
         if (h.formatSeen) return headerError(h, "format given twice");
         if (w.size() != 3 || w[2] != "1.0") return headerError(h, "expected 'format ENCODING 1.0'");
         h.formatSeen = true;
-        if (w[1] == "ascii")
-            layout_.encoding = PlyEncoding::ascii;
-        else if (w[1] == "binary_little_endian")
-            layout_.encoding = PlyEncoding::binary_little_endian;
-        else if (w[1] == "binary_big_endian")
-            layout_.encoding = PlyEncoding::binary_big_endian;
-        else
-            return headerError(h, "unknown format '" + clip(w[1]) + "'");
-        return {};
+        for (const PlyEncoding e : kEncodings)
+            if (w[1] == encodingKeyword(e)) {
+                layout_.encoding = e;
+                return {};
+            }
+        return headerError(h, "unknown format '" + clip(w[1]) + "'");
     }
 
     // element NAME COUNT
@@ -216,8 +219,8 @@ class PlyReader final : public PointReader {
             prop.type = *t;
             prop.name = std::string(w[2]);
         } else {
-            return headerError(
-                h, "expected 'property TYPE NAME' or 'property list COUNT ITEM NAME'");
+            return headerError(h,
+                               "expected 'property TYPE NAME' or 'property list COUNT ITEM NAME'");
         }
         for (const auto& other : layout_.elements.back().properties)
             if (other.name == prop.name)
@@ -370,7 +373,6 @@ class PlyReader final : public PointReader {
         return {};
     }
 
-    ByteReader in_;
     std::vector<int> roles_;
     std::size_t current_ = 0;  // the element being read
     std::uint64_t done_ = 0;   // records of it read so far
@@ -385,9 +387,7 @@ class PlyWriter final : public PointWriter {
 
     Status begin() override {
         std::string h = "ply\nformat ";
-        h += layout_.encoding == PlyEncoding::ascii                  ? "ascii"
-             : layout_.encoding == PlyEncoding::binary_little_endian ? "binary_little_endian"
-                                                                     : "binary_big_endian";
+        h += encodingKeyword(layout_.encoding);
         h += " 1.0\n";
         for (const auto& c : layout_.headerLines) h += c + "\n";
         for (std::size_t e = 0; e < layout_.elements.size(); ++e) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <iterator>
 
 #include "formats.hpp"
 
@@ -37,20 +38,10 @@ const char* scalarName(ScalarType t) noexcept {
 }
 
 const char* formatName(FileFormat f, PlyEncoding e) noexcept {
-    switch (f) {
-        case FileFormat::xyz:
-            return "xyz";
-        case FileFormat::f32:
-            return "f32";
-        case FileFormat::f64:
-            return "f64";
-        case FileFormat::las:
-            return "las";
-        case FileFormat::pcd:
-            return "pcd";
-        case FileFormat::ply:
-            break;
-    }
+    static const char* const names[] = {"ply", "xyz", "f32",
+                                        "f64", "las", "pcd"};  // FileFormat's order
+    const auto i = static_cast<std::size_t>(f);
+    if (f != FileFormat::ply && i < std::size(names)) return names[i];
     return e == PlyEncoding::ascii                  ? "ply-ascii"
            : e == PlyEncoding::binary_little_endian ? "ply-binary"
                                                     : "ply-binary-be";
@@ -62,42 +53,53 @@ const char* pcdEncodingName(PcdEncoding e) noexcept {
                                       : "binary_compressed";
 }
 
+namespace {
+
+// The format names of specFromName, and what each sets beyond FileSpec's defaults.
+struct NamedSpec {
+    const char* name;
+    FileFormat format;
+    bool encodingGiven;
+    PlyEncoding encoding;
+    PcdEncoding pcdEncoding;
+};
+constexpr auto kPly = FileFormat::ply, kPcd = FileFormat::pcd;
+constexpr auto kLe = PlyEncoding::binary_little_endian;
+constexpr auto kBin = PcdEncoding::binary;
+constexpr NamedSpec kNamedSpecs[] = {
+    {"ply", kPly, false, kLe, kBin},
+    {"ply-ascii", kPly, true, PlyEncoding::ascii, kBin},
+    {"ply-binary", kPly, true, kLe, kBin},
+    {"ply-binary-be", kPly, true, PlyEncoding::binary_big_endian, kBin},
+    {"xyz", FileFormat::xyz, false, kLe, kBin},
+    {"f32", FileFormat::f32, false, kLe, kBin},
+    {"f64", FileFormat::f64, false, kLe, kBin},
+    {"las", FileFormat::las, false, kLe, kBin},
+    {"pcd", kPcd, false, kLe, kBin},
+    {"pcd-ascii", kPcd, true, kLe, PcdEncoding::ascii},
+    {"pcd-binary", kPcd, true, kLe, kBin},
+    {"pcd-binary-compressed", kPcd, true, kLe, PcdEncoding::binary_compressed},
+};
+
+}  // namespace
+
 Result<FileSpec> specFromName(std::string_view name) {
-    FileSpec s;
-    if (name == "ply") {
-        s.format = FileFormat::ply;
-    } else if (name == "ply-ascii" || name == "ply-binary" || name == "ply-binary-be") {
-        s.format = FileFormat::ply;
-        s.encodingGiven = true;
-        s.encoding = name == "ply-ascii"    ? PlyEncoding::ascii
-                     : name == "ply-binary" ? PlyEncoding::binary_little_endian
-                                            : PlyEncoding::binary_big_endian;
-    } else if (name == "xyz") {
-        s.format = FileFormat::xyz;
-    } else if (name == "f32") {
-        s.format = FileFormat::f32;
-    } else if (name == "f64") {
-        s.format = FileFormat::f64;
-    } else if (name == "las") {
-        s.format = FileFormat::las;
-    } else if (name == "laz") {
+    for (const NamedSpec& n : kNamedSpecs)
+        if (name == n.name) {
+            FileSpec s;
+            s.format = n.format;
+            s.encodingGiven = n.encodingGiven;
+            s.encoding = n.encoding;
+            s.pcdEncoding = n.pcdEncoding;
+            return s;
+        }
+    if (name == "laz")
         return makeError(Errc::unsupported,
                          "LAZ (compressed LAS) is not supported: decompress it to LAS first");
-    } else if (name == "pcd") {
-        s.format = FileFormat::pcd;
-    } else if (name == "pcd-ascii" || name == "pcd-binary" || name == "pcd-binary-compressed") {
-        s.format = FileFormat::pcd;
-        s.encodingGiven = true;
-        s.pcdEncoding = name == "pcd-ascii"    ? PcdEncoding::ascii
-                        : name == "pcd-binary" ? PcdEncoding::binary
-                                               : PcdEncoding::binary_compressed;
-    } else {
-        return makeError(Errc::invalid_argument,
-                         "unknown format '" + std::string(name) +
-                             "' (ply, ply-ascii, ply-binary, ply-binary-be, xyz, f32, f64, las, "
-                             "pcd, pcd-ascii, pcd-binary, pcd-binary-compressed)");
-    }
-    return s;
+    return makeError(Errc::invalid_argument,
+                     "unknown format '" + std::string(name) +
+                         "' (ply, ply-ascii, ply-binary, ply-binary-be, xyz, f32, f64, las, "
+                         "pcd, pcd-ascii, pcd-binary, pcd-binary-compressed)");
 }
 
 Result<FileSpec> specFromPath(std::string_view path) {

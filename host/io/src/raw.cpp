@@ -14,9 +14,9 @@ using namespace detail;
 namespace {
 
 template <typename T>
-class RawReader final : public PointReader {
+class RawReader final : public FileReader {
   public:
-    RawReader(int fd, std::string name) : fd_(fd), in_(fd, std::move(name)) {
+    RawReader(int fd, std::string name) : FileReader(fd, std::move(name)) {
         layout_.format = sizeof(T) == 4 ? FileFormat::f32 : FileFormat::f64;
         layout_.coordType = sizeof(T) == 4 ? ScalarType::float32 : ScalarType::float64;
     }
@@ -80,8 +80,6 @@ class RawReader final : public PointReader {
         return *got / sizeof(T);
     }
 
-    int fd_;
-    ByteReader in_;
     std::vector<T> buf_;
     std::uint64_t done_ = 0;
     bool seekable_ = false;

@@ -8,9 +8,9 @@ using namespace detail;
 
 namespace {
 
-class XyzReader final : public PointReader {
+class XyzReader final : public FileReader {
   public:
-    XyzReader(int fd, std::string name) : in_(fd, std::move(name)) {
+    XyzReader(int fd, std::string name) : FileReader(fd, std::move(name)) {
         layout_.format = FileFormat::xyz;
         layout_.coordType = ScalarType::float64;
     }
@@ -54,7 +54,6 @@ class XyzReader final : public PointReader {
     Status finish() override { return {}; }
 
   private:
-    ByteReader in_;
     std::uint64_t lineNo_ = 0;
 };
 

@@ -1,7 +1,6 @@
 // LAS 1.0 to 1.4 (ASPRS), point data record formats 0 to 10, read and written by vqm_io.
 //
-// Hand-written: Debian 12 packages no LAS library (no liblas, PDAL or LASzip development
-// package). A reader gives each point's X Y Z (int32 x scale + offset, decoded in double) as
+// A reader gives each point's X Y Z (int32 x scale + offset, decoded in double) as
 // PointBatch::xyz and the rest of its record, verbatim, as its extras; a writer encodes the
 // coordinates back with the input's scale and LasInfo's (possibly new) offset and writes every
 // other byte of every record as it came. The header is kept byte for byte except the offsets
@@ -44,7 +43,8 @@ std::uint32_t lasMinimumRecordLength(unsigned format) noexcept;
 // For an output layout of LAS: `lo`/`hi` bound the transformed points (the input's header box,
 // transformed). When a coordinate of that box would not fit int32 with the current offset, a
 // new offset (the box's centre, rounded to a multiple of 1000 x scale where that fits) is
-// chosen and offsetChanged set. Errc::unsupported when the box is wider than int32 x scale.
+// chosen and offsetChanged set. Errc::unsupported when the box is not finite or wider than int32
+// x scale; the offsets of the coordinates before the failing one may then have changed.
 Status fitLasOffset(PointLayout& out, const std::array<double, 3>& lo,
                     const std::array<double, 3>& hi);
 

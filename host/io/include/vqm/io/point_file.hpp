@@ -2,15 +2,21 @@
 // binary_big_endian), XYZ text, raw packed float32 / float64 x,y,z (.f32, .f64), LAS 1.0-1.4
 // (las.hpp) and PCD (ascii, binary, binary_compressed; pcd.hpp).
 //
-// Hand-written because Debian packages no PLY library; kept small and strict so that they can be
-// fuzzed. Nothing here knows of transforms or Vulkan: a reader hands out batches of points as
-// packed double x,y,z (and nx,ny,nz when the file has normals) with every other per-point value
-// kept alongside as bytes, a writer writes such batches back, in the same or another format.
+// Strict, so that they can be fuzzed. Nothing here knows of transforms or Vulkan: a reader hands
+// out batches of points as packed double x,y,z (and nx,ny,nz when the file has normals) with
+// every other per-point value kept alongside as bytes, a writer writes such batches back, in the
+// same or another format. Each format is one source file in host/io/src; this header is their
+// one interface (las.hpp and pcd.hpp add what their layouts carry).
 //
 // Memory: a reader or writer holds one I/O block (1 MiB) and the batch it is given, never the
-// file. Every error is one message that names the file (the `name` given at open) and, for bad
-// data, where it is ("vertex 12", "line 7"); Errc::io for a failed read or write, Errc::parse
-// for bad contents, Errc::unsupported for a conversion that would lose data.
+// file (a PCD binary_compressed cloud aside, pcd.hpp). Every error is one message that names the
+// file (the `name` given at open) and, for bad data, where it is ("vertex 12", "line 7");
+// Errc::io for a failed read or write, Errc::parse for bad contents, Errc::unsupported for a
+// conversion that would lose data or a file feature not supported.
+//
+// A reader or writer reads or writes the file descriptor it was opened on, which it does not
+// own: the descriptor must stay open while it lives. After any error a reader or writer is not
+// to be used further (but may be destroyed); a writer's file then holds a partial output.
 #pragma once
 
 #include <cstddef>
@@ -58,10 +64,13 @@ struct FileSpec {
 };
 
 // By extension, case-insensitive: .ply, .xyz (.txt, .pts also read as x y z text), .f32, .f64,
-// .las, .pcd (.laz: an error naming LAZ, which is not supported).
+// .las, .pcd. Errors: Errc::unsupported for .laz (the message names LAZ and how to decompress
+// it), Errc::invalid_argument for any other extension (the message lists those known).
 Result<FileSpec> specFromPath(std::string_view path);
 // By name, for --in-format/--out-format: ply, ply-ascii, ply-binary (little endian),
-// ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed.
+// ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed; a name
+// with an encoding sets encodingGiven. Errors: Errc::unsupported for laz, Errc::invalid_argument
+// for any other name (the message lists those known).
 Result<FileSpec> specFromName(std::string_view name);
 
 struct PlyProperty {
@@ -135,38 +144,53 @@ class PointReader {
     // Asks for float coordinates in PointBatch::xyzFloat; true when this reader gives them
     // (.f32 only). Every writer of float coordinates takes such batches.
     virtual bool readFloat() { return false; }
-    // Skips `points` points (reading them where the format cannot seek).
+    // Skips `points` points (reading them where the format cannot seek), or to the end when
+    // fewer follow. Errors: those of read().
     virtual Status skip(std::uint64_t points);
     // PLY: up to maxRecords records of element `e` (not the vertex element), in the canonical
-    // encoding of PointBatch::extra, appended to `out`; `got` says how many. Elements must be
-    // read in file order, the vertex element's points included.
+    // encoding of PointBatch::extra, appended to `out`; `got` says how many (0: the element is
+    // done). LAS: element 1, the bytes after the points, up to maxRecords (at most 1 MiB) a call.
+    // Elements must be read in file order, the vertex element's points included, else
+    // Errc::invalid_argument. Other formats have no other elements: got = 0. On an error `got`
+    // is 0 and `out` may hold part of what was appended.
     virtual Status readRecords(std::size_t e, std::vector<unsigned char>& out,
                                std::size_t maxRecords, std::size_t& got);
-    // After the last element: fails when data follows (the header's counts disagree with it).
+    // After the last element: Errc::parse when data follows (the header's counts disagree with
+    // it), Errc::invalid_argument when points or records are left unread (PLY, LAS, PCD).
     virtual Status finish() = 0;
 
   protected:
     PointLayout layout_;
 };
 
+// Called in order: begin(), write() for each batch, writeRecords() for each other element in
+// file order, finish().
 class PointWriter {
   public:
     virtual ~PointWriter() = default;
-    // Writes the header (PLY). When the layout's count is unknown (XYZ text in), the header
-    // gets a padded count that finish() rewrites in place (the file must be seekable).
+    // Writes the header (PLY, LAS, PCD). When the layout's count is unknown (XYZ text in), a PLY
+    // header gets a padded count that finish() rewrites in place (the file must be seekable).
+    // Errors: Errc::io; Errc::unsupported for a PCD binary_compressed cloud over 4 GiB.
     virtual Status begin() = 0;
-    // Appends a batch. With textFloat, coordinates and normals in text formats are written in
-    // the shortest form of their float value (the batch holds results of float arithmetic).
+    // Appends a batch, whose extras must be those of the layout's source (openPointWriter).
+    // With textFloat, coordinates and normals in text formats are written in the shortest form
+    // of their float value (the batch holds results of float arithmetic). Errors: Errc::io;
+    // Errc::unsupported for XYZ columns beyond x y z to PLY; Errc::parse for a coordinate that
+    // LAS's int32 cannot hold; Errc::invalid_argument for more points than a header's count.
     virtual Status write(const PointBatch& batch, bool textFloat) = 0;
-    // PLY: `n` records of element e, as PointReader::readRecords gives them.
+    // `n` records of element e as PointReader::readRecords gives them (PLY: records, LAS: bytes).
+    // Other formats ignore them.
     virtual Status writeRecords(std::size_t e, const std::vector<unsigned char>& records,
                                 std::size_t n);
-    // Flushes; `points` is how many were written (checked against a known count).
+    // Flushes, and patches the header's counts (and LAS's bounds); `points` is how many were
+    // written, Errc::invalid_argument when a known count disagrees. Errors also: Errc::io.
     virtual Status finish(std::uint64_t points) = 0;
 };
 
-// Opens a reader on fd (not owned) and reads the header. For raw formats the count comes from
-// the file's size, which must be a multiple of the point size.
+// Opens a reader on fd (not owned) and reads the header: the returned reader's layout() is
+// complete, and its count known except for XYZ text and raw formats from a pipe. For raw formats
+// the count comes from the file's size, which must be a multiple of the point size. Errors: the
+// header's (Errc::parse, Errc::unsupported, Errc::io); fd's position is then unspecified.
 Result<std::unique_ptr<PointReader>> openPointReader(int fd, std::string name, FileSpec spec);
 
 // The layout to write `in`'s points to `out` with: PLY keeps every property, comment and
@@ -178,8 +202,9 @@ Result<std::unique_ptr<PointReader>> openPointReader(int fd, std::string name, F
 Result<PointLayout> outputLayout(const PointLayout& in, FileSpec out,
                                  std::optional<std::uint64_t> count, bool shard);
 
-// Opens a writer on fd (not owned) for `layout` whose points come from a file of `source`'s
-// layout (the canonical extras of one become the other's values).
+// Opens a writer on fd (not owned) for `layout`, as outputLayout gave it for `source`, whose
+// points come from a file of `source`'s layout (the canonical extras of one become the other's
+// values). Writes nothing until begin().
 Result<std::unique_ptr<PointWriter>> openPointWriter(int fd, std::string name,
                                                      const PointLayout& layout,
                                                      const PointLayout& source);
