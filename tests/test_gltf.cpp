@@ -508,9 +508,7 @@ TEST(gltf_load, EveryInvalidModelIsRefusedWithOneClearLine) {
     const std::string dir = test::tempDir("vqm_gltf");
     for (const test::BrokenModel& b : test::brokenModels()) {
         SCOPED_TRACE(b.name);
-        const bool glb = b.contents.rfind("glTF", 0) == 0;
-        const std::string path = dir + "/" + b.name + (glb ? ".glb" : ".gltf");
-        test::writeBytes(path, b.contents);
+        const std::string path = test::writeBrokenModel(dir, b);
         auto m = gltf::load(path);
         ASSERT_FALSE(m);
         EXPECT_EQ(m.error().code, b.code) << m.error().message;

@@ -27,11 +27,9 @@ using test::makeLas;
 using test::parseLas;
 using test::putAt;
 using test::readBytes;
+using test::tempPath;
 using test::writeBytes;
 
-std::string tempPath(const std::string& name) {
-    return test::tempDir("vqm_io_las") + "/" + name;
-}
 const std::string kSimple = std::string(VQM_SOURCE_DIR) + "/tests/data/simple.las";
 const std::string kLasCheck = std::string(VQM_SOURCE_DIR) + "/tests/data/validate/lascheck.py";
 
@@ -72,6 +70,16 @@ test::CopyHooks transformHooks(const glm::dmat4& m, const PointLayout* in) {
         return fitLasOffset(out, lo, hi);
     };
     return h;
+}
+
+// `bytes` written to `in` and copied to `out` under m, as vqm transform copies a LAS file (the
+// hooks of transformHooks for in's own layout).
+Result<PointLayout> transformLas(const std::string& bytes, const std::string& in,
+                                 const std::string& out, const glm::dmat4& m) {
+    writeBytes(in, bytes);
+    PointLayout inLayout;
+    if (auto r = test::readAllPoints(in, &inLayout); !r) return r.error();
+    return test::copyPointFile(in, out, transformHooks(m, &inLayout));
 }
 
 TEST(io_las, EveryVersionAndFormatRoundTripsBitForBit) {
@@ -117,10 +125,7 @@ TEST(io_las, EveryVersionAndFormatUnderATransformMatchesDoubleMatrices) {
         s.seed = 7 + minor * 20 + format;
         const std::string in = tempPath("t.las"), out = tempPath("t-out.las");
         const std::string bytes = makeLas(s);
-        writeBytes(in, bytes);
-        PointLayout inLayout;
-        ASSERT_TRUE(test::readAllPoints(in, &inLayout).ok());
-        auto l = test::copyPointFile(in, out, transformHooks(m, &inLayout));
+        auto l = transformLas(bytes, in, out, m);
         ASSERT_TRUE(l.ok()) << describe(s) << ": " << l.error().message;
         EXPECT_FALSE(l->las->offsetChanged) << describe(s);
         test::expectLasTransformed(bytes, readBytes(out), m, describe(s));
@@ -136,10 +141,7 @@ TEST(io_las, TheOffsetIsRechosenWhenTheTransformWouldOverflowInt32) {
     s.format = 6;
     const std::string in = tempPath("o.las"), out = tempPath("o-out.las");
     const std::string bytes = makeLas(s);
-    writeBytes(in, bytes);
-    PointLayout inLayout;
-    ASSERT_TRUE(test::readAllPoints(in, &inLayout).ok());
-    auto l = test::copyPointFile(in, out, transformHooks(m, &inLayout));
+    auto l = transformLas(bytes, in, out, m);
     ASSERT_TRUE(l.ok()) << l.error().message;
     EXPECT_TRUE(l->las->offsetChanged);
     const std::string o = readBytes(out);
@@ -149,7 +151,7 @@ TEST(io_las, TheOffsetIsRechosenWhenTheTransformWouldOverflowInt32) {
     EXPECT_EQ(f.offset[0], l->las->offset[0]);
     test::expectLasTransformed(bytes, o, m, "offset re-chosen");
     // Without the new offset the writer refuses rather than wrap around.
-    test::CopyHooks h = transformHooks(m, &inLayout);
+    test::CopyHooks h = transformHooks(m, nullptr);
     h.prepare = nullptr;
     auto bad = test::copyPointFile(in, out, h);
     ASSERT_FALSE(bad.ok());
@@ -213,10 +215,7 @@ TEST(io_las, TheIndependentCheckerReadsEveryGeneratedOutput) {
         s.format = format;
         s.points = 50;
         const std::string in = tempPath("c.las"), out = tempPath("c-out.las");
-        writeBytes(in, makeLas(s));
-        PointLayout inLayout;
-        ASSERT_TRUE(test::readAllPoints(in, &inLayout).ok());
-        ASSERT_TRUE(test::copyPointFile(in, out, transformHooks(m, &inLayout)).ok());
+        ASSERT_TRUE(transformLas(makeLas(s), in, out, m).ok());
         const std::string check = test::runChecker(kLasCheck, out);
         EXPECT_NE(check.find("LAS 1." + std::to_string(minor)), std::string::npos) << check;
         EXPECT_NE(check.find("point_format=" + std::to_string(format) + " "), std::string::npos)

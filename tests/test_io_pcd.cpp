@@ -23,11 +23,9 @@ namespace {
 
 using test::PcdSpec;
 using test::readBytes;
+using test::tempPath;
 using test::writeBytes;
 
-std::string tempPath(const std::string& name) {
-    return test::tempDir("vqm_io_pcd") + "/" + name;
-}
 const std::string kData = std::string(VQM_SOURCE_DIR) + "/tests/data/";
 const std::string kPcdCheck = kData + "validate/pcdcheck.py";
 
@@ -47,18 +45,25 @@ std::string headerOf(const std::string& bytes) {
     return bytes.substr(0, bytes.find("DATA "));
 }
 
+// Every point of `path`, which must read and hold `points` points, and its layout.
+void readSample(const std::string& path, std::size_t points, PointLayout& l, PointBatch& pts) {
+    auto r = test::readAllPoints(path, &l);
+    ASSERT_TRUE(r.ok()) << path << ": " << r.error().message;
+    ASSERT_EQ(r->size(), points) << path;
+    pts = std::move(*r);
+}
+
 TEST(io_pcd, MilkIsBinaryCompressed) {
     PointLayout l;
-    auto pts = test::readAllPoints(kData + "milk.pcd", &l);
-    ASSERT_TRUE(pts.ok()) << pts.error().message;
+    PointBatch pts;
+    ASSERT_NO_FATAL_FAILURE(readSample(kData + "milk.pcd", 13704, l, pts));
     EXPECT_EQ(l.pcdEncoding, PcdEncoding::binary_compressed);
-    ASSERT_EQ(pts->size(), 13704u);
     EXPECT_FALSE(l.normals);
     EXPECT_EQ(l.coordType, ScalarType::float32);
     double lo = HUGE_VAL, hi = -HUGE_VAL;
-    for (std::size_t i = 0; i < pts->size(); ++i) {
-        lo = std::min(lo, pts->xyz[3 * i]);
-        hi = std::max(hi, pts->xyz[3 * i]);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        lo = std::min(lo, pts.xyz[3 * i]);
+        hi = std::max(hi, pts.xyz[3 * i]);
     }
     EXPECT_NEAR(lo, -0.140083, 1e-6);  // as pcdcheck.py reads it
     EXPECT_NEAR(hi, 0.0138067, 1e-7);
@@ -69,13 +74,12 @@ TEST(io_pcd, MilkIsBinaryCompressed) {
 TEST(io_pcd, TheOrganisedStereoScanKeepsItsShapeAndNaNPoints) {
     const std::string in = kData + "table_scene_mug_stereo_textured.pcd";
     PointLayout l;
-    auto pts = test::readAllPoints(in, &l);
-    ASSERT_TRUE(pts.ok()) << pts.error().message;
-    ASSERT_EQ(pts->size(), 307200u);
+    PointBatch pts;
+    ASSERT_NO_FATAL_FAILURE(readSample(in, 307200, l, pts));
     EXPECT_EQ(l.pcd->width, 640u);
     EXPECT_EQ(l.pcd->height, 480u);
-    EXPECT_EQ(nanPoints(*pts), 97920u);
-    EXPECT_EQ(pts->extra.size(), 4u * 307200u);  // rgba
+    EXPECT_EQ(nanPoints(pts), 97920u);
+    EXPECT_EQ(pts.extra.size(), 4u * 307200u);  // rgba
     const std::string out = tempPath("table.pcd");
     auto w = test::copyPointFile(in, out);
     ASSERT_TRUE(w.ok()) << w.error().message;
@@ -85,8 +89,8 @@ TEST(io_pcd, TheOrganisedStereoScanKeepsItsShapeAndNaNPoints) {
     EXPECT_NE(bytes.find("DATA binary_compressed\n"), std::string::npos);
     auto back = test::readAllPoints(out);
     ASSERT_TRUE(back.ok()) << back.error().message;
-    EXPECT_TRUE(sameBits(back->xyz, pts->xyz));
-    EXPECT_EQ(back->extra, pts->extra);
+    EXPECT_TRUE(sameBits(back->xyz, pts.xyz));
+    EXPECT_EQ(back->extra, pts.extra);
     const std::string check = test::runChecker(kPcdCheck, out);
     EXPECT_NE(check.find("width=640 height=480 points=307200 data=binary_compressed"),
               std::string::npos)
@@ -97,11 +101,10 @@ TEST(io_pcd, TheOrganisedStereoScanKeepsItsShapeAndNaNPoints) {
 TEST(io_pcd, TheV5AsciiBunnyReadsAndWritesInEveryEncoding) {
     const std::string in = kData + "bunny.pcd";
     PointLayout l;
-    auto pts = test::readAllPoints(in, &l);
-    ASSERT_TRUE(pts.ok()) << pts.error().message;
-    ASSERT_EQ(pts->size(), 397u);
+    PointBatch pts;
+    ASSERT_NO_FATAL_FAILURE(readSample(in, 397, l, pts));
     EXPECT_EQ(l.pcdEncoding, PcdEncoding::ascii);
-    EXPECT_DOUBLE_EQ(pts->xyz[0], double(0.0054216f));
+    EXPECT_DOUBLE_EQ(pts.xyz[0], double(0.0054216f));
     for (const char* enc : {"pcd-ascii", "pcd-binary", "pcd-binary-compressed"}) {
         const std::string out = tempPath(std::string("bunny-") + enc + ".pcd");
         test::CopyHooks h;
@@ -110,7 +113,7 @@ TEST(io_pcd, TheV5AsciiBunnyReadsAndWritesInEveryEncoding) {
         ASSERT_TRUE(test::copyPointFile(in, out, h).ok()) << enc;
         auto back = test::readAllPoints(out);
         ASSERT_TRUE(back.ok()) << enc << ": " << back.error().message;
-        EXPECT_EQ(back->xyz, pts->xyz) << enc;
+        EXPECT_EQ(back->xyz, pts.xyz) << enc;
         EXPECT_EQ(headerOf(readBytes(out)), headerOf(readBytes(in))) << enc;
         const std::string check = test::runChecker(kPcdCheck, out);
         EXPECT_NE(check.find("points=397"), std::string::npos) << check;

@@ -17,16 +17,15 @@
 
 #include "vqm/io/point_file.hpp"
 #include "vqm_file_test_support.hpp"
+#include "vqm_point_io_test_support.hpp"
 
 namespace vqm::io {
 namespace {
 
 using test::readBytes;
+using test::tempPath;
 using test::writeBytes;
 
-std::string tempPath(const std::string& name) {
-    return test::tempDir("vqm_io_ply") + "/" + name;
-}
 void writeText(const std::string& path, const std::string& text) {
     writeBytes(path, text);
 }
@@ -405,15 +404,10 @@ TEST(io_ply, LongListsEndABatchEarlySoThatMemoryStaysBounded) {
     EXPECT_EQ(all->points.extra.size(), 70u * 1'000'004u);
     EXPECT_EQ(all->points.extra.back(), 69);
     // One read stops once the extras pass the bound.
-    const int fd = ::open(tempPath("long.ply").c_str(), O_RDONLY);
-    auto r = openPointReader(fd, "long.ply", *specFromName("ply"));
-    ASSERT_TRUE(r.ok());
+    test::OpenedReader r(tempPath("long.ply"), "ply");
+    ASSERT_TRUE(r.reader.ok()) << r.reader.error().message;
     PointBatch b;
-    ASSERT_TRUE((*r)->read(b, 1000).ok());
-    EXPECT_FALSE(b.end);
-    EXPECT_EQ(b.size(), kMaxBatchExtraBytes / 1'000'004 + 1);
-    EXPECT_EQ(b.extraEnd.size(), b.size());
-    ::close(fd);
+    test::expectBatchEndsAtTheExtrasBound(**r.reader, 1'000'004, b);
 }
 
 }  // namespace

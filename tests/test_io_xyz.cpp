@@ -17,16 +17,14 @@
 
 #include "vqm/io/point_file.hpp"
 #include "vqm_file_test_support.hpp"
+#include "vqm_point_io_test_support.hpp"
 
 namespace vqm::io {
 namespace {
 
 using test::readBytes;
+using test::tempPath;
 using test::writeBytes;
-
-std::string tempPath(const std::string& name) {
-    return test::tempDir("vqm_io_xyz") + "/" + name;
-}
 
 // Reads path in batches and writes every batch to out (in out's format), untransformed.
 Result<std::uint64_t> copyFile(const std::string& in, const std::string& out, std::size_t batch,
@@ -215,20 +213,15 @@ TEST(io_xyz, LongExtrasEndABatchEarlySoThatMemoryStaysBounded) {
     const std::string extra = " " + std::string(999'999, 'x');
     for (int i = 0; i < 70; ++i) text += std::to_string(i) + " 0 0" + extra + "\n";
     writeBytes(tempPath("long.xyz"), text);
-    const int fd = ::open(tempPath("long.xyz").c_str(), O_RDONLY);
-    auto r = openPointReader(fd, "long.xyz", *specFromName("xyz"));
-    ASSERT_TRUE(r.ok());
+    test::OpenedReader r(tempPath("long.xyz"), "xyz");
+    ASSERT_TRUE(r.reader.ok()) << r.reader.error().message;
     PointBatch b;
-    ASSERT_TRUE((*r)->read(b, 1000).ok());
-    EXPECT_FALSE(b.end);
-    EXPECT_EQ(b.size(), kMaxBatchExtraBytes / 1'000'000 + 1);
-    EXPECT_GE(b.extra.size(), kMaxBatchExtraBytes);
+    test::expectBatchEndsAtTheExtrasBound(**r.reader, 1'000'000, b);
     const std::size_t first = b.size();
-    ASSERT_TRUE((*r)->read(b, 1000).ok());
+    ASSERT_TRUE((*r.reader)->read(b, 1000).ok());
     EXPECT_TRUE(b.end);
     EXPECT_EQ(first + b.size(), 70u);
     EXPECT_EQ(b.xyz[0], static_cast<double>(first));
-    ::close(fd);
 }
 
 }  // namespace

@@ -10,9 +10,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace vqm;
     using namespace vqm::fuzz;
-    MemFile in(data, size);
     const io::FileSpec las{io::FileFormat::las, {}, false};
-    auto original = readAll(in.fd(), las);
+    auto original = readInput(data, size, las);
     if (!original) return 0;
     const PointData& d = *original;
     check(d.layout.las != nullptr, "a LAS layout without LasInfo");

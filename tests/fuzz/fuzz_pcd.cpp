@@ -49,9 +49,8 @@ void compareExtras(const io::PcdInfo& info, bool normals, const PointData& a, co
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-    MemFile in(data, size);
     const io::FileSpec pcd{io::FileFormat::pcd, {}, false};
-    auto original = readAll(in.fd(), pcd);
+    auto original = readInput(data, size, pcd);
     if (!original) return 0;
     const PointData& d = *original;
     check(d.layout.pcd != nullptr, "a PCD layout without PcdInfo");

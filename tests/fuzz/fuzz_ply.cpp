@@ -82,9 +82,8 @@ void compareLayouts(const io::PointLayout& a, const io::PointLayout& b) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-    MemFile in(data, size);
     const io::FileSpec ply{io::FileFormat::ply, io::PlyEncoding::binary_little_endian, false};
-    auto original = readAll(in.fd(), ply);
+    auto original = readInput(data, size, ply);
     if (!original) return 0;
     const PointData& d = *original;
     check(d.layout.format == io::FileFormat::ply, "format");

@@ -12,9 +12,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (size == 0) return 0;
     const bool f64 = (data[0] & 1) != 0, floats = (data[0] & 2) != 0;
     const std::size_t pointSize = f64 ? 24 : 12;
-    MemFile in(data + 1, size - 1);
     const io::FileSpec spec{f64 ? io::FileFormat::f64 : io::FileFormat::f32, {}, false};
-    auto original = readAll(in.fd(), spec, floats);
+    auto original = readInput(data + 1, size - 1, spec, floats);
     if ((size - 1) % pointSize != 0) {
         check(!original, "a raw file whose size is not a multiple of the point size parsed");
         return 0;

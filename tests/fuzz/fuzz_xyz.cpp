@@ -6,9 +6,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace vqm;
     using namespace vqm::fuzz;
-    MemFile in(data, size);
     const io::FileSpec xyz{io::FileFormat::xyz, io::PlyEncoding::binary_little_endian, false};
-    auto original = readAll(in.fd(), xyz);
+    auto original = readInput(data, size, xyz);
     if (!original) return 0;
     const PointData& d = *original;
 

@@ -94,6 +94,13 @@ inline std::optional<PointData> readAll(int fd, io::FileSpec spec, bool floats =
     return d;
 }
 
+// The fuzzer's input (`size` bytes at data) read as readAll reads a file.
+inline std::optional<PointData> readInput(const std::uint8_t* data, std::size_t size,
+                                          io::FileSpec spec, bool floats = false) {
+    MemFile in(data, size);
+    return readAll(in.fd(), spec, floats);
+}
+
 // Writes d as `out` (one batch per kFuzzBatch points) into a new memory file.
 inline std::unique_ptr<MemFile> writeAll(const PointData& d, io::FileSpec out) {
     auto layout = io::outputLayout(d.layout, out, std::nullopt, false);

@@ -4,6 +4,7 @@
 #include <ftw.h>
 #include <sys/stat.h>
 
+#include <cerrno>  // program_invocation_short_name (glibc)
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -29,6 +30,13 @@ inline const std::string& tempDir(const char* prefix) {
         return removeAtExit;
     }();
     return dir;
+}
+
+// A path named `name` in this test program's tempDir ("vqm_" and the program's name: e.g.
+// /tmp/vqm_test_io_las_XXXXXX/name).
+inline std::string tempPath(const std::string& name) {
+    static const std::string prefix = std::string("vqm_") + program_invocation_short_name;
+    return tempDir(prefix.c_str()) + "/" + name;
 }
 
 // The whole file, or an empty string when it cannot be opened.

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vqm/result.hpp"
+#include "vqm_file_test_support.hpp"
 
 namespace vqm::test {
 
@@ -287,6 +288,14 @@ inline std::vector<BrokenModel> brokenModels() {
         out.push_back({"truncated_glb", glb, vqm::Errc::parse, ""});
     }
     return out;
+}
+
+// b written to dir/NAME.glb when its contents are GLB bytes, else dir/NAME.gltf; the path.
+inline std::string writeBrokenModel(const std::string& dir, const BrokenModel& b) {
+    const bool glb = b.contents.rfind("glTF", 0) == 0;
+    const std::string path = dir + "/" + b.name + (glb ? ".glb" : ".gltf");
+    writeBytes(path, b.contents);
+    return path;
 }
 
 }  // namespace vqm::test

@@ -117,6 +117,32 @@ inline Result<io::PointBatch> readAllPoints(const std::string& in,
     return all;
 }
 
+// A reader open on `path`, read as `format` (a specFromName name), and its file descriptor,
+// closed with it.
+struct OpenedReader {
+    OpenedReader(const std::string& path, const char* format)
+        : fd(::open(path.c_str(), O_RDONLY)),
+          reader(io::openPointReader(fd, path, *io::specFromName(format))) {}
+    ~OpenedReader() {
+        if (fd >= 0) ::close(fd);
+    }
+    OpenedReader(const OpenedReader&) = delete;
+    OpenedReader& operator=(const OpenedReader&) = delete;
+    int fd;
+    Result<std::unique_ptr<io::PointReader>> reader;
+};
+
+// Reads one batch of up to 1000 points of `extraBytes` extras each into b, which must stop
+// early, at the first point that takes the batch's extras to kMaxBatchExtraBytes.
+inline void expectBatchEndsAtTheExtrasBound(io::PointReader& r, std::size_t extraBytes,
+                                            io::PointBatch& b) {
+    ASSERT_TRUE(r.read(b, 1000).ok());
+    EXPECT_FALSE(b.end);
+    EXPECT_EQ(b.size(), io::kMaxBatchExtraBytes / extraBytes + 1);
+    EXPECT_EQ(b.extraEnd.size(), b.size());
+    EXPECT_GE(b.extra.size(), io::kMaxBatchExtraBytes);
+}
+
 // Expects `bytes`, written to `path` (its extension names the format), to be refused on opening or
 // reading (readAllPoints) with a message that names the file and contains `want`; `what` names
 // the case in a failure.
