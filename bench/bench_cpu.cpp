@@ -264,10 +264,10 @@ void BM_Native(benchmark::State& state) {
     o.path = path;
     o.maxThreads = static_cast<unsigned>(state.range(2));
     o.stores = static_cast<Stores>(state.range(3));
-    const vqm::native::TransformPointsJob<T> job{
-        benchTransform<T>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}, o};
+    const vqm::TransformPointsJob<T> job{
+        benchTransform<T>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}};
     for (auto _ : state) {
-        if (!job.run().ok()) state.SkipWithError("job failed");
+        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
         benchmark::ClobberMemory();
     }
     setCounters(state, state.range(0), 6 * sizeof(T));
@@ -286,10 +286,10 @@ void BM_NativeVec4(benchmark::State& state) {
     o.pool = &pool();
     o.path = path;
     o.maxThreads = static_cast<unsigned>(state.range(2));
-    const vqm::native::TransformPointsJob<float> job{
-        benchTransform<float>(), {a.in->get(), n, 4}, {a.out->get(), n, 4}, {}, {}, o};
+    const vqm::TransformPointsJob<float> job{
+        benchTransform<float>(), {a.in->get(), n, 4}, {a.out->get(), n, 4}, {}, {}};
     for (auto _ : state) {
-        if (!job.run().ok()) state.SkipWithError("job failed");
+        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
         benchmark::ClobberMemory();
     }
     setCounters(state, state.range(0), 32);
@@ -304,10 +304,10 @@ void BM_NativeSmall(benchmark::State& state) {
     o.pool = &pool();
     o.maxThreads = static_cast<unsigned>(state.range(1));
     o.minItemsPerThread = 1;
-    const vqm::native::TransformPointsJob<float> job{
-        benchTransform<float>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}, o};
+    const vqm::TransformPointsJob<float> job{
+        benchTransform<float>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}};
     for (auto _ : state) {
-        if (!job.run().ok()) state.SkipWithError("job failed");
+        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
         benchmark::ClobberMemory();
     }
     setCounters(state, state.range(0), 24);
@@ -428,10 +428,9 @@ void BM_HierarchyNative(benchmark::State& state) {
     o.pool = &pool();
     o.path = path;
     o.maxThreads = static_cast<unsigned>(state.range(1));
-    const vqm::native::LocalToModelJob<float> job{h.parents, &h.levels, kInstances,
-                                                  h.locals,  h.models,  o};
+    const vqm::LocalToModelJob<float> job{h.parents, &h.levels, kInstances, h.locals, h.models};
     for (auto _ : state) {
-        if (!job.run().ok()) state.SkipWithError("job failed");
+        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
         benchmark::ClobberMemory();
     }
     hierarchyCounters(state, 2 * sizeof(vqm::VQM));

@@ -2,7 +2,8 @@
 // the model's clip. The steps of vqm::gltf::poseNodesGpu measured apart and together:
 //
 //   Sample        vqm::gltf::sampleLocals (CPU, float): every channel of every instance
-//   GpuHierarchy  vqm::gpu::LocalToModelJob on the sampled locals; manual time = the GPU time of
+//   GpuHierarchy  vqm::gpu::run of a LocalToModelJob on the sampled locals; manual time = the GPU
+//   time of
 //                 the dispatches (timestamps), wall_s the whole run() with copies
 //   CpuHierarchy  vqm::LocalToModelJob<float>, the CPU reference, on the same locals
 //   GpuPose       poseNodesGpu end to end (sampling + the device run), wall time
@@ -77,10 +78,10 @@ void BM_Sample(benchmark::State& state) {
 void BM_GpuHierarchy(benchmark::State& state) {
     Setup& s = setup();
     if (!s.error.empty() || !s.context) return state.SkipWithError("no model or no Vulkan device");
-    const vqm::gpu::LocalToModelJob job{s.parents, nullptr, kInstances, s.locals, s.models};
+    const vqm::LocalToModelJob<float> job{s.parents, nullptr, kInstances, s.locals, s.models};
     double wall = 0;
     for (auto _ : state) {
-        if (!job.run(*s.context)) return state.SkipWithError("GPU run failed");
+        if (!vqm::gpu::run(*s.context, job)) return state.SkipWithError("GPU run failed");
         const auto& st = s.context->lastRunStats();
         state.SetIterationTime(st.timed ? st.kernelSeconds : st.wallSeconds);
         wall += st.wallSeconds;

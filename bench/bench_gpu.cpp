@@ -1,4 +1,4 @@
-// GPU benchmarks: vqm::gpu::TransformPointsJob (and LocalToModelJob when it is built) beside
+// GPU benchmarks: vqm::gpu::run of a TransformPointsJob (and a LocalToModelJob when built) beside
 // the memcpy roofline of the host, in one binary so that every ratio is taken within one run.
 //
 //   Roofline   memcpy of the packed input's bytes on 1 and 2 threads (the host's copy rate;
@@ -188,14 +188,13 @@ void BM_GpuTransform(benchmark::State& state, TransformRow row) {
     const std::size_t n = static_cast<std::size_t>(row.n);
     inputs().ensure(n * row.stride, true);
     outputs().ensure(n * row.stride, false);
-    vqm::gpu::TransformPointsJob job;
+    vqm::TransformPointsJob<float> job;
     job.transform = benchTransform();
     job.input = {inputs().data.get(), n, row.stride};
     job.output = {outputs().data.get(), n, row.stride};
-    job.form = row.form;
-    job.pointsPerInvocation = row.ppi;
+    const vqm::gpu::TransformPointsOptions options{row.form, row.ppi};
     // Warm-up: builds the pipeline, allocates the chunk ring, faults in its pages.
-    if (auto s = job.run(*ctx); !s) {
+    if (auto s = vqm::gpu::run(*ctx, job, options); !s) {
         state.SkipWithError(s.error().message.c_str());
         return;
     }
@@ -204,7 +203,7 @@ void BM_GpuTransform(benchmark::State& state, TransformRow row) {
         return;
     }
     for (auto _ : state) {
-        if (auto s = job.run(*ctx); !s) {
+        if (auto s = vqm::gpu::run(*ctx, job, options); !s) {
             state.SkipWithError(s.error().message.c_str());
             break;
         }
@@ -461,18 +460,18 @@ void BM_GpuHierarchy(benchmark::State& state, bool kernelOnly, bool staging) {
         return;
     }
     static HierarchyData h;
-    vqm::gpu::LocalToModelJob job;
+    vqm::LocalToModelJob<float> job;
     job.parents = h.parents;
     job.levels = &h.levels;
     job.instances = kInstances;
     job.locals = h.locals;
     job.models = h.models;
-    if (auto s = job.run(*ctx); !s) {
+    if (auto s = vqm::gpu::run(*ctx, job); !s) {
         state.SkipWithError(s.error().message.c_str());
         return;
     }
     for (auto _ : state) {
-        if (auto s = job.run(*ctx); !s) {
+        if (auto s = vqm::gpu::run(*ctx, job); !s) {
             state.SkipWithError(s.error().message.c_str());
             break;
         }

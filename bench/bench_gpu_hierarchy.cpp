@@ -1,4 +1,5 @@
-// GPU hierarchy benchmarks: vqm::gpu::LocalToModelJob on the best Vulkan device (lavapipe in CI).
+// GPU hierarchy benchmarks: vqm::gpu::run of a LocalToModelJob on the best Vulkan device (lavapipe
+// in CI).
 //
 //   Tree     10,000 instances of one 64-joint random tree (7 levels), by levels and by pointer
 //            jumping, and the CPU reference on the same input.
@@ -74,11 +75,11 @@ void runGpu(benchmark::State& state, const std::vector<std::int32_t>& parents,
     const auto in = locals(parents.size() * instances, rng);
     std::vector<VQM> out(in.size());
     const auto lv = vqm::analyzeHierarchy(parents).value();
-    const vqm::gpu::LocalToModelJob job{parents, &lv, instances, in, out, strategy};
+    const vqm::LocalToModelJob<float> job{parents, &lv, instances, in, out};
     double wall = 0.0, kernel = 0.0;
     std::size_t dispatches = 0, rounds = 0;
     for (auto _ : state) {
-        if (auto s = job.run(*ctx); !s) {
+        if (auto s = vqm::gpu::run(*ctx, job, {strategy}); !s) {
             state.SkipWithError(s.error().message.c_str());
             return;
         }

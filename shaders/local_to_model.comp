@@ -27,7 +27,7 @@
 //     each with its first invocation in `base`.
 //
 // compose(), quatMul() and the rest come from vqm.glsl, which mirrors vqm::compose operation for
-// operation (it already had compose() when this job was written, so none is defined here).
+// operation.
 #include "vqm.glsl"
 
 layout(local_size_x_id = 0) in;

@@ -190,22 +190,25 @@ TEST_F(faults_gpu, AnAllocationFailureFailsTheJobWhichThenRunsAgain) {
     std::vector<float> in(3 * n, 1.5f), out(3 * n, -7.0f);
     const vqm::VQM t =
         vqm::VQM::fromTRS({1, 2, 3}, vqm::quatWXYZ(1.0f, 0.0f, 0.0f, 0.0f), {2, 2, 2}).value();
-    vqm::gpu::TransformPointsJob job;
+    vqm::TransformPointsJob<float> job;
     job.transform = t;
     job.input = {in.data(), n, 3};
     job.output = {out.data(), n, 3};
     {
         ScopedEnv oom("VQM_TEST_FAIL_DEVICE_ALLOCATION", "0");
-        const vqm::Status s = job.run(ctx);
+        const vqm::Status s = vqm::gpu::run(ctx, job);
         ASSERT_FALSE(s);
-        EXPECT_EQ(s.error().code, vqm::Errc::device);
+        // The cause survives beside the message: the code and the VkResult of the failed call.
+        EXPECT_EQ(s.error().code, vqm::Errc::out_of_device_memory);
+        EXPECT_TRUE(vqm::isDeviceError(s.error().code));
+        EXPECT_EQ(s.error().vkResult, static_cast<std::int32_t>(VK_ERROR_OUT_OF_DEVICE_MEMORY));
         EXPECT_NE(s.error().message.find("vkAllocateMemory failed: VK_ERROR_OUT_OF_DEVICE_MEMORY"),
                   std::string::npos)
             << s.error().message;
         EXPECT_EQ(s.error().message.find('\n'), std::string::npos);
     }
     // The context survives the failure: the same job then runs.
-    const vqm::Status s = job.run(ctx);
+    const vqm::Status s = vqm::gpu::run(ctx, job);
     ASSERT_TRUE(s) << s.error().message;
     EXPECT_EQ(out[0], 4.0f);
     EXPECT_EQ(out[3 * n - 1], 6.0f);

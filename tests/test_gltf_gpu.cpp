@@ -1,6 +1,6 @@
 // vqm_gltf on the Vulkan device (Mesa lavapipe in CI) with the validation layer on: poses of
-// every clip of the sample models by gpu::LocalToModelJob against the CPU twin and the double
-// reference, skinned vertices by gpu::SkinningJob against vqm::SkinningJob, and 1,000
+// every clip of the sample models by gpu::run of a LocalToModelJob against job.run() and the
+// double reference, skinned vertices by gpu::run of a SkinningJob against job.run(), and 1,000
 // CesiumMan instances at different times posed and skinned, each step in one submission. Any
 // validation message, or a missing device, fails (never skips).
 #include <cmath>
@@ -99,7 +99,7 @@ void skinAndCompare(gpu::Context& context, const gltf::Model& m,
         std::vector<VQM> globals(J * count);
         ASSERT_TRUE(gltf::gatherJointGlobals<float>(m, p.skin, models, count, globals));
         std::vector<glm::vec3> gpuPos(V * count), gpuNrm(p.normals.empty() ? 0 : V * count);
-        gpu::SkinningJob job;
+        SkinningJob<float> job;
         job.mesh = p.view();
         job.jointCount = J;
         job.instances = count;
@@ -107,7 +107,7 @@ void skinAndCompare(gpu::Context& context, const gltf::Model& m,
         job.normals = gpuNrm;
         job.jointGlobals = globals;
         job.inverseBindMatrices = skin.inverseBindMatricesFloat;
-        const Status s = job.run(context);
+        const Status s = gpu::run(context, job);
         ASSERT_TRUE(s) << s.error().message;
         EXPECT_EQ(context.lastRunStats().submissions, 1u);
 

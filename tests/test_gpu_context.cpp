@@ -28,8 +28,21 @@ class gpu_context : public GpuTest {};
 TEST(gpu_vk, CheckNamesTheCallAndTheResult) {
     const Status s = check(VK_ERROR_OUT_OF_DEVICE_MEMORY, "vkCreateBuffer");
     ASSERT_FALSE(s);
-    EXPECT_EQ(s.error().code, Errc::device);
+    EXPECT_EQ(s.error().code, Errc::out_of_device_memory);
+    EXPECT_EQ(s.error().vkResult, static_cast<std::int32_t>(VK_ERROR_OUT_OF_DEVICE_MEMORY));
     EXPECT_EQ(s.error().message, "vkCreateBuffer failed: VK_ERROR_OUT_OF_DEVICE_MEMORY");
+    const Status lost = check(VK_ERROR_DEVICE_LOST, "vkQueueSubmit");
+    ASSERT_FALSE(lost);
+    EXPECT_EQ(lost.error().code, Errc::device_lost);
+    EXPECT_EQ(lost.error().vkResult, static_cast<std::int32_t>(VK_ERROR_DEVICE_LOST));
+    const Status other = check(VK_ERROR_OUT_OF_HOST_MEMORY, "vkCreateFence");
+    ASSERT_FALSE(other);
+    EXPECT_EQ(other.error().code, Errc::device);
+    EXPECT_EQ(other.error().vkResult, static_cast<std::int32_t>(VK_ERROR_OUT_OF_HOST_MEMORY));
+    for (Errc c : {Errc::device, Errc::no_vulkan, Errc::no_suitable_device,
+                   Errc::out_of_device_memory, Errc::device_lost})
+        EXPECT_TRUE(isDeviceError(c)) << errcName(c);
+    EXPECT_FALSE(isDeviceError(Errc::unsupported));
     EXPECT_TRUE(check(VK_SUCCESS, "vkQueueSubmit"));
     // Status values are the caller's to handle, not errors.
     EXPECT_TRUE(check(VK_TIMEOUT, "vkWaitForFences"));
@@ -127,12 +140,55 @@ TEST_F(gpu_context, ForceStagingTurnsTheDirectPathOff) {
     EXPECT_FALSE(open(o).directMemory());
 }
 
+// Selection over a made-up device list: a refused device is never picked, and every refused
+// device's reason is kept in Error::refusals beside the one-line message.
+TEST(gpu_select, RefusedDevicesKeepTheirReasons) {
+    std::vector<DeviceInfo> devices(3);
+    for (std::uint32_t i = 0; i < 3; ++i) devices[i].index = i;
+    devices[0].name = "old-gpu";
+    devices[0].type = DeviceType::discrete;
+    devices[0].refusal = "Vulkan 1.0.0 is below the 1.1 that vqm needs";
+    devices[1].name = "soft";
+    devices[1].type = DeviceType::cpu;
+    devices[2].name = "no-queue";
+    devices[2].type = DeviceType::integrated;
+    devices[2].refusal = "no compute queue";
+
+    auto best = selectDevice(DeviceSelector::best(), devices);
+    ASSERT_TRUE(best) << best.error().message;
+    EXPECT_EQ(*best, 1u);  // the only usable one, though it ranks last
+
+    const std::vector<std::string> reasons = {
+        "[0] old-gpu: Vulkan 1.0.0 is below the 1.1 that vqm needs",
+        "[2] no-queue: no compute queue"};
+    auto byIndex = selectDevice(DeviceSelector::byIndex(2), devices);
+    ASSERT_FALSE(byIndex);
+    EXPECT_EQ(byIndex.error().code, Errc::no_suitable_device);
+    EXPECT_EQ(byIndex.error().message, "device [2] no-queue cannot run vqm: no compute queue");
+    EXPECT_EQ(byIndex.error().refusals, reasons);
+
+    auto byType = selectDevice(DeviceSelector::byType(DeviceType::discrete), devices);
+    ASSERT_FALSE(byType);
+    EXPECT_EQ(byType.error().code, Errc::no_suitable_device);
+    EXPECT_EQ(
+        byType.error().message.rfind("no usable Vulkan device of type discrete; 3 devices:", 0), 0u)
+        << byType.error().message;
+    EXPECT_EQ(byType.error().refusals, reasons);
+
+    devices[0].refusal.clear();
+    devices[2].refusal.clear();
+    auto none = selectDevice(DeviceSelector::byName("nothing"), devices);
+    ASSERT_FALSE(none);
+    EXPECT_TRUE(none.error().refusals.empty());
+}
+
 TEST_F(gpu_context, MissingIndexListsTheDevices) {
     ContextOptions o;
     o.device = DeviceSelector::byIndex(99);
     auto c = Context::create(o);
     ASSERT_FALSE(c);
-    EXPECT_EQ(c.error().code, Errc::device);
+    EXPECT_EQ(c.error().code, Errc::no_suitable_device);
+    EXPECT_EQ(c.error().vkResult, 0);
     const std::string& m = c.error().message;
     EXPECT_NE(m.find("device index 99 does not exist"), std::string::npos) << m;
     auto devices = Context::enumerateDevices();
@@ -147,7 +203,7 @@ TEST_F(gpu_context, NameMatchingNothingListsTheDevices) {
     o.device = DeviceSelector::byName("no-such-gpu-9000");
     auto c = Context::create(o);
     ASSERT_FALSE(c);
-    EXPECT_EQ(c.error().code, Errc::device);
+    EXPECT_EQ(c.error().code, Errc::no_suitable_device);
     const std::string& m = c.error().message;
     EXPECT_NE(m.find("\"no-such-gpu-9000\""), std::string::npos) << m;
     EXPECT_NE(m.find("[0] "), std::string::npos) << m;
@@ -193,7 +249,7 @@ TEST_F(gpu_context, NoDriverGivesAClearError) {
             unsetenv(vars[i]);
     }
     ASSERT_FALSE(c);
-    EXPECT_EQ(c.error().code, Errc::device);
+    EXPECT_EQ(c.error().code, Errc::no_vulkan);
     EXPECT_NE(c.error().message.find(
                   "no Vulkan device found: is mesa-vulkan-drivers (lavapipe) installed?"),
               std::string::npos)
@@ -321,10 +377,10 @@ class gpu_pipeline_cache : public GpuTest {
     // Builds a pipeline (by running a one-point job) so that the cache has something in it.
     static void runOnePoint(Context& ctx) {
         std::vector<float> p = {1.0f, 2.0f, 3.0f}, out(3);
-        vqm::gpu::TransformPointsJob job;
+        vqm::TransformPointsJob<float> job;
         job.input = vqm::packed(std::span<const float>(p));
         job.output = vqm::packed(std::span<float>(out));
-        const auto status = job.run(ctx);
+        const auto status = vqm::gpu::run(ctx, job);
         ASSERT_TRUE(status) << status.error().message;
         EXPECT_EQ(out, p);  // the identity is exact
     }

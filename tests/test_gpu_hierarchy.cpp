@@ -1,4 +1,4 @@
-// vqm::gpu::LocalToModelJob against its CPU twin vqm::LocalToModelJob<float> and a double 4x4
+// vqm::gpu::run of vqm::LocalToModelJob<float> against the reference (job.run()) and a double 4x4
 // matrix chain: many instances of a random tree, a shuffled forest, a 100,000-deep chain (pointer
 // jumping), both strategies forced on one input, the staging path, chunking across bindings,
 // dispatches and submissions, empty and tiny jobs, and every invalid input. Validation is on and
@@ -207,8 +207,8 @@ class gpu_hierarchy : public GpuTest {
                             HierarchyStrategy strategy = HierarchyStrategy::automatic,
                             const HierarchyLevels* levels = nullptr) {
         std::vector<VQM> models(locals.size(), kSentinel);
-        vqm::gpu::LocalToModelJob job{parents, levels, instances, locals, models, strategy};
-        const Status s = job.run(ctx);
+        const vqm::LocalToModelJob<float> job{parents, levels, instances, locals, models};
+        const Status s = vqm::gpu::run(ctx, job, {strategy});
         EXPECT_TRUE(s) << (s ? "" : s.error().message);
         return models;
     }
@@ -452,14 +452,14 @@ TEST_F(gpu_hierarchy, TailSizesAndEmptyJobs) {
     // Zero instances of a hierarchy: nothing to do, but the parent array is still checked.
     const std::vector<std::int32_t> tree = {-1, 0, 0};
     std::vector<VQM> none;
-    EXPECT_TRUE((vqm::gpu::LocalToModelJob{tree, nullptr, 0, none, none}.run(ctx)));
+    EXPECT_TRUE(vqm::gpu::run(ctx, vqm::LocalToModelJob<float>{tree, nullptr, 0, none, none}));
     EXPECT_EQ(ctx.lastRunStats().dispatches, 0u);
     const std::vector<std::int32_t> cycle = {1, 0};
-    const Status c = vqm::gpu::LocalToModelJob{cycle, nullptr, 0, none, none}.run(ctx);
+    const Status c = vqm::gpu::run(ctx, vqm::LocalToModelJob<float>{cycle, nullptr, 0, none, none});
     ASSERT_FALSE(c);
     EXPECT_EQ(c.error().code, Errc::hierarchy_cycle);
     // Zero joints: any instance count.
-    EXPECT_TRUE((vqm::gpu::LocalToModelJob{{}, nullptr, 5, none, none}.run(ctx)));
+    EXPECT_TRUE(vqm::gpu::run(ctx, vqm::LocalToModelJob<float>{{}, nullptr, 5, none, none}));
     EXPECT_EQ(ctx.lastRunStats().dispatches, 0u);
 }
 
@@ -527,14 +527,14 @@ TEST_F(gpu_hierarchy, InvalidJobsAreRefusedLikeOnTheCpu) {
     for (const Case& c : cases) {
         SCOPED_TRACE(c.what);
         std::vector<VQM> models(c.modelCount, kSentinel);
-        vqm::gpu::LocalToModelJob job{
-            c.parents, c.levels,  c.instances, std::span<const VQM>(locals.data(), c.localCount),
-            models,    c.strategy};
-        const Status gpu = job.run(ctx);
+        const vqm::LocalToModelJob<float> job{c.parents, c.levels, c.instances,
+                                              std::span<const VQM>(locals.data(), c.localCount),
+                                              models};
+        const Status gpu = vqm::gpu::run(ctx, job, {c.strategy});
         ASSERT_FALSE(gpu);
         if (c.strategy == HierarchyStrategy::automatic) {
             // The CPU twin refuses it with the same code.
-            const Status cpu = job.cpu().run();
+            const Status cpu = job.run();
             ASSERT_FALSE(cpu);
             EXPECT_EQ(gpu.error().code, cpu.error().code) << gpu.error().message;
         }
@@ -546,10 +546,10 @@ TEST_F(gpu_hierarchy, InvalidJobsAreRefusedLikeOnTheCpu) {
     // locals and models overlapping in one array.
     std::vector<VQM> both(locals.begin(), locals.end());
     both.resize(n + 2, kSentinel);
-    vqm::gpu::LocalToModelJob overlap{parents, nullptr, instances,
-                                      std::span<const VQM>(both.data(), n),
-                                      std::span<VQM>(both.data() + 2, n)};
-    const Status s = overlap.run(ctx);
+    const vqm::LocalToModelJob<float> overlap{parents, nullptr, instances,
+                                              std::span<const VQM>(both.data(), n),
+                                              std::span<VQM>(both.data() + 2, n)};
+    const Status s = vqm::gpu::run(ctx, overlap);
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().code, Errc::invalid_argument);
     EXPECT_EQ(affine(both[n + 1]), affine(kSentinel));
@@ -563,15 +563,15 @@ TEST_F(gpu_hierarchy, CycleIsAClearErrorAndNothingIsWritten) {
     const auto locals = randomLocals(parents.size() * 4, rng);
     std::vector<VQM> models(locals.size(), kSentinel);
     const std::size_t before = ctx.lastRunStats().submissions;
-    const Status s = vqm::gpu::LocalToModelJob{parents, nullptr, 4, locals, models}.run(ctx);
+    const vqm::LocalToModelJob<float> job{parents, nullptr, 4, locals, models};
+    const Status s = vqm::gpu::run(ctx, job);
     ASSERT_FALSE(s);
     EXPECT_EQ(s.error().code, Errc::hierarchy_cycle);
     EXPECT_NE(s.error().message.find("cycle"), std::string::npos) << s.error().message;
     EXPECT_EQ(ctx.lastRunStats().submissions, before);
     for (const VQM& m : models) EXPECT_EQ(affine(m), affine(kSentinel));
     for (HierarchyStrategy st : {HierarchyStrategy::levels, HierarchyStrategy::pointerJumping}) {
-        const Status f =
-            vqm::gpu::LocalToModelJob{parents, nullptr, 4, locals, models, st}.run(ctx);
+        const Status f = vqm::gpu::run(ctx, job, {st});
         ASSERT_FALSE(f);
         EXPECT_EQ(f.error().code, Errc::hierarchy_cycle);
     }

@@ -66,8 +66,8 @@ Scene randomScene(std::uint64_t seed, std::size_t V, std::uint32_t K, std::size_
     return s;
 }
 
-vqm::gpu::SkinningJob gpuJob(const Scene& s, Outputs& out, bool devicePalette) {
-    vqm::gpu::SkinningJob job;
+SkinningJob<float> gpuJob(const Scene& s, Outputs& out, bool devicePalette) {
+    SkinningJob<float> job;
     job.mesh = s.mesh.view();
     job.jointCount = s.joints;
     job.instances = s.instances;
@@ -180,7 +180,7 @@ TEST_P(gpu_skinning, MatchesCpuReferenceForEveryInfluenceCount) {
             for (bool devicePalette : {true, false}) {
                 SCOPED_TRACE(devicePalette ? "palette on the device" : "host palette");
                 Outputs gpu(V * s.instances);
-                const Status st = gpuJob(s, gpu, devicePalette).run(ctx);
+                const Status st = vqm::gpu::run(ctx, gpuJob(s, gpu, devicePalette));
                 ASSERT_TRUE(st.ok()) << st.error().message;
                 EXPECT_EQ(ctx.lastRunStats().submissions, 1u);
                 EXPECT_EQ(ctx.lastRunStats().staged, GetParam() || !ctx.directMemory());
@@ -195,7 +195,7 @@ TEST_P(gpu_skinning, LargeSkeletonsMatchToo) {
     Context& ctx = openCase();
     const Scene s = randomScene(1000, 700, 8, 1000, 3);
     Outputs gpu(700 * 3);
-    const Status st = gpuJob(s, gpu, true).run(ctx);
+    const Status st = vqm::gpu::run(ctx, gpuJob(s, gpu, true));
     ASSERT_TRUE(st.ok()) << st.error().message;
     expectMatches(s, gpu, cpuReference(s));
 }
@@ -205,7 +205,7 @@ TEST_P(gpu_skinning, SkipsNormalsAndTangentsWhenNotAsked) {
     const Scene s = randomScene(5, 300, 4, 6, 2);
     const Outputs cpu = cpuReference(s, false, false);
     Outputs gpu(300 * 2, false, false);
-    const Status st = gpuJob(s, gpu, true).run(ctx);
+    const Status st = vqm::gpu::run(ctx, gpuJob(s, gpu, true));
     ASSERT_TRUE(st.ok()) << st.error().message;
     expectMatches(s, gpu, cpu);
 }
@@ -223,7 +223,7 @@ TEST_P(gpu_skinning, BindPoseSkinsToRestPositions) {
         for (std::size_t j = 0; j < s.joints; ++j)
             s.pose.globals.push_back(fromMatrix(affineInverse(s.pose.inverseBinds[j])).value());
     Outputs gpu(500 * 3);
-    ASSERT_TRUE(gpuJob(s, gpu, true).run(ctx).ok());
+    ASSERT_TRUE(vqm::gpu::run(ctx, gpuJob(s, gpu, true)).ok());
     for (std::size_t i = 0; i < 3; ++i) {
         for (std::size_t v = 0; v < 500; ++v) {
             // The same float bound as the CPU reference's bind-pose test.
@@ -241,7 +241,7 @@ TEST_P(gpu_skinning, ChunksAtTinyLimitsGiveTheSameResults) {
     Outputs whole(1000 * 6);
     {
         Context& ctx = openCase();
-        ASSERT_TRUE(gpuJob(s, whole, true).run(ctx).ok());
+        ASSERT_TRUE(vqm::gpu::run(ctx, gpuJob(s, whole, true)).ok());
         EXPECT_LE(ctx.lastRunStats().chunks, 2u);
     }
     closeAndCheck();
@@ -252,7 +252,7 @@ TEST_P(gpu_skinning, ChunksAtTinyLimitsGiveTheSameResults) {
         o.maxGroupsPerDispatch = round == 0 ? 0 : 2;
         Context& ctx = openCase(o);
         Outputs chunked(1000 * 6);
-        const Status st = gpuJob(s, chunked, true).run(ctx);
+        const Status st = vqm::gpu::run(ctx, gpuJob(s, chunked, true));
         ASSERT_TRUE(st.ok()) << st.error().message;
         EXPECT_GT(ctx.lastRunStats().chunks, 10u);
         EXPECT_EQ(ctx.lastRunStats().submissions, 1u);
@@ -266,7 +266,7 @@ TEST_P(gpu_skinning, ChunksAtTinyLimitsGiveTheSameResults) {
     o.maxBindingBytes = 256;
     Context& ctx = openCase(o);
     Outputs out(1000 * 6);
-    const Status st = gpuJob(s, out, true).run(ctx);
+    const Status st = vqm::gpu::run(ctx, gpuJob(s, out, true));
     ASSERT_FALSE(st.ok());
     EXPECT_EQ(st.error().code, Errc::unsupported) << st.error().message;
 }
@@ -328,7 +328,7 @@ TEST_P(gpu_skinning, ThousandInstancesInOneSubmission) {
     const std::size_t V = 3273, I = 1000, J = 19;
     const Scene s = randomScene(2024, V, 4, J, I);
     Outputs gpu(V * I);
-    const Status st = gpuJob(s, gpu, true).run(ctx);
+    const Status st = vqm::gpu::run(ctx, gpuJob(s, gpu, true));
     ASSERT_TRUE(st.ok()) << st.error().message;
     EXPECT_EQ(ctx.lastRunStats().submissions, 1u);
     const Outputs cpu = cpuReference(s);
@@ -342,9 +342,10 @@ TEST_P(gpu_skinning, ThousandInstancesInOneSubmission) {
 }
 
 // Posing and skinning in one submission (poseAndSkinInto) against the two-step path: the
-// hierarchy by gpu::LocalToModelJob (the same shader and law), the joints gathered on the host,
-// then the reference; the bounds are the reference's, with the two-step models as the pose (the
-// one-submission models differ from them only by the renormalisation of q on unpacking, an ulp).
+// hierarchy by gpu::run of a LocalToModelJob (the same shader and law), the joints gathered on the
+// host, then the reference; the bounds are the reference's, with the two-step models as the pose
+// (the one-submission models differ from them only by the renormalisation of q on unpacking, an
+// ulp).
 TEST_P(gpu_skinning, PosesAndSkinsInOneSubmission) {
     Random rng(606);
     const std::size_t nodes = 30, J = 19, I = 40, V = 900;
@@ -373,9 +374,8 @@ TEST_P(gpu_skinning, PosesAndSkinsInOneSubmission) {
         }
         Context& ctx = openCase(o);
         std::vector<VQM> models(nodes * I);
-        const vqm::gpu::LocalToModelJob hierarchy{
-            parents, nullptr, I, locals, models, vqm::gpu::HierarchyStrategy::levels};
-        ASSERT_TRUE(hierarchy.run(ctx).ok());
+        const vqm::LocalToModelJob<float> hierarchy{parents, nullptr, I, locals, models};
+        ASSERT_TRUE(vqm::gpu::run(ctx, hierarchy, {vqm::gpu::HierarchyStrategy::levels}).ok());
         s.pose.globals.clear();
         for (std::size_t i = 0; i < I; ++i)
             for (std::size_t j = 0; j < J; ++j)
@@ -444,46 +444,51 @@ TEST_P(gpu_skinning, RefusesBadInput) {
         EXPECT_EQ(st.error().code, code) << st.error().message;
         EXPECT_NE(st.error().message.find(says), std::string::npos) << st.error().message;
     };
+    // The device and the reference refuse a job alike: validation is the job's own.
+    const auto refusedBoth = [&](const SkinningJob<float>& job, Errc code, const char* says) {
+        refused(vqm::gpu::run(ctx, job), code, says);
+        refused(job.run(), code, says);
+    };
     {
         auto job = gpuJob(s, out, true);
         job.palette = s.palette;
-        refused(job.run(ctx), Errc::invalid_argument, "either");
+        refusedBoth(job, Errc::invalid_argument, "either");
     }
     {
         auto job = gpuJob(s, out, true);
         job.jointGlobals = job.jointGlobals.first(9);
-        refused(job.run(ctx), Errc::size_mismatch, "joint globals");
+        refusedBoth(job, Errc::size_mismatch, "joint globals");
     }
     {
         auto job = gpuJob(s, out, true);
         job.inverseBindMatrices = job.inverseBindMatrices.first(4);
-        refused(job.run(ctx), Errc::size_mismatch, "inverse bind");
+        refusedBoth(job, Errc::size_mismatch, "inverse bind");
     }
     {
         Scene bad = s;
         bad.pose.inverseBinds[3][0][3] = 1.0f;
         auto job = gpuJob(bad, out, true);
-        refused(job.run(ctx), Errc::projective_matrix, "joint 3");
+        refusedBoth(job, Errc::projective_matrix, "joint 3");
     }
     {
         Scene bad = s;
         bad.pose.globals[7] =
             VQM(VQM::Unchecked{}, Vec3<float>(0, NAN, 0), Quat<float>(1, 0, 0, 0), Mat3<float>(1));
         auto job = gpuJob(bad, out, true);
-        refused(job.run(ctx), Errc::non_finite, "joint 2 of instance 1");
+        refusedBoth(job, Errc::non_finite, "joint 2 of instance 1");
     }
     {
         Scene bad = s;
         bad.mesh.joints[4 * 17 + 1] = 5;
         auto job = gpuJob(bad, out, true);
-        refused(job.run(ctx), Errc::index_out_of_range, "vertex 17");
+        refusedBoth(job, Errc::index_out_of_range, "vertex 17");
         refused(vqm::gpu::SkinnedMesh::create(ctx, bad.mesh.view(), bad.pose.inverseBinds).error(),
                 Errc::index_out_of_range, "vertex 17");
     }
     {
         auto job = gpuJob(s, out, false);
         job.positions = job.positions.first(99);
-        refused(job.run(ctx), Errc::size_mismatch, "output positions");
+        refusedBoth(job, Errc::size_mismatch, "output positions");
     }
     for (const auto& p : out.positions) EXPECT_EQ(p, glm::vec3(-3));  // nothing written
 
@@ -512,10 +517,10 @@ TEST_P(gpu_skinning, EmptyInputsSubmitNothing) {
     Context& ctx = openCase();
     const Scene s = randomScene(4, 0, 4, 3, 2);
     Outputs out(0);
-    ASSERT_TRUE(gpuJob(s, out, true).run(ctx).ok());
+    ASSERT_TRUE(vqm::gpu::run(ctx, gpuJob(s, out, true)).ok());
     EXPECT_EQ(ctx.lastRunStats().submissions, 0u);
     Scene none = randomScene(4, 10, 4, 3, 0);
-    ASSERT_TRUE(gpuJob(none, out, true).run(ctx).ok());
+    ASSERT_TRUE(vqm::gpu::run(ctx, gpuJob(none, out, true)).ok());
 }
 
 INSTANTIATE_TEST_SUITE_P(gpu, gpu_skinning, ::testing::Values(false, true),

@@ -1,4 +1,4 @@
-// vqm::gpu::TransformPointsJob against its CPU twin vqm::TransformPointsJob<float> on random
+// vqm::gpu::run of vqm::TransformPointsJob<float> against the CPU reference (job.run()) on random
 // inputs: tail sizes around the workgroup, a large prime, an input larger than one binding, both
 // forms, both memory paths (direct and forced staging), both layouts, normals, strides, and
 // every invalid input. Validation is on and any message fails the test (GpuTest::TearDown).
@@ -163,12 +163,11 @@ TEST_P(gpu_transform_cases, MatchesTheCpuReferenceOnTailSizesAndALargePrime) {
             vqm::TransformPointsJob<float> cpu{
                 t, {in.data(), n, stride}, {cpuOut.data(), n, stride}, {}, {}};
             ASSERT_TRUE(cpu.run());
-            vqm::gpu::TransformPointsJob job;
+            vqm::TransformPointsJob<float> job;
             job.transform = t;
             job.input = {in.data(), n, stride};
             job.output = {gpuOut.data(), n, stride};
-            job.form = GetParam().form;
-            const Status s = job.run(ctx);
+            const Status s = vqm::gpu::run(ctx, job, {GetParam().form});
             ASSERT_TRUE(s) << s.error().message;
             expectPointsClose(t, in, stride, gpuOut, cpuOut, stride, n);
 
@@ -206,14 +205,13 @@ TEST_P(gpu_transform_cases, NormalsMatchTheCpuReference) {
                                            {nin.data(), n, stride},
                                            {cpuN.data(), n, stride}};
         ASSERT_TRUE(cpu.run());
-        vqm::gpu::TransformPointsJob job;
+        vqm::TransformPointsJob<float> job;
         job.transform = t;
         job.input = {in.data(), n, stride};
         job.output = {gpuOut.data(), n, stride};
         job.normalsIn = {nin.data(), n, stride};
         job.normalsOut = {gpuN.data(), n, stride};
-        job.form = GetParam().form;
-        const Status s = job.run(ctx);
+        const Status s = vqm::gpu::run(ctx, job, {GetParam().form});
         ASSERT_TRUE(s) << s.error().message;
         expectPointsClose(t, in, stride, gpuOut, cpuOut, stride, n);
         expectNormalsClose(t, nin, stride, gpuN, cpuN, stride, n);
@@ -250,13 +248,12 @@ TEST_P(gpu_transform_cases, ManyChunksThroughTheRing) {
                                            {nin.data(), n, 3},
                                            {cpuN.data(), n, 3}};
         ASSERT_TRUE(cpu.run());
-        vqm::gpu::TransformPointsJob job{t,
-                                         {in.data(), n, stride},
-                                         {gpuOut.data(), n, stride},
-                                         {nin.data(), n, 3},
-                                         {gpuN.data(), n, 3},
-                                         GetParam().form};
-        const Status s = job.run(ctx);
+        const vqm::TransformPointsJob<float> job{t,
+                                                 {in.data(), n, stride},
+                                                 {gpuOut.data(), n, stride},
+                                                 {nin.data(), n, 3},
+                                                 {gpuN.data(), n, 3}};
+        const Status s = vqm::gpu::run(ctx, job, {GetParam().form});
         ASSERT_TRUE(s) << s.error().message;
         expectPointsClose(t, in, stride, gpuOut, cpuOut, stride, n);
         expectNormalsClose(t, nin, 3, gpuN, cpuN, 3, n);
@@ -321,13 +318,13 @@ class gpu_transform_ppi : public GpuTest, public ::testing::WithParamInterface<P
                 auto& nout = ppi == 1 ? onen : gn;
                 std::fill(out.begin(), out.end(), kSentinel);
                 std::fill(nout.begin(), nout.end(), kSentinel);
-                vqm::gpu::TransformPointsJob job{
-                    t, {in.data(), n, stride}, {out.data(), n, stride}, {}, {}, form, ppi};
+                vqm::TransformPointsJob<float> job{
+                    t, {in.data(), n, stride}, {out.data(), n, stride}, {}, {}};
                 if (normals) {
                     job.normalsIn = {nin.data(), n, stride};
                     job.normalsOut = {nout.data(), n, stride};
                 }
-                const Status s = job.run(ctx);
+                const Status s = vqm::gpu::run(ctx, job, {form, ppi});
                 ASSERT_TRUE(s) << s.error().message;
                 expectPointsClose(t, in, stride, out, c, stride, n);
                 if (normals) expectNormalsClose(t, nin, stride, nout, cn, stride, n);
@@ -426,11 +423,11 @@ TEST_F(gpu_transform, InputLargerThanOneBinding) {
     ASSERT_TRUE((vqm::TransformPointsJob<float>{
         t, packed(std::span<const float>(in)), packed(std::span<float>(cpuOut)), {}, {}}
                      .run()));
-    vqm::gpu::TransformPointsJob job;
+    vqm::TransformPointsJob<float> job;
     job.transform = t;
     job.input = packed(std::span<const float>(in));
     job.output = packed(std::span<float>(gpuOut));
-    const Status s = job.run(ctx);
+    const Status s = vqm::gpu::run(ctx, job);
     ASSERT_TRUE(s) << s.error().message;
     expectPointsClose(t, in, 3, gpuOut, cpuOut, 3, n);
     const auto& stats = ctx.lastRunStats();
@@ -449,13 +446,11 @@ TEST_F(gpu_transform, QuaternionAndAffineFormsAgree) {
         const VQM t = randomTransform(rng, k % 2 == 0);
         const auto in = randomPoints(n, 3, frng);
         std::vector<float> q(n * 3), a(n * 3);
-        vqm::gpu::TransformPointsJob job{
-            t,  packed(std::span<const float>(in)), packed(std::span<float>(q)), {},
-            {}, TransformForm::quaternion};
-        ASSERT_TRUE(job.run(ctx));
+        vqm::TransformPointsJob<float> job{
+            t, packed(std::span<const float>(in)), packed(std::span<float>(q)), {}, {}};
+        ASSERT_TRUE(vqm::gpu::run(ctx, job, {TransformForm::quaternion}));
         job.output = packed(std::span<float>(a));
-        job.form = TransformForm::affine;
-        ASSERT_TRUE(job.run(ctx));
+        ASSERT_TRUE(vqm::gpu::run(ctx, job, {TransformForm::affine}));
         expectPointsClose(t, in, 3, a, q, 3, n);
         EXPECT_NE(a, q) << "the forms should differ somewhere by rounding (else one is not used)";
     }
@@ -468,9 +463,9 @@ TEST_F(gpu_transform, IdentityIsExact) {
     const auto in = randomPoints(n, 3, frng, 1e6f);
     for (TransformForm form : {TransformForm::quaternion, TransformForm::affine}) {
         std::vector<float> out(n * 3);
-        vqm::gpu::TransformPointsJob job{
-            VQM(), packed(std::span<const float>(in)), packed(std::span<float>(out)), {}, {}, form};
-        ASSERT_TRUE(job.run(ctx));
+        const vqm::TransformPointsJob<float> job{
+            VQM(), packed(std::span<const float>(in)), packed(std::span<float>(out)), {}, {}};
+        ASSERT_TRUE(vqm::gpu::run(ctx, job, {form}));
         EXPECT_EQ(out, in);
     }
 }
@@ -482,10 +477,10 @@ TEST_F(gpu_transform, NormalOfMathMdExample) {
                 diagonal(Vec3<float>(2.0f, 1.0f, 1.0f)));
     const float h = std::sqrt(0.5f);
     std::vector<float> p = {0, 0, 0}, n = {h, -h, 0}, po(3), no(3);
-    vqm::gpu::TransformPointsJob job{
+    const vqm::TransformPointsJob<float> job{
         t, packed(std::span<const float>(p)), packed(std::span<float>(po)),
         packed(std::span<const float>(n)), packed(std::span<float>(no))};
-    ASSERT_TRUE(job.run(ctx));
+    ASSERT_TRUE(vqm::gpu::run(ctx, job));
     EXPECT_NEAR(no[0], 0.4472136f, 1e-6f);
     EXPECT_NEAR(no[1], -0.8944272f, 1e-6f);
     EXPECT_NEAR(no[2], 0.0f, 1e-6f);
@@ -519,12 +514,12 @@ TEST_F(gpu_transform, StridesMixedAndInPlace) {
                                                {nin.data(), n, s.in},
                                                {cn.data(), n, s.out}};
             ASSERT_TRUE(cpu.run());
-            vqm::gpu::TransformPointsJob job{t,
-                                             {in.data(), n, s.in},
-                                             {g.data(), n, s.out},
-                                             {nin.data(), n, s.in},
-                                             {gn.data(), n, s.out}};
-            const Status st = job.run(ctx);
+            const vqm::TransformPointsJob<float> job{t,
+                                                     {in.data(), n, s.in},
+                                                     {g.data(), n, s.out},
+                                                     {nin.data(), n, s.in},
+                                                     {gn.data(), n, s.out}};
+            const Status st = vqm::gpu::run(ctx, job);
             ASSERT_TRUE(st) << st.error().message;
             expectPointsClose(t, in, s.in, g, c, s.out, n);
             expectNormalsClose(t, nin, s.in, gn, cn, s.out, n);
@@ -544,12 +539,12 @@ TEST_F(gpu_transform, StridesMixedAndInPlace) {
                                                {cn.data(), n, stride},
                                                {cn.data(), n, stride}};
             ASSERT_TRUE(cpu.run());
-            vqm::gpu::TransformPointsJob job{t,
-                                             {in.data(), n, stride},
-                                             {in.data(), n, stride},
-                                             {nin.data(), n, stride},
-                                             {nin.data(), n, stride}};
-            ASSERT_TRUE(job.run(ctx));
+            const vqm::TransformPointsJob<float> job{t,
+                                                     {in.data(), n, stride},
+                                                     {in.data(), n, stride},
+                                                     {nin.data(), n, stride},
+                                                     {nin.data(), n, stride}};
+            ASSERT_TRUE(vqm::gpu::run(ctx, job));
             expectPointsClose(t, original, stride, in, c, stride, n);
             expectNormalsClose(t, originalN, stride, nin, cn, stride, n);
         }
@@ -569,8 +564,8 @@ TEST_F(gpu_transform, Vec4ArrayEndingAtTheLastZ) {
                 diagonal(Vec3<float>(2, 3, 4)));
     ASSERT_TRUE((
         vqm::TransformPointsJob<float>{t, {in.data(), n, 4}, {cpuOut.data(), n, 4}, {}, {}}.run()));
-    vqm::gpu::TransformPointsJob job{t, {in.data(), n, 4}, {out.data(), n, 4}, {}, {}};
-    ASSERT_TRUE(job.run(ctx));
+    const vqm::TransformPointsJob<float> job{t, {in.data(), n, 4}, {out.data(), n, 4}, {}, {}};
+    ASSERT_TRUE(vqm::gpu::run(ctx, job));
     for (std::size_t i = 0; i < n; ++i)
         for (int k = 0; k < 3; ++k)
             EXPECT_NEAR(out[i * 4 + k], cpuOut[i * 4 + k], pointTolerance(t, at(in, 4, i))) << i;
@@ -587,9 +582,9 @@ TEST_F(gpu_transform, NonFinitePassesThroughLikeOnTheCpu) {
     ASSERT_TRUE((vqm::TransformPointsJob<float>{
         t, packed(std::span<const float>(in)), packed(std::span<float>(ref)), {}, {}}
                      .run()));
-    vqm::gpu::TransformPointsJob job{
+    const vqm::TransformPointsJob<float> job{
         t, packed(std::span<const float>(in)), packed(std::span<float>(out)), {}, {}};
-    ASSERT_TRUE(job.run(ctx));
+    ASSERT_TRUE(vqm::gpu::run(ctx, job));
     for (std::size_t i = 0; i < 9; ++i) {
         EXPECT_EQ(std::isnan(out[i]), std::isnan(ref[i])) << i;
         if (!std::isnan(ref[i])) {
@@ -608,8 +603,9 @@ TEST_F(gpu_transform, InvalidJobsAreRefusedLikeOnTheCpu) {
                        diagonal(Vec3<float>(1, 0, 1)));
     struct Bad {
         const char* what;
-        vqm::gpu::TransformPointsJob job;
+        vqm::TransformPointsJob<float> job;
         Errc code;
+        vqm::gpu::TransformPointsOptions options{};
     };
     const std::vector<Bad> cases = {
         {"output shorter than input",
@@ -642,28 +638,30 @@ TEST_F(gpu_transform, InvalidJobsAreRefusedLikeOnTheCpu) {
           {nout.data(), 10, 3}},
          Errc::singular_matrix},
         {"unknown form",
-         {t, {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, static_cast<TransformForm>(7)},
-         Errc::invalid_argument},
+         {t, {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}},
+         Errc::invalid_argument,
+         {static_cast<TransformForm>(7)}},
     };
     for (const Bad& b : cases) {
         SCOPED_TRACE(b.what);
-        const Status v = b.job.validate();
+        const Status v = vqm::gpu::validate(b.job, b.options);
         ASSERT_FALSE(v);
         EXPECT_EQ(v.error().code, b.code) << v.error().message;
-        if (b.job.form == TransformForm::quaternion || b.job.form == TransformForm::affine) {
-            const Status cpu = b.job.cpu().validate();
+        if (b.options.form == TransformForm::quaternion ||
+            b.options.form == TransformForm::affine) {
+            const Status cpu = b.job.validate();
             ASSERT_FALSE(cpu);
             EXPECT_EQ(cpu.error().code, b.code);
         }
-        const Status r = b.job.run(ctx);
+        const Status r = vqm::gpu::run(ctx, b.job, b.options);
         ASSERT_FALSE(r);
         EXPECT_EQ(r.error().code, b.code);
         for (float x : out) ASSERT_EQ(x, kSentinel);
         for (float x : nout) ASSERT_EQ(x, kSentinel);
     }
     // The context still works after refusals.
-    vqm::gpu::TransformPointsJob ok{t, {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}};
-    EXPECT_TRUE(ok.run(ctx));
+    const vqm::TransformPointsJob<float> ok{t, {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}};
+    EXPECT_TRUE(vqm::gpu::run(ctx, ok));
     EXPECT_EQ(std::vector<float>(out.begin(), out.begin() + 30), in);
 }
 
@@ -675,20 +673,21 @@ TEST_F(gpu_transform, PointsPerInvocationIsValidated) {
     EXPECT_TRUE(d == 1 || d == 4 || d == 8 || d == 16) << d;
     std::vector<float> in(30, 1.0f), out(30, kSentinel);
     for (std::uint32_t bad : {2u, 3u, 5u, 12u, 32u, 0xffffffffu}) {
-        vqm::gpu::TransformPointsJob job{
-            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, TransformForm::affine, bad};
-        const Status v = job.validate();
+        const vqm::TransformPointsJob<float> job{
+            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}};
+        const vqm::gpu::TransformPointsOptions o{TransformForm::affine, bad};
+        const Status v = vqm::gpu::validate(job, o);
         ASSERT_FALSE(v) << bad;
         EXPECT_EQ(v.error().code, Errc::invalid_argument);
-        const Status r = job.run(ctx);
+        const Status r = vqm::gpu::run(ctx, job, o);
         ASSERT_FALSE(r);
         EXPECT_EQ(r.error().code, Errc::invalid_argument);
         for (float x : out) ASSERT_EQ(x, kSentinel);
     }
     for (std::uint32_t good : {0u, 1u, 4u, 8u, 16u}) {
-        vqm::gpu::TransformPointsJob job{
-            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, TransformForm::affine, good};
-        EXPECT_TRUE(job.validate()) << good;
+        const vqm::TransformPointsJob<float> job{
+            VQM(), {in.data(), 10, 3}, {out.data(), 10, 3}, {}, {}};
+        EXPECT_TRUE(vqm::gpu::validate(job, {TransformForm::affine, good})) << good;
     }
 }
 
@@ -708,7 +707,7 @@ TEST_F(gpu_transform, OneContextManyJobs) {
                 std::vector<float> g(n * stride, kSentinel), c = g, gn = g, cn = g;
                 vqm::TransformPointsJob<float> cpu{
                     t, {in.data(), n, stride}, {c.data(), n, stride}, {}, {}};
-                vqm::gpu::TransformPointsJob job{
+                vqm::TransformPointsJob<float> job{
                     t, {in.data(), n, stride}, {g.data(), n, stride}, {}, {}};
                 if (normals) {
                     cpu.normalsIn = job.normalsIn = {nin.data(), n, stride};
@@ -716,7 +715,7 @@ TEST_F(gpu_transform, OneContextManyJobs) {
                     job.normalsOut = {gn.data(), n, stride};
                 }
                 ASSERT_TRUE(cpu.run());
-                const Status s = job.run(ctx);
+                const Status s = vqm::gpu::run(ctx, job);
                 ASSERT_TRUE(s) << s.error().message;
                 expectPointsClose(t, in, stride, g, c, stride, n);
                 if (normals) expectNormalsClose(t, nin, stride, gn, cn, stride, n);

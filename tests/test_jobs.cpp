@@ -176,6 +176,27 @@ TYPED_TEST(PointsJob, InPlaceIsAllowed) {
     }
 }
 
+// sameArray() is the one in-place rule every back end uses: same data and stride, point i of one
+// is point i of the other. Counts are a size question, refused by validate() as size_mismatch.
+TEST(StridedPoints, SameArrayIsSameDataAndStride) {
+    std::vector<float> a(40, 1.0f);
+    const StridedPoints<const float> in{a.data(), 10, 4};
+    EXPECT_TRUE(sameArray(in, StridedPoints<float>{a.data(), 10, 4}));
+    EXPECT_TRUE(sameArray(in, StridedPoints<float>{a.data(), 9, 4})) << "counts are not compared";
+    EXPECT_FALSE(sameArray(in, StridedPoints<float>{a.data(), 10, 3})) << "another stride";
+    EXPECT_FALSE(sameArray(in, StridedPoints<float>{a.data() + 1, 10, 4})) << "shifted";
+    EXPECT_TRUE(overlaps(in, StridedPoints<float>{a.data() + 36, 1, 3}));
+    EXPECT_FALSE(overlaps(in, StridedPoints<float>{a.data() + 39, 0, 3})) << "empty";
+    EXPECT_FALSE(overlaps(StridedPoints<const float>{a.data(), 3, 3},
+                          StridedPoints<float>{a.data() + 9, 3, 3}))
+        << "adjacent";
+    // In place with another count: the size error, not an overlap error.
+    const TransformPointsJob<float> job{VQM(), {a.data(), 10, 4}, {a.data(), 9, 4}, {}, {}};
+    const Status s = job.validate();
+    ASSERT_FALSE(s.ok());
+    EXPECT_EQ(s.error().code, Errc::size_mismatch) << s.error().message;
+}
+
 TYPED_TEST(PointsJob, ZeroPoints) {
     using T = TypeParam;
     const BasicVQM<T> singular(Vec3<T>(T(1)), Quat<T>(T(1), T(0), T(0), T(0)), Mat3<T>(T(0)));

@@ -278,9 +278,8 @@ class NativePoints : public testing::TestWithParam<Config> {
                     Buffer<T> original = pc.outNative;  // in place: the input, to check padding
                     vqm::TransformPointsJob<T> ref{t, pc.referenceIn(l), pc.referenceOut, {}, {}};
                     ASSERT_TRUE(ref.run().ok());
-                    auto job = native::TransformPointsJob<T>::from(
-                        {t, pc.nativeIn(l), pc.nativeOut, {}, {}}, optionsFor(GetParam()));
-                    const Status s = job.run();
+                    const vqm::TransformPointsJob<T> job{t, pc.nativeIn(l), pc.nativeOut, {}, {}};
+                    const Status s = native::run(job, optionsFor(GetParam()));
                     ASSERT_TRUE(s.ok()) << s.error().message;
                     const Buffer<T>& src = l.inPlace ? original : pc.in;
                     const PointErrors e = comparePoints(t, src, l.inStride, pc.nativeOut,
@@ -321,10 +320,9 @@ void checkNormals(const Config& cfg, std::uint64_t seed) {
             vqm::TransformPointsJob<T> ref{t, pts.referenceIn(l), pts.referenceOut,
                                            nrm.referenceIn(l), nrm.referenceOut};
             ASSERT_TRUE(ref.run().ok());
-            auto job = native::TransformPointsJob<T>::from(
-                {t, pts.nativeIn(l), pts.nativeOut, nrm.nativeIn(l), nrm.nativeOut},
-                optionsFor(cfg));
-            const Status s = job.run();
+            const vqm::TransformPointsJob<T> job{t, pts.nativeIn(l), pts.nativeOut, nrm.nativeIn(l),
+                                                 nrm.nativeOut};
+            const Status s = native::run(job, optionsFor(cfg));
             ASSERT_TRUE(s.ok()) << s.error().message;
             const Mat3<double> M(t.M());
             const double kappa = frobenius(M) * frobenius(glm::inverse(M));
@@ -362,9 +360,9 @@ TEST_P(NativePoints, NaNPassesThrough) {
     vqm::TransformPointsJob<float> ref{
         t, packed(std::span<const float>(in)), packed(std::span<float>(refOut)), {}, {}};
     ASSERT_TRUE(ref.run().ok());
-    auto job = native::TransformPointsJob<float>::from(ref, optionsFor(GetParam()));
+    auto job = ref;
     job.output = packed(std::span<float>(out));
-    ASSERT_TRUE(job.run().ok());
+    ASSERT_TRUE(native::run(job, optionsFor(GetParam())).ok());
     for (std::size_t k = 0; k < in.size(); ++k)
         EXPECT_EQ(std::isnan(out[k]), std::isnan(refOut[k])) << "element " << k;
 }
@@ -387,29 +385,30 @@ TEST(NativePointsStores, AutomaticAboveThresholdMatchesCached) {
     std::vector<float> in(3 * n);
     for (float& x : in) x = static_cast<float>(rng.uniform(-50, 50));
     std::vector<float> a(in.size()), b(in.size());
-    native::TransformPointsJob<float> job{
-        t, packed(std::span<const float>(in)), packed(std::span<float>(a)), {}, {}, {}};
-    ASSERT_TRUE(job.run().ok());
+    vqm::TransformPointsJob<float> job{
+        t, packed(std::span<const float>(in)), packed(std::span<float>(a)), {}, {}};
+    ASSERT_TRUE(native::run(job).ok());
     job.output = packed(std::span<float>(b));
-    job.options.stores = Stores::cached;
-    ASSERT_TRUE(job.run().ok());
+    native::Options cached;
+    cached.stores = Stores::cached;
+    ASSERT_TRUE(native::run(job, cached).ok());
     EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
 }
 
 // ---------------------------------------------------------------------------------------------
 // Validation: the same Status as the reference for every invalid input, outputs untouched.
 
-template <typename T>
-void expectSameError(const vqm::TransformPointsJob<T>& ref, const char* what) {
+// For a point or a hierarchy job.
+template <typename Job>
+void expectSameError(const Job& ref, const char* what) {
     SCOPED_TRACE(what);
     const Status want = ref.validate();
     ASSERT_FALSE(want.ok()) << "the reference accepts this case";
     for (Path p : native::supportedPaths()) {
         native::Options o;
         o.path = p;
-        const auto job = native::TransformPointsJob<T>::from(ref, o);
-        const Status v = job.validate();
-        const Status r = job.run();
+        const Status v = native::validate(ref, o);
+        const Status r = native::run(ref, o);
         ASSERT_FALSE(v.ok());
         ASSERT_FALSE(r.ok());
         EXPECT_EQ(v.error().code, want.error().code);
@@ -467,17 +466,17 @@ TEST(NativeValidation, DoublePointJobsGiveTheReferenceErrors) {
 
 TEST(NativeValidation, ValidEdgeCasesAreAccepted) {
     std::vector<float> a(30, 1.0f);
-    using Job = native::TransformPointsJob<float>;
-    EXPECT_TRUE((Job{VQM(), {}, {}, {}, {}, {}}).run().ok()) << "empty";
-    EXPECT_TRUE((Job{VQM(), {nullptr, 0, 3}, {nullptr, 0, 1}, {}, {}, {}}).run().ok())
+    using Job = vqm::TransformPointsJob<float>;
+    EXPECT_TRUE(native::run(Job{VQM(), {}, {}, {}, {}}).ok()) << "empty";
+    EXPECT_TRUE(native::run(Job{VQM(), {nullptr, 0, 3}, {nullptr, 0, 1}, {}, {}}).ok())
         << "no points, no checks";
-    EXPECT_TRUE((Job{VQM(), {a.data(), 10, 3}, {a.data(), 10, 3}, {}, {}, {}}).run().ok())
+    EXPECT_TRUE(native::run(Job{VQM(), {a.data(), 10, 3}, {a.data(), 10, 3}, {}, {}}).ok())
         << "in place";
     // A singular M is fine without normals.
     const VQM zero =
         VQM::make(Vec3<float>(1), quatWXYZ(1.0f, 0.0f, 0.0f, 0.0f), Mat3<float>(0.0f)).value();
     std::vector<float> out(30, 5.0f);
-    EXPECT_TRUE((Job{zero, {a.data(), 10, 3}, {out.data(), 10, 3}, {}, {}, {}}).run().ok());
+    EXPECT_TRUE(native::run(Job{zero, {a.data(), 10, 3}, {out.data(), 10, 3}, {}, {}}).ok());
     for (float x : out) EXPECT_EQ(x, 1.0f);
 }
 
@@ -485,15 +484,15 @@ TEST(NativeValidation, UnknownPathIsUnsupported) {
     std::vector<float> a(30, 1.0f), b(30, 7.0f);
     native::Options o;
     o.path = static_cast<Path>(99);
-    native::TransformPointsJob<float> job{VQM(), {a.data(), 10, 3}, {b.data(), 10, 3}, {}, {}, o};
-    const Status s = job.run();
+    vqm::TransformPointsJob<float> job{VQM(), {a.data(), 10, 3}, {b.data(), 10, 3}, {}, {}};
+    const Status s = native::run(job, o);
     ASSERT_FALSE(s.ok());
     EXPECT_EQ(s.error().code, Errc::unsupported);
     EXPECT_NE(s.error().message.find("unknown"), std::string::npos) << s.error().message;
     for (float x : b) EXPECT_EQ(x, 7.0f);
     // Reference errors come first.
     job.output.count = 9;
-    EXPECT_EQ(job.run().error().code, Errc::size_mismatch);
+    EXPECT_EQ(native::run(job, o).error().code, Errc::size_mismatch);
 }
 
 TEST(NativePaths, NamesAndSupport) {
@@ -569,9 +568,9 @@ class NativeHierarchy : public testing::TestWithParam<HierarchyConfig> {
         o.maxThreads = GetParam().threads;
         o.pool = &testPool();
         o.minItemsPerThread = 64;
-        auto job = native::LocalToModelJob<T>::from(refJob, o);
+        auto job = refJob;
         job.models = nat;
-        const Status s = job.run();
+        const Status s = native::run(job, o);
         ASSERT_TRUE(s.ok()) << s.error().message;
 
         // Bit-identical without FMA; see the file comment.
@@ -647,26 +646,6 @@ INSTANTIATE_TEST_SUITE_P(AllPaths, NativeHierarchy, testing::ValuesIn(hierarchyC
                          hierarchyConfigName);
 
 template <typename T>
-void expectSameHierarchyError(const vqm::LocalToModelJob<T>& ref, const char* what) {
-    SCOPED_TRACE(what);
-    const Status want = ref.validate();
-    ASSERT_FALSE(want.ok()) << "the reference accepts this case";
-    for (Path p : native::supportedPaths()) {
-        native::Options o;
-        o.path = p;
-        const auto job = native::LocalToModelJob<T>::from(ref, o);
-        const Status v = job.validate();
-        const Status r = job.run();
-        ASSERT_FALSE(v.ok());
-        ASSERT_FALSE(r.ok());
-        EXPECT_EQ(v.error().code, want.error().code);
-        EXPECT_EQ(v.error().message, want.error().message);
-        EXPECT_EQ(r.error().code, want.error().code);
-        EXPECT_EQ(r.error().message, want.error().message);
-    }
-}
-
-template <typename T>
 void invalidHierarchyJobs() {
     const std::vector<std::int32_t> parents{-1, 0, 1, 1};
     const std::vector<std::int32_t> cycle{1, 2, 0, -1};
@@ -677,19 +656,18 @@ void invalidHierarchyJobs() {
     std::span<const BasicVQM<T>> L(locals);
     std::span<BasicVQM<T>> Mo(models);
     using Job = vqm::LocalToModelJob<T>;
-    expectSameHierarchyError(Job{parents, &three, 2, L, Mo}, "levels for another hierarchy");
-    expectSameHierarchyError(Job{parents, nullptr, 3, L, Mo}, "too many instances");
-    expectSameHierarchyError(Job{parents, nullptr, 1, L, Mo}, "too few instances for the locals");
-    expectSameHierarchyError(Job{parents, nullptr, 2, L, Mo.first(7)}, "models too short");
-    expectSameHierarchyError(Job{parents, nullptr, 2, L, std::span<BasicVQM<T>>(locals)},
-                             "models are the locals");
-    expectSameHierarchyError(Job{cycle, nullptr, 2, L, Mo}, "cycle");
-    expectSameHierarchyError(Job{outOfRange, nullptr, 2, L, Mo}, "parent out of range");
-    expectSameHierarchyError(Job{self, nullptr, 2, L, Mo}, "own parent");
-    expectSameHierarchyError(Job{cycle, nullptr, 3, L, Mo},
-                             "bad sizes are reported before the cycle");
-    expectSameHierarchyError(Job{parents, nullptr, std::numeric_limits<std::size_t>::max(), L, Mo},
-                             "instance count that overflows");
+    expectSameError(Job{parents, &three, 2, L, Mo}, "levels for another hierarchy");
+    expectSameError(Job{parents, nullptr, 3, L, Mo}, "too many instances");
+    expectSameError(Job{parents, nullptr, 1, L, Mo}, "too few instances for the locals");
+    expectSameError(Job{parents, nullptr, 2, L, Mo.first(7)}, "models too short");
+    expectSameError(Job{parents, nullptr, 2, L, std::span<BasicVQM<T>>(locals)},
+                    "models are the locals");
+    expectSameError(Job{cycle, nullptr, 2, L, Mo}, "cycle");
+    expectSameError(Job{outOfRange, nullptr, 2, L, Mo}, "parent out of range");
+    expectSameError(Job{self, nullptr, 2, L, Mo}, "own parent");
+    expectSameError(Job{cycle, nullptr, 3, L, Mo}, "bad sizes are reported before the cycle");
+    expectSameError(Job{parents, nullptr, std::numeric_limits<std::size_t>::max(), L, Mo},
+                    "instance count that overflows");
     for (const auto& m : models)
         EXPECT_TRUE(m.v() == Vec3<T>(0) && m.q() == quatWXYZ<T>(1, 0, 0, 0));
 }
@@ -703,10 +681,10 @@ TEST(NativeValidation, DoubleHierarchyJobsGiveTheReferenceErrors) {
 
 TEST(NativeValidation, EmptyHierarchies) {
     std::vector<VQM> none;
-    EXPECT_TRUE((native::LocalToModelJob<float>{{}, nullptr, 1, none, none, {}}).run().ok());
-    EXPECT_TRUE((native::LocalToModelJob<float>{{}, nullptr, 1000, none, none, {}}).run().ok());
+    EXPECT_TRUE(native::run(vqm::LocalToModelJob<float>{{}, nullptr, 1, none, none}).ok());
+    EXPECT_TRUE(native::run(vqm::LocalToModelJob<float>{{}, nullptr, 1000, none, none}).ok());
     const std::vector<std::int32_t> p{-1, 0};
-    EXPECT_TRUE((native::LocalToModelJob<float>{p, nullptr, 0, none, none, {}}).run().ok());
+    EXPECT_TRUE(native::run(vqm::LocalToModelJob<float>{p, nullptr, 0, none, none}).ok());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -789,12 +767,12 @@ TEST(NativePool, ConcurrentCallersShareOnePool) {
             native::Options o;
             o.pool = &pool;
             o.minItemsPerThread = 1000;
-            native::TransformPointsJob<float> job{
-                t, packed(std::span<const float>(in)), packed(std::span<float>(a)), {}, {}, o};
-            if (!job.run().ok()) return false;
-            job.options.maxThreads = 1;
+            vqm::TransformPointsJob<float> job{
+                t, packed(std::span<const float>(in)), packed(std::span<float>(a)), {}, {}};
+            if (!native::run(job, o).ok()) return false;
+            o.maxThreads = 1;
             job.output = packed(std::span<float>(b));
-            if (!job.run().ok()) return false;
+            if (!native::run(job, o).ok()) return false;
             if (std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) != 0) return false;
         }
         return true;

@@ -108,6 +108,38 @@ TYPED_TEST(Skinning, MatchesDoubleMatrixOracle) {
     }
 }
 
+// The second way to give the palette: joint globals and inverse binds, made into the palette by
+// run() as makeSkinPalette makes it, so the outputs are those of the palette job, bit for bit.
+TYPED_TEST(Skinning, PaletteFromGlobalsEqualsAGivenPalette) {
+    using T = TypeParam;
+    Random rng(29);
+    const std::size_t J = 6, V = 41, I = 3;
+    const auto mesh = randomSkinMesh(rng, V, 4, J);
+    const auto pose = randomSkinPose<T>(rng, J, I);
+    const auto pal = paletteOf(pose, I);
+    SkinOutputs given(I * V), made(I * V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, given).run().ok());
+    const std::vector<SkinPaletteStd430> none;
+    SkinningJob<T> job = jobFor<T>(mesh, J, I, none, made);
+    job.jointGlobals = pose.globals;
+    job.inverseBindMatrices = pose.inverseBinds;
+    EXPECT_TRUE(job.paletteFromGlobals());
+    const Status s = job.run();
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    EXPECT_EQ(0, std::memcmp(given.positions.data(), made.positions.data(),
+                             given.positions.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(0, std::memcmp(given.normals.data(), made.normals.data(),
+                             given.normals.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(0, std::memcmp(given.tangents.data(), made.tangents.data(),
+                             given.tangents.size() * sizeof(glm::vec4)));
+    // Both ways at once is refused, and so are globals of the wrong count.
+    job.palette = pal;
+    EXPECT_EQ(job.validate().error().code, Errc::invalid_argument);
+    job.palette = {};
+    job.jointGlobals = job.jointGlobals.first(J * I - 1);
+    EXPECT_EQ(job.validate().error().code, Errc::size_mismatch);
+}
+
 TYPED_TEST(Skinning, WeightsAreDividedByTheirSum) {
     using T = TypeParam;
     Random rng(5);

@@ -302,11 +302,11 @@ struct SkinningCase {
 };
 
 // Runs a CPU job `repetitions` times (after the warm-ups), wall time, into `row`.
-template <typename Job>
-Status timeCpuJob(DeviceReport& report, const Job& job, std::size_t repetitions, Row row) {
+template <typename Run>
+Status timeCpuJob(DeviceReport& report, const Run& run, std::size_t repetitions, Row row) {
     auto s = repeat(repetitions, [&](bool record) -> Status {
         const auto t0 = Clock::now();
-        auto r = job.run();
+        auto r = run();
         const double t = secondsSince(t0);
         if (!r) return r;
         if (record) row.times.push_back(t);
@@ -336,22 +336,24 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
         std::vector<float> out(size * stride, 0.0f);
         Row row = makeRow("cpu", "transform_points", stride == 3 ? "packed" : "vec4", "-", "wall",
                           size, "points", 2.0 * double(size * stride * sizeof(float)));
-        native::TransformPointsJob<float> job;
+        TransformPointsJob<float> job;
         job.transform = transform;
         job.input = {in.data(), size, stride};
         job.output = {out.data(), size, stride};
-        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
+        const auto run = [&] { return native::run(job); };
+        if (auto s = timeCpuJob(report, run, repetitions, std::move(row)); !s) return s;
     }
     for (auto& c : hierarchies) {
         Row row = makeRow("cpu", "local_to_model", c.layout, "-", "wall", c.locals.size(), "joints",
                           2.0 * double(c.locals.size() * sizeof(VQM)));
-        native::LocalToModelJob<float> job;
+        LocalToModelJob<float> job;
         job.parents = c.parents;
         job.levels = &c.levels;
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
-        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
+        const auto run = [&] { return native::run(job); };
+        if (auto s = timeCpuJob(report, run, repetitions, std::move(row)); !s) return s;
     }
     // Skinning: the CPU reference (one thread; there is no native skinning path yet).
     if (skinning) {
@@ -363,7 +365,8 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
         job.palette = skinning->palette;
         job.positions = skinning->outPositions;
         job.normals = skinning->outNormals;
-        if (auto s = timeCpuJob(report, job, repetitions, std::move(row)); !s) return s;
+        const auto run = [&] { return job.run(); };
+        if (auto s = timeCpuJob(report, run, repetitions, std::move(row)); !s) return s;
     }
     return {};
 }
@@ -422,15 +425,15 @@ Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::siz
 // Runs a GPU job `repetitions` times (after the warm-ups): wall time into an end-to-end copy of
 // `row`, GPU timestamps into a kernel copy; the kernel row is kept only when the queue has
 // timestamps.
-template <typename Job>
-Status timeGpuJob(DeviceReport& report, gpu::Context& ctx, const Job& job, std::size_t repetitions,
+template <typename Run>
+Status timeGpuJob(DeviceReport& report, gpu::Context& ctx, const Run& run, std::size_t repetitions,
                   const Row& row) {
     Row kernel = row, e2e = row;
     kernel.timing = "kernel";
     e2e.timing = "e2e";
     auto s = repeat(repetitions, [&](bool record) -> Status {
         const auto t0 = Clock::now();
-        auto r = job.run(ctx);
+        auto r = run();
         const double t = secondsSince(t0);
         if (!r) return r;
         if (record) {
@@ -470,38 +473,40 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
             const double bytes = 2.0 * double(size * stride * sizeof(float));
             const Row row =
                 makeRow(dev, "transform_points", layout, formName, "", size, "points", bytes);
-            gpu::TransformPointsJob job;
+            TransformPointsJob<float> job;
             job.transform = transform;
             job.input = {in.data(), size, stride};
             job.output = {out.data(), size, stride};
-            job.form = form;
-            if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
+            const auto run = [&] { return gpu::run(ctx, job, {form}); };
+            if (auto s = timeGpuJob(report, ctx, run, repetitions, row); !s) return s;
         }
     }
     for (auto& c : hierarchies) {
         const double bytes = 2.0 * double(c.locals.size() * sizeof(VQM));
         const Row row =
             makeRow(dev, "local_to_model", c.layout, "-", "", c.locals.size(), "joints", bytes);
-        gpu::LocalToModelJob job;
+        LocalToModelJob<float> job;
         job.parents = c.parents;
         job.levels = &c.levels;
         job.instances = c.instances;
         job.locals = c.locals;
         job.models = c.models;
-        if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
+        const auto run = [&] { return gpu::run(ctx, job); };
+        if (auto s = timeGpuJob(report, ctx, run, repetitions, row); !s) return s;
     }
     {
         // Skinning with the host's palette: the kernel, and end to end (the mesh uploaded, the
         // vertices skinned and read back) as a caller of gpu::SkinningJob sees it.
         const double bytes = double(size) * SkinningCase::bytesPerVertex();
         const Row row = makeRow(dev, "skinning", "lbs4", "-", "", size, "vertices", bytes);
-        gpu::SkinningJob job;
+        SkinningJob<float> job;
         job.mesh = skinning.mesh();
         job.jointCount = kTreeJoints;
         job.palette = skinning.palette;
         job.positions = skinning.outPositions;
         job.normals = skinning.outNormals;
-        if (auto s = timeGpuJob(report, ctx, job, repetitions, row); !s) return s;
+        const auto run = [&] { return gpu::run(ctx, job); };
+        if (auto s = timeGpuJob(report, ctx, run, repetitions, row); !s) return s;
     }
     return {};
 }

@@ -84,12 +84,11 @@ class GpuEngine final : public PointEngine {
 
   private:
     Status run(const VQM& transform, std::span<const float> in, std::span<float> out) {
-        gpu::TransformPointsJob job;
+        TransformPointsJob<float> job;
         job.transform = transform;
         job.input = packed(in);
         job.output = packed(out);
-        job.form = gpu::TransformForm::affine;
-        if (auto s = job.run(context_); !s) return s;
+        if (auto s = gpu::run(context_, job, {gpu::TransformForm::affine}); !s) return s;
         const gpu::RunStats& st = context_.lastRunStats();
         if (st.timed) {
             timed_ = true;

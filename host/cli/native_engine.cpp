@@ -1,4 +1,4 @@
-// The native CPU engine: vqm::native::TransformPointsJob, in place.
+// The native CPU engine: vqm::native::run of a TransformPointsJob, in place.
 #include <string>
 
 #include "engines.hpp"
@@ -23,11 +23,11 @@ class NativeEngine final : public PointEngine {
   private:
     template <typename T>
     static Status run(const BasicVQM<T>& transform, std::span<T> xyz) {
-        native::TransformPointsJob<T> job;
+        TransformPointsJob<T> job;
         job.transform = transform;
         job.input = packed(std::span<const T>(xyz));
         job.output = packed(xyz);  // in place, as the reference allows
-        return job.run();
+        return native::run(job);
     }
     std::string name_;
 };

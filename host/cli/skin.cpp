@@ -151,7 +151,7 @@ Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::Skinne
     const gltf::Skin& skin = model.skins[static_cast<std::size_t>(p.skin)];
 #if VQM_CLI_GPU
     if (d.context) {
-        gpu::SkinningJob job;
+        SkinningJob<float> job;
         job.mesh = p.view();
         job.jointCount = skin.joints.size();
         job.instances = instances;
@@ -159,7 +159,7 @@ Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::Skinne
         job.normals = normals;
         job.jointGlobals = jointGlobals;
         job.inverseBindMatrices = skin.inverseBindMatricesFloat;
-        return job.run(*d.context);
+        return gpu::run(*d.context, job);
     }
 #else
     (void)d;

@@ -19,23 +19,6 @@ Status checkPoints(const StridedPoints<T>& p, const char* name) {
     return {};
 }
 
-template <typename A, typename B>
-bool overlaps(const StridedPoints<A>& a, const StridedPoints<B>& b) {
-    if (a.count == 0 || b.count == 0) return false;
-    // std::less gives a total order over unrelated pointers.
-    const auto* a0 = reinterpret_cast<const unsigned char*>(a.data);
-    const auto* b0 = reinterpret_cast<const unsigned char*>(b.data);
-    const auto* a1 = a0 + a.extent() * sizeof(A);
-    const auto* b1 = b0 + b.extent() * sizeof(B);
-    return std::less<const unsigned char*>{}(a0, b1) && std::less<const unsigned char*>{}(b0, a1);
-}
-
-template <typename A, typename B>
-bool sameArray(const StridedPoints<A>& a, const StridedPoints<B>& b) {
-    return static_cast<const void*>(a.data) == static_cast<const void*>(b.data) &&
-           a.stride == b.stride && a.count == b.count;
-}
-
 }  // namespace
 
 template <typename T>

@@ -50,8 +50,8 @@ const detail::Kernels* kernelsFor(Path path) noexcept {
 
 // `automatic` for the hierarchy: AVX2 where it runs. The AVX-512 kernel does the same work in
 // 16 lanes, but its 16x16 transposes and register spills cost more than the wider lanes save
-// on the one machine measured (AMD Zen 4, which splits 512-bit operations in two: 43 against
-// 59 M joints/s, bench/NOTES.md); an explicit Path::avx512 still runs it.
+// where 512-bit operations are split in two (bench/NOTES.md, CPU native path, hierarchy); an
+// explicit Path::avx512 still runs it.
 Path hierarchyPath(Path requested) noexcept {
     if (requested != Path::automatic) return requested;
     return cpu().avx2 && detail::avx2Kernels() ? Path::avx2 : bestPath();
@@ -246,94 +246,76 @@ std::vector<Path> supportedPaths() {
 // ---------------------------------------------------------------------------------------------
 
 template <typename T>
-TransformPointsJob<T> TransformPointsJob<T>::from(const vqm::TransformPointsJob<T>& r,
-                                                  const Options& o) {
-    return {r.transform, r.input, r.output, r.normalsIn, r.normalsOut, o};
-}
-
-template <typename T>
-vqm::TransformPointsJob<T> TransformPointsJob<T>::reference() const {
-    return {transform, input, output, normalsIn, normalsOut};
-}
-
-template <typename T>
-Status TransformPointsJob<T>::validate() const {
-    if (auto s = reference().validate(); !s) return s;
+Status validate(const TransformPointsJob<T>& job, const Options& options) {
+    if (auto s = job.validate(); !s) return s;
     if (!pathSupported(options.path)) return unsupportedPath(options.path);
     return {};
 }
 
 template <typename T>
-Status TransformPointsJob<T>::run() const {
-    if (auto s = validate(); !s) return s;
+Status run(const TransformPointsJob<T>& job, const Options& options) {
+    if (auto s = validate(job, options); !s) return s;
     const detail::Kernels& k = *kernelsFor(options.path);
-    runPoints(options, k, affineOf(transform), input, output, false);
-    if (normalsIn.count != 0)
-        runPoints(options, k, normalAffineOf(transform), normalsIn, normalsOut, true);
+    runPoints(options, k, affineOf(job.transform), job.input, job.output, false);
+    if (job.normalsIn.count != 0)
+        runPoints(options, k, normalAffineOf(job.transform), job.normalsIn, job.normalsOut, true);
     return {};
 }
 
 template <typename T>
-LocalToModelJob<T> LocalToModelJob<T>::from(const vqm::LocalToModelJob<T>& r, const Options& o) {
-    return {r.parents, r.levels, r.instances, r.locals, r.models, o};
-}
-
-template <typename T>
-vqm::LocalToModelJob<T> LocalToModelJob<T>::reference() const {
-    return {parents, levels, instances, locals, models};
-}
-
-template <typename T>
-Status LocalToModelJob<T>::validate() const {
-    if (auto s = reference().validate(); !s) return s;
+Status validate(const LocalToModelJob<T>& job, const Options& options) {
+    if (auto s = job.validate(); !s) return s;
     if (!pathSupported(options.path)) return unsupportedPath(options.path);
     return {};
 }
 
 template <typename T>
-Status LocalToModelJob<T>::run() const {
+Status run(const LocalToModelJob<T>& job, const Options& options) {
     // Analyse the hierarchy once, then let the reference's validation use it; when the
     // analysis fails, the reference's validate() repeats it and reports its error after the
     // size checks, in the reference's order.
     std::optional<HierarchyLevels> own;
-    vqm::LocalToModelJob<T> ref = reference();
+    LocalToModelJob<T> ref = job;
     if (ref.levels == nullptr) {
-        if (auto analysed = analyzeHierarchy(parents)) {
+        if (auto analysed = analyzeHierarchy(job.parents)) {
             own = std::move(analysed).value();
             ref.levels = &*own;
         }
     }
-    if (auto s = ref.validate(); !s) return s;
-    if (!pathSupported(options.path)) return unsupportedPath(options.path);
-    const std::size_t joints = parents.size();
-    if (joints == 0 || instances == 0) return {};
+    if (auto s = validate(ref, options); !s) return s;
+    const std::size_t joints = job.parents.size();
+    if (joints == 0 || job.instances == 0) return {};
 
     HierarchyTask<T> task{kernelsFor(hierarchyPath(options.path))->hierarchy<T>(),
-                          parents.data(),
+                          job.parents.data(),
                           ref.levels->order.data(),
                           joints,
-                          locals.data(),
-                          models.data(),
+                          job.locals.data(),
+                          job.models.data(),
                           packedLayout<T>()};
     Split s;
     ThreadPool* pool = nullptr;
     if (options.maxThreads != 1) {
         pool = &poolOf(options);
-        s = split(options, *pool, instances * joints, 1, kDefaultMinJointsPerThread);
+        s = split(options, *pool, job.instances * joints, 1, kDefaultMinJointsPerThread);
         // The split is in joints; the pool's pieces are whole instances, in multiples of 16 so
         // that every lane group but the last is full.
         s.grain = std::max<std::size_t>((s.grain / joints + 15) / 16 * 16, 16);
     }
     if (s.threads <= 1)
-        HierarchyTask<T>::run(&task, 0, instances);
+        HierarchyTask<T>::run(&task, 0, job.instances);
     else
-        pool->parallelFor(instances, s.grain, s.threads, &HierarchyTask<T>::run, &task);
+        pool->parallelFor(job.instances, s.grain, s.threads, &HierarchyTask<T>::run, &task);
     return {};
 }
 
-template struct TransformPointsJob<float>;
-template struct TransformPointsJob<double>;
-template struct LocalToModelJob<float>;
-template struct LocalToModelJob<double>;
+template Status validate<float>(const TransformPointsJob<float>&, const Options&);
+template Status validate<double>(const TransformPointsJob<double>&, const Options&);
+template Status run<float>(const TransformPointsJob<float>&, const Options&);
+template Status run<double>(const TransformPointsJob<double>&, const Options&);
+template Status validate<float>(const LocalToModelJob<float>&, const Options&);
+template Status validate<double>(const LocalToModelJob<double>&, const Options&);
+template Status run<float>(const LocalToModelJob<float>&, const Options&);
+template Status run<double>(const LocalToModelJob<double>&, const Options&);
 
 }  // namespace vqm::native

@@ -28,8 +28,29 @@ const char* errcName(Errc code) noexcept {
             return "device error";
         case Errc::unsupported:
             return "unsupported";
+        case Errc::no_vulkan:
+            return "no Vulkan";
+        case Errc::no_suitable_device:
+            return "no suitable device";
+        case Errc::out_of_device_memory:
+            return "out of device memory";
+        case Errc::device_lost:
+            return "device lost";
     }
     return "unknown error";
+}
+
+bool isDeviceError(Errc code) noexcept {
+    switch (code) {
+        case Errc::device:
+        case Errc::no_vulkan:
+        case Errc::no_suitable_device:
+        case Errc::out_of_device_memory:
+        case Errc::device_lost:
+            return true;
+        default:
+            return false;
+    }
 }
 
 }  // namespace vqm

@@ -4,6 +4,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace vqm {
 namespace {
@@ -175,20 +176,15 @@ Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
     return {};
 }
 
-template <typename T>
-Status SkinningJob<T>::validate() const {
-    if (auto s = validateWithoutPalette(); !s) return s;
-    std::size_t nPalette = 0;
-    if (!mulFits(jointCount, instances, nPalette))
-        return makeError(Errc::invalid_argument, "instances times joints overflows");
-    if (palette.size() != nPalette) return sizeError("palette", palette.size(), nPalette);
-    if (overlaps(positions, palette) || overlaps(normals, palette) || overlaps(tangents, palette))
-        return makeError(Errc::invalid_argument, "an output overlaps the palette");
-    return {};
-}
+namespace {
 
+// Every check of validate() but the palette's.
 template <typename T>
-Status SkinningJob<T>::validateWithoutPalette() const {
+Status validateWithoutPalette(const SkinningJob<T>& job) {
+    const SkinnedMeshView& mesh = job.mesh;
+    const std::size_t jointCount = job.jointCount, instances = job.instances;
+    const std::span<glm::vec3> positions = job.positions, normals = job.normals;
+    const std::span<glm::vec4> tangents = job.tangents;
     if (auto s = mesh.validate(jointCount); !s) return s;
     std::size_t nOut = 0;
     if (!mulFits(mesh.vertexCount, instances, nOut))
@@ -220,8 +216,48 @@ Status SkinningJob<T>::validateWithoutPalette() const {
 }
 
 template <typename T>
-Status SkinningJob<T>::run() const {
-    if (auto s = validate(); !s) return s;
+Status validateHostPalette(const SkinningJob<T>& job) {
+    if (!job.jointGlobals.empty() || !job.inverseBindMatrices.empty())
+        return makeError(Errc::invalid_argument,
+                         "give either a palette or joint globals with inverse binds, not both");
+    if (auto s = validateWithoutPalette(job); !s) return s;
+    std::size_t nPalette = 0;
+    if (!mulFits(job.jointCount, job.instances, nPalette))
+        return makeError(Errc::invalid_argument, "instances times joints overflows");
+    if (job.palette.size() != nPalette) return sizeError("palette", job.palette.size(), nPalette);
+    if (overlaps(job.positions, job.palette) || overlaps(job.normals, job.palette) ||
+        overlaps(job.tangents, job.palette))
+        return makeError(Errc::invalid_argument, "an output overlaps the palette");
+    return {};
+}
+
+template <typename T>
+Status validateGlobals(const SkinningJob<T>& job) {
+    if (job.inverseBindMatrices.size() != job.jointCount)
+        return makeError(Errc::size_mismatch, "inverse bind matrices hold " +
+                                                  std::to_string(job.inverseBindMatrices.size()) +
+                                                  " entries, expected " +
+                                                  std::to_string(job.jointCount));
+    if (auto s = validateInverseBindMatrices<T>(job.inverseBindMatrices); !s) return s;
+    std::size_t n = 0;
+    if (!mulFits(job.jointCount, job.instances, n))
+        return makeError(Errc::invalid_argument, "joint count times instances overflows");
+    if (job.jointGlobals.size() != n)
+        return makeError(Errc::size_mismatch, "joint globals hold " +
+                                                  std::to_string(job.jointGlobals.size()) +
+                                                  " entries, expected " + std::to_string(n));
+    if (auto s = validateFinite<T>(job.jointGlobals, job.jointCount, "joint", "joint global"); !s)
+        return s;
+    return validateWithoutPalette(job);
+}
+
+// The skinning itself, from a validated job and its palette.
+template <typename T>
+void skinWith(const SkinningJob<T>& job, std::span<const SkinPaletteStd430> palette) {
+    const SkinnedMeshView& mesh = job.mesh;
+    const std::size_t jointCount = job.jointCount, instances = job.instances;
+    const std::span<glm::vec3> positions = job.positions, normals = job.normals;
+    const std::span<glm::vec4> tangents = job.tangents;
     const std::size_t V = mesh.vertexCount;
     const std::uint32_t K = mesh.influencesPerVertex;
     const bool doNormals = !normals.empty();
@@ -261,6 +297,40 @@ Status SkinningJob<T>::run() const {
             }
         }
     }
+}
+
+}  // namespace
+
+template <typename T>
+Status validateFinite(std::span<const BasicVQM<T>> transforms, std::size_t perInstance,
+                      const char* element, const char* what) {
+    for (std::size_t e = 0; e < transforms.size(); ++e) {
+        const BasicVQM<T>& g = transforms[e];
+        if (!detail::finite(g.v()) || !detail::finite(g.q()) || !detail::finite(g.M()))
+            return makeError(Errc::non_finite,
+                             std::string(element) + " " + std::to_string(e % perInstance) +
+                                 " of instance " + std::to_string(e / perInstance) + ": " + what +
+                                 " has a NaN or infinite entry");
+    }
+    return {};
+}
+
+template <typename T>
+Status SkinningJob<T>::validate() const {
+    return paletteFromGlobals() ? validateGlobals(*this) : validateHostPalette(*this);
+}
+
+template <typename T>
+Status SkinningJob<T>::run() const {
+    if (auto s = validate(); !s) return s;
+    if (!paletteFromGlobals()) {
+        skinWith(*this, palette);
+        return {};
+    }
+    std::vector<SkinPaletteStd430> made(jointCount * instances);
+    if (auto s = makeSkinPalette<T>(jointGlobals, inverseBindMatrices, instances, made); !s)
+        return s;
+    skinWith(*this, std::span<const SkinPaletteStd430>(made));
     return {};
 }
 
@@ -274,6 +344,10 @@ template Status makeSkinPalette<float>(std::span<const BasicVQM<float>>,
 template Status makeSkinPalette<double>(std::span<const BasicVQM<double>>,
                                         std::span<const Mat4<double>>, std::size_t,
                                         std::span<SkinPaletteStd430>);
+template Status validateFinite<float>(std::span<const BasicVQM<float>>, std::size_t, const char*,
+                                      const char*);
+template Status validateFinite<double>(std::span<const BasicVQM<double>>, std::size_t, const char*,
+                                       const char*);
 template struct SkinningJob<float>;
 template struct SkinningJob<double>;
 

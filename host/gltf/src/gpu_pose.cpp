@@ -9,12 +9,12 @@ Status poseNodesGpu(gpu::Context& context, const Model& model,
                     std::span<VQM> nodeModels) {
     if (auto s = sampleLocals(model, requests, mode, locals); !s) return s;
     const std::vector<std::int32_t> parents = model.parents();
-    gpu::LocalToModelJob job;
+    LocalToModelJob<float> job;
     job.parents = parents;
     job.instances = requests.size();
     job.locals = locals;
     job.models = nodeModels;
-    return job.run(context);
+    return gpu::run(context, job);
 }
 
 }  // namespace vqm::gltf

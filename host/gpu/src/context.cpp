@@ -178,7 +178,7 @@ Result<std::vector<VkPhysicalDevice>> physicalDevices(VkInstance instance) {
         !s)
         return s.error();
     pds.resize(n);
-    if (pds.empty()) return makeError(Errc::device, kNoDevice);
+    if (pds.empty()) return makeError(Errc::no_vulkan, kNoDevice);
     return pds;
 }
 
@@ -189,18 +189,30 @@ std::string listDevices(const std::vector<DeviceInfo>& devices) {
     return s;
 }
 
-// Picks the device `selector` asks for, or says why none fits.
-Result<std::uint32_t> select(const DeviceSelector& selector,
-                             const std::vector<DeviceInfo>& devices) {
+// A selection failure: the one-line message, and every refused device's reason.
+Error noSuitableDevice(std::string message, const std::vector<DeviceInfo>& devices) {
+    Error e = makeError(Errc::no_suitable_device, std::move(message));
+    for (const auto& d : devices)
+        if (!d.refusal.empty())
+            e.refusals.push_back("[" + std::to_string(d.index) + "] " + d.name + ": " + d.refusal);
+    return e;
+}
+
+}  // namespace
+
+Result<std::uint32_t> selectDevice(const DeviceSelector& selector,
+                                   const std::vector<DeviceInfo>& devices) {
     using By = DeviceSelector::By;
     if (selector.by == By::index) {
         if (selector.index >= devices.size())
-            return makeError(Errc::device, "device index " + std::to_string(selector.index) +
-                                               " does not exist; " + listDevices(devices));
+            return noSuitableDevice("device index " + std::to_string(selector.index) +
+                                        " does not exist; " + listDevices(devices),
+                                    devices);
         const DeviceInfo& d = devices[selector.index];
         if (!d.refusal.empty())
-            return makeError(Errc::device, "device [" + std::to_string(d.index) + "] " + d.name +
-                                               " cannot run vqm: " + d.refusal);
+            return noSuitableDevice("device [" + std::to_string(d.index) + "] " + d.name +
+                                        " cannot run vqm: " + d.refusal,
+                                    devices);
         return d.index;
     }
     const std::string needle = lower(selector.name);
@@ -223,8 +235,10 @@ Result<std::uint32_t> select(const DeviceSelector& selector,
         what = std::string("no usable Vulkan device of type ") + deviceTypeName(selector.type);
     else
         what = "no usable Vulkan device";
-    return makeError(Errc::device, what + "; " + listDevices(devices));
+    return noSuitableDevice(what + "; " + listDevices(devices), devices);
 }
+
+namespace {
 
 bool layerAvailable(const char* name) {
     std::uint32_t n = 0;
@@ -436,9 +450,12 @@ Result<UniqueInstance> createInstance(bool validation, bool syncValidation,
     VkInstance instance = VK_NULL_HANDLE;
     const VkResult r = vkCreateInstance(&info, nullptr, &instance);
     // No driver at all (no ICD manifest, or the loader found nothing it can load).
-    if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED)
-        return makeError(Errc::device,
-                         std::string(kNoDevice) + " (vkCreateInstance: " + vkResultName(r) + ")");
+    if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED) {
+        Error e = makeError(Errc::no_vulkan, std::string(kNoDevice) +
+                                                 " (vkCreateInstance: " + vkResultName(r) + ")");
+        e.vkResult = static_cast<std::int32_t>(r);
+        return e;
+    }
     if (auto s = check(r, "vkCreateInstance"); !s) return s.error();
     loadVulkanInstance(instance);
     return UniqueInstance(instance);
@@ -456,28 +473,13 @@ Result<std::vector<DeviceInfo>> Context::enumerateDevices() {
     return out;
 }
 
-Result<Context> Context::create(const ContextOptions& options) {
-    auto impl = std::make_unique<Impl>();
-    impl->options = options;
-    Impl* self = impl.get();
+namespace {
 
-    VkDebugUtilsMessengerCreateInfoEXT messengerInfo{
-        VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    messengerInfo.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
-                                    VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-    messengerInfo.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
-                                VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                                VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-    messengerInfo.pfnUserCallback = &Impl::callback;
-    messengerInfo.pUserData = self;
-
-    auto instance =
-        createInstance(options.validation, options.synchronizationValidation, &messengerInfo);
-    if (!instance) return instance.error();
-    self->instance = std::move(*instance);
-    VkInstance inst = self->instance.get();
-
-    if (options.validation) {
+// The steps of Context::create, in order, each on the Impl it fills.
+struct ContextSteps {
+    static Status createMessenger(Context::Impl& self,
+                                  const VkDebugUtilsMessengerCreateInfoEXT& messengerInfo) {
+        VkInstance inst = self.instance.get();
         auto createFn = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
             vkGetInstanceProcAddr(inst, "vkCreateDebugUtilsMessengerEXT"));
         auto destroyFn = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
@@ -489,81 +491,124 @@ Result<Context> Context::create(const ContextOptions& options) {
         if (auto s = check(createFn(inst, &messengerInfo, nullptr, &m),
                            "vkCreateDebugUtilsMessengerEXT");
             !s)
-            return s.error();
-        self->messenger = Messenger(inst, m, destroyFn);
+            return s;
+        self.messenger = Messenger(inst, m, destroyFn);
+        return {};
     }
 
-    auto pds = physicalDevices(inst);
-    if (!pds) return pds.error();
-    for (std::uint32_t i = 0; i < pds->size(); ++i)
-        self->devices.push_back(describeDevice((*pds)[i], i));
-    auto chosen = select(options.device, self->devices);
-    if (!chosen) return chosen.error();
-    self->chosen = *chosen;
-    self->physical = (*pds)[*chosen];
-    const DeviceInfo& info = self->devices[*chosen];
-    vkGetPhysicalDeviceProperties(self->physical, &self->properties);
-    vkGetPhysicalDeviceMemoryProperties(self->physical, &self->memory);
-    self->family = pickQueueFamily(self->physical, &self->timestampBits);
+    // Describes every device, picks one (selectDevice()) and opens it with one compute queue.
+    static Status openDevice(Context::Impl& self) {
+        auto pds = physicalDevices(self.instance.get());
+        if (!pds) return pds.error();
+        for (std::uint32_t i = 0; i < pds->size(); ++i)
+            self.devices.push_back(describeDevice((*pds)[i], i));
+        auto chosen = selectDevice(self.options.device, self.devices);
+        if (!chosen) return chosen.error();
+        self.chosen = *chosen;
+        self.physical = (*pds)[*chosen];
+        vkGetPhysicalDeviceProperties(self.physical, &self.properties);
+        vkGetPhysicalDeviceMemoryProperties(self.physical, &self.memory);
+        self.family = pickQueueFamily(self.physical, &self.timestampBits);
 
-    const float priority = 1.0f;
-    VkDeviceQueueCreateInfo queueInfo{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-    queueInfo.queueFamilyIndex = self->family;
-    queueInfo.queueCount = 1;
-    queueInfo.pQueuePriorities = &priority;
-    VkDeviceCreateInfo deviceInfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    deviceInfo.queueCreateInfoCount = 1;
-    deviceInfo.pQueueCreateInfos = &queueInfo;
-    VkDevice device = VK_NULL_HANDLE;
-    if (auto s =
-            check(vkCreateDevice(self->physical, &deviceInfo, nullptr, &device), "vkCreateDevice");
-        !s)
-        return s.error();
-    self->device = UniqueDevice(device);
-    vkGetDeviceQueue(device, self->family, 0, &self->queue);
+        const float priority = 1.0f;
+        VkDeviceQueueCreateInfo queueInfo{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+        queueInfo.queueFamilyIndex = self.family;
+        queueInfo.queueCount = 1;
+        queueInfo.pQueuePriorities = &priority;
+        VkDeviceCreateInfo deviceInfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+        deviceInfo.queueCreateInfoCount = 1;
+        deviceInfo.pQueueCreateInfos = &queueInfo;
+        VkDevice device = VK_NULL_HANDLE;
+        if (auto s = check(vkCreateDevice(self.physical, &deviceInfo, nullptr, &device),
+                           "vkCreateDevice");
+            !s)
+            return s;
+        self.device = UniqueDevice(device);
+        vkGetDeviceQueue(device, self.family, 0, &self.queue);
+        return {};
+    }
 
-    // Limits the jobs work within.
-    const VkPhysicalDeviceLimits& lim = self->properties.limits;
-    const std::uint32_t wgLimit =
-        std::min(lim.maxComputeWorkGroupInvocations, lim.maxComputeWorkGroupSize[0]);
-    if (options.workgroupSize > wgLimit)
-        return makeError(Errc::invalid_argument,
-                         "workgroup size " + std::to_string(options.workgroupSize) +
-                             " exceeds the device's limit of " + std::to_string(wgLimit));
-    self->workgroupSize =
-        options.workgroupSize != 0 ? options.workgroupSize : std::min(256u, wgLimit);
-    self->maxBindingBytes = lim.maxStorageBufferRange;
-    if (options.maxBindingBytes != 0)
-        self->maxBindingBytes = std::min(self->maxBindingBytes, options.maxBindingBytes);
-    self->maxGroups = lim.maxComputeWorkGroupCount[0];
-    if (options.maxGroupsPerDispatch != 0)
-        self->maxGroups = std::min(self->maxGroups, options.maxGroupsPerDispatch);
-    self->direct = info.unifiedMemory && !options.forceStaging;
+    // The limits the jobs work within: the device's, lowered by the options' test knobs.
+    static Status setLimits(Context::Impl& self) {
+        const ContextOptions& options = self.options;
+        const VkPhysicalDeviceLimits& lim = self.properties.limits;
+        const std::uint32_t wgLimit =
+            std::min(lim.maxComputeWorkGroupInvocations, lim.maxComputeWorkGroupSize[0]);
+        if (options.workgroupSize > wgLimit)
+            return makeError(Errc::invalid_argument,
+                             "workgroup size " + std::to_string(options.workgroupSize) +
+                                 " exceeds the device's limit of " + std::to_string(wgLimit));
+        self.workgroupSize =
+            options.workgroupSize != 0 ? options.workgroupSize : std::min(256u, wgLimit);
+        self.maxBindingBytes = lim.maxStorageBufferRange;
+        if (options.maxBindingBytes != 0)
+            self.maxBindingBytes = std::min(self.maxBindingBytes, options.maxBindingBytes);
+        self.maxGroups = lim.maxComputeWorkGroupCount[0];
+        if (options.maxGroupsPerDispatch != 0)
+            self.maxGroups = std::min(self.maxGroups, options.maxGroupsPerDispatch);
+        self.direct = self.devices[self.chosen].unifiedMemory && !options.forceStaging;
+        return {};
+    }
 
     // The pipeline cache: seeded from disk when the file is ours and this device's.
-    std::vector<std::uint8_t> seed;
-    if (options.pipelineCache) {
-        const auto dir = detail::pipelineCacheDirectory(options.pipelineCacheDir);
-        if (!dir.empty()) {
-            self->cacheFile = detail::pipelineCacheFile(dir, info);
-            seed = detail::loadPipelineCache(self->cacheFile, info, self->cacheStatus);
+    static Status createPipelineCache(Context::Impl& self) {
+        const DeviceInfo& info = self.devices[self.chosen];
+        std::vector<std::uint8_t> seed;
+        if (self.options.pipelineCache) {
+            const auto dir = detail::pipelineCacheDirectory(self.options.pipelineCacheDir);
+            if (!dir.empty()) {
+                self.cacheFile = detail::pipelineCacheFile(dir, info);
+                seed = detail::loadPipelineCache(self.cacheFile, info, self.cacheStatus);
+            }
         }
+        const VkDevice device = self.device.get();
+        VkPipelineCacheCreateInfo cacheInfo{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+        cacheInfo.initialDataSize = seed.size();
+        cacheInfo.pInitialData = seed.empty() ? nullptr : seed.data();
+        VkPipelineCache cache = VK_NULL_HANDLE;
+        VkResult r = vkCreatePipelineCache(device, &cacheInfo, nullptr, &cache);
+        if (r < 0 && !seed.empty()) {
+            // The driver refused data that passed our checks: start empty rather than fail.
+            self.cacheStatus =
+                std::string("ignored: the driver refused it (") + vkResultName(r) + ")";
+            cacheInfo.initialDataSize = 0;
+            cacheInfo.pInitialData = nullptr;
+            r = vkCreatePipelineCache(device, &cacheInfo, nullptr, &cache);
+        }
+        if (auto s = check(r, "vkCreatePipelineCache"); !s) return s;
+        self.cache = UniquePipelineCache(device, cache);
+        return {};
     }
-    VkPipelineCacheCreateInfo cacheInfo{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
-    cacheInfo.initialDataSize = seed.size();
-    cacheInfo.pInitialData = seed.empty() ? nullptr : seed.data();
-    VkPipelineCache cache = VK_NULL_HANDLE;
-    VkResult r = vkCreatePipelineCache(device, &cacheInfo, nullptr, &cache);
-    if (r < 0 && !seed.empty()) {
-        // The driver refused data that passed our checks: start empty rather than fail.
-        self->cacheStatus = std::string("ignored: the driver refused it (") + vkResultName(r) + ")";
-        cacheInfo.initialDataSize = 0;
-        cacheInfo.pInitialData = nullptr;
-        r = vkCreatePipelineCache(device, &cacheInfo, nullptr, &cache);
-    }
-    if (auto s = check(r, "vkCreatePipelineCache"); !s) return s.error();
-    self->cache = UniquePipelineCache(device, cache);
+};
 
+VkDebugUtilsMessengerCreateInfoEXT messengerInfoFor(Context::Impl* self) {
+    VkDebugUtilsMessengerCreateInfoEXT info{
+        VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                           VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                       VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                       VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+    info.pfnUserCallback = &Context::Impl::callback;
+    info.pUserData = self;
+    return info;
+}
+
+}  // namespace
+
+Result<Context> Context::create(const ContextOptions& options) {
+    auto impl = std::make_unique<Impl>();
+    impl->options = options;
+    const VkDebugUtilsMessengerCreateInfoEXT messengerInfo = messengerInfoFor(impl.get());
+    auto instance =
+        createInstance(options.validation, options.synchronizationValidation, &messengerInfo);
+    if (!instance) return instance.error();
+    impl->instance = std::move(*instance);
+    if (options.validation)
+        if (auto s = ContextSteps::createMessenger(*impl, messengerInfo); !s) return s.error();
+    if (auto s = ContextSteps::openDevice(*impl); !s) return s.error();
+    if (auto s = ContextSteps::setLimits(*impl); !s) return s.error();
+    if (auto s = ContextSteps::createPipelineCache(*impl); !s) return s.error();
     return Context(std::move(impl));
 }
 

@@ -1,9 +1,13 @@
 // Buffers and descriptor sets that a job's state (Context::JobState) keeps between runs and grows
-// on demand, never shrinking them: host/gpu/src/local_to_model.cpp and host/gpu/src/skinning.cpp.
+// on demand, never shrinking them (host/gpu/src/local_to_model.cpp and host/gpu/src/skinning.cpp),
+// and the frame every job's run shares (runTimed).
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <new>
+#include <string>
 #include <utility>
 
 #include "vqm/gpu/buffer.hpp"
@@ -34,6 +38,25 @@ inline Status growSets(const Context& ctx, DescriptorSets& sets, const ComputeLa
     auto s = DescriptorSets::create(ctx, layout, static_cast<std::uint32_t>(count));
     if (!s) return s.error();
     sets = std::move(*s);
+    return {};
+}
+
+// The frame of a job's run after validation: `body(stats)` does the work; a std::bad_alloc
+// becomes Errc::device "out of host memory while running <what>"; on success the context's
+// lastRunStats() is set, with the wall time since `start`.
+template <typename Body>
+Status runTimed(Context& ctx, std::chrono::steady_clock::time_point start, const char* what,
+                Body&& body) {
+    RunStats stats;
+    stats.staged = !ctx.directMemory();
+    try {
+        if (auto s = body(stats); !s) return s;
+    } catch (const std::bad_alloc&) {
+        return makeError(Errc::device, std::string("out of host memory while running ") + what);
+    }
+    stats.wallSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ctx.setLastRunStats(stats);
     return {};
 }
 

@@ -32,17 +32,13 @@ constexpr VkDeviceSize kTransformBytes = sizeof(VQMStd430);  // 80
 // The cost of one dispatch (with the barrier after it) in units of one compose of one joint.
 // Levels cost (levelCount - 1) dispatches + n composes, pointer jumping r dispatches + r n
 // composes (n = instances x joints, r = ceil(log2 levelCount)), so pointer jumping wins when
-// (levelCount - 1 - r) D > (r - 1) n. Measured on lavapipe (llvmpipe 15, 2 shared cores,
-// workgroup 256): a level dispatch of a 4,000-deep chain costs 25 us, a compose 100 ns in the
-// levels pass over 10,000 instances of a 64-joint tree, so D = 250.
+// (levelCount - 1 - r) D > (r - 1) n. D comes from lavapipe (bench/NOTES.md, GPU hierarchy cost
+// model); a discrete GPU, where a dispatch costs far more composes, only favours jumping more.
 constexpr double kDispatchCostInComposes = 250.0;
 // Past this many levels pointer jumping is used whatever the cost model says, so that no
 // hierarchy ever costs a number of dispatches linear in its depth (a 100,000-deep chain takes 17
-// rounds, however many instances). The price: on lavapipe, many instances of a very deep chain
-// would run faster by levels (the model's break-even for a 100,000-deep chain is about 16
-// instances; at 100 instances levels would be about 5x faster there). On a discrete GPU, where a
-// dispatch with its barrier costs microseconds and a compose well below a nanosecond, pointer
-// jumping wins in that range anyway. 16,384 level dispatches cost 0.4 s on lavapipe.
+// rounds, however many instances). The price, on a device where dispatches are cheap: many
+// instances of a very deep chain would run faster by levels (bench/NOTES.md, same section).
 constexpr std::size_t kMaxLevelDispatches = 16384;
 
 // A submission holds at most this many chunk-buffer budgets of transforms (in each ping-pong
@@ -128,7 +124,7 @@ VQM raw(const VQMStd430& g) {
 // One run's plan and its bookkeeping.
 class Runner {
   public:
-    Runner(Context& ctx, LocalToModelState& st, const LocalToModelJob& job,
+    Runner(Context& ctx, LocalToModelState& st, const LocalToModelJob<float>& job,
            const HierarchyLevels& lv, HierarchyStrategy strategy, RunStats& stats)
         : ctx_(ctx),
           st_(st),
@@ -282,59 +278,19 @@ class Runner {
         }
     }
 
-    // Dispatches `invocations` invocations in pieces of at most maxGroupsPerDispatch() groups.
-    void dispatch(VkCommandBuffer cb, PushConstants push, std::uint64_t invocations) {
-        const std::uint32_t wg = pipe_->workgroupSize();
-        const std::uint64_t maxInvocations = std::uint64_t(ctx_.maxGroupsPerDispatch()) * wg;
-        push.count = static_cast<std::uint32_t>(invocations);
-        for (std::uint64_t base = 0; base < invocations; base += maxInvocations) {
-            push.base = static_cast<std::uint32_t>(base);
-            st_.layout.push(cb, push);
-            const std::uint64_t n = std::min(maxInvocations, invocations - base);
-            vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(n, wg)), 1, 1);
-            ++stats_.dispatches;
-        }
+    local_to_model_shader::Recording recording(std::size_t batchInstances) const {
+        local_to_model_shader::Recording r;
+        r.pipeline = pipe_;
+        r.layout = &st_.layout;
+        r.sets = &st_.sets;
+        r.joints = static_cast<std::uint32_t>(joints_);
+        r.instances = batchInstances;
+        r.perChunk = perChunk_;
+        r.maxInvocations = std::uint64_t(ctx_.maxGroupsPerDispatch()) * pipe_->workgroupSize();
+        return r;
     }
 
-    // Orders one level (or round) before the next: the next reads what this one wrote (a
-    // parent's model transform, or the round's output), and in pointer jumping it overwrites
-    // the buffer this one read (the ping-pong input of two rounds ago is the next output).
-    static void levelBarrier(VkCommandBuffer cb) {
-        memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                      VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-    }
-
-    void recordLevels(VkCommandBuffer cb, std::size_t batchInstances, std::size_t chunks) {
-        const std::size_t levelCount = lv_.levelCount();
-        for (std::size_t d = 1; d < levelCount; ++d) {
-            if (d > 1) levelBarrier(cb);
-            PushConstants push;
-            push.joints = static_cast<std::uint32_t>(joints_);
-            push.levelFirst = lv_.levelStart[d];
-            push.levelSize = lv_.levelStart[d + 1] - lv_.levelStart[d];
-            for (std::size_t c = 0; c < chunks; ++c) {
-                pipe_->bind(cb, st_.layout, st_.sets[c]);
-                dispatch(cb, push,
-                         std::uint64_t(chunkInstances(batchInstances, c)) * push.levelSize);
-            }
-        }
-    }
-
-    void recordJumps(VkCommandBuffer cb, std::size_t batchInstances, std::size_t chunks) {
-        for (std::uint32_t r = 0; r < rounds_; ++r) {
-            if (r > 0) levelBarrier(cb);
-            PushConstants push;
-            push.joints = static_cast<std::uint32_t>(joints_);
-            push.levelSize = push.joints;
-            push.pointerFirst = static_cast<std::uint32_t>(r * joints_);
-            for (std::size_t c = 0; c < chunks; ++c) {
-                pipe_->bind(cb, st_.layout, st_.sets[2 * c + (r % 2)]);
-                dispatch(cb, push, std::uint64_t(chunkInstances(batchInstances, c)) * joints_);
-            }
-        }
-    }
-
+    // One submission: instances [firstInstance, + batchInstances) packed in, composed, read back.
     Status runBatch(std::size_t firstInstance, std::size_t batchInstances, bool firstBatch) {
         const std::size_t chunks = (batchInstances + perChunk_ - 1) / perChunk_;
         const std::size_t n = batchInstances * joints_;
@@ -351,33 +307,32 @@ class Runner {
 
         auto cbr = st_.submission.begin();
         if (!cbr) return cbr.error();
-        VkCommandBuffer cb = *cbr;
         const std::size_t dispatchesBefore = stats_.dispatches;
+        recordBatch(*cbr, batchInstances, bytes, firstBatch);
+        ++stats_.submissions;
+        if (auto s = st_.submission.submit(); !s) return s;
+        if (auto s = st_.submission.wait(); !s) return s;
+        if (st_.timestamps.supported() && stats_.dispatches > dispatchesBefore) {
+            auto t = st_.timestamps.elapsedSeconds(0, 1);
+            if (!t) return t.error();
+            stats_.kernelSeconds += *t;
+        }
+        return readResults(firstInstance, n);
+    }
+
+    // The batch's commands: the upload (staging), the dispatches between two timestamps, and
+    // what makes the results visible to the host.
+    void recordBatch(VkCommandBuffer cb, std::size_t batchInstances, VkDeviceSize bytes,
+                     bool firstBatch) {
         const bool timed = st_.timestamps.supported();
         if (timed) st_.timestamps.reset(cb, 0, 2);
-        if (staged_) {
-            VkBufferCopy data{0, 0, bytes};
-            vkCmdCopyBuffer(cb, st_.staging.handle(), st_.data[0].handle(), 1, &data);
-            if (firstBatch) {
-                for (std::size_t i = 0; i < 2; ++i) {
-                    if (indexBytes_[i] == 0) continue;
-                    VkBufferCopy idx{indexOffset_[i], 0, indexBytes_[i]};
-                    vkCmdCopyBuffer(cb, st_.staging.handle(), st_.index[i].handle(), 1, &idx);
-                }
-            }
-            // Makes the uploaded transforms and index arrays visible to the dispatches.
-            memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                          VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-        }
+        if (staged_) recordUpload(cb, bytes, firstBatch);
         // BOTTOM_OF_PIPE: "begin" once the copies before it are done, "end" once the dispatches.
         if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
-        if (jump_)
-            recordJumps(cb, batchInstances, chunks);
-        else
-            recordLevels(cb, batchInstances, chunks);
+        const auto rec = recording(batchInstances);
+        stats_.dispatches += jump_ ? local_to_model_shader::recordJumps(cb, rec, rounds_)
+                                   : local_to_model_shader::recordLevels(cb, rec, lv_.levelStart);
         if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-        const Buffer& result = st_.data[jump_ ? rounds_ % 2 : 0];
         if (staged_) {
             // Orders the last level's writes (or, with no dispatch, the upload) before the copy
             // out, and the upload's read of the staging buffer before the copy out overwrites it.
@@ -386,7 +341,7 @@ class Runner {
                           VK_PIPELINE_STAGE_TRANSFER_BIT,
                           VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
             VkBufferCopy out{0, 0, bytes};
-            vkCmdCopyBuffer(cb, result.handle(), st_.staging.handle(), 1, &out);
+            vkCmdCopyBuffer(cb, result().handle(), st_.staging.handle(), 1, &out);
             // Makes the copied-out transforms visible to the host reads after the fence.
             memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                           VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
@@ -395,17 +350,31 @@ class Runner {
             memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                           VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
         }
-        ++stats_.submissions;
-        if (auto s = st_.submission.submit(); !s) return s;
-        if (auto s = st_.submission.wait(); !s) return s;
-        if (timed && stats_.dispatches > dispatchesBefore) {
-            auto t = st_.timestamps.elapsedSeconds(0, 1);
-            if (!t) return t.error();
-            stats_.kernelSeconds += *t;
-        }
+    }
 
-        const Buffer& out = staged_ ? st_.staging : result;
-        if (auto s = out.invalidate(0, bytes); !s) return s;
+    // Staging path: the batch's transforms (and, in the first batch, the index arrays) copied in.
+    void recordUpload(VkCommandBuffer cb, VkDeviceSize bytes, bool firstBatch) {
+        VkBufferCopy data{0, 0, bytes};
+        vkCmdCopyBuffer(cb, st_.staging.handle(), st_.data[0].handle(), 1, &data);
+        if (firstBatch) {
+            for (std::size_t i = 0; i < 2; ++i) {
+                if (indexBytes_[i] == 0) continue;
+                VkBufferCopy idx{indexOffset_[i], 0, indexBytes_[i]};
+                vkCmdCopyBuffer(cb, st_.staging.handle(), st_.index[i].handle(), 1, &idx);
+            }
+        }
+        // Makes the uploaded transforms and index arrays visible to the dispatches.
+        memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+    }
+
+    // The buffer the last round or level wrote.
+    const Buffer& result() const { return st_.data[jump_ ? rounds_ % 2 : 0]; }
+
+    Status readResults(std::size_t firstInstance, std::size_t n) {
+        const Buffer& out = staged_ ? st_.staging : result();
+        if (auto s = out.invalidate(0, n * kTransformBytes); !s) return s;
         const auto* results = reinterpret_cast<const VQMStd430*>(out.mapped());
         VQM* models = job_.models.data() + firstInstance * joints_;
         for (std::size_t e = 0; e < n; ++e) {
@@ -419,7 +388,7 @@ class Runner {
 
     Context& ctx_;
     LocalToModelState& st_;
-    const LocalToModelJob& job_;
+    const LocalToModelJob<float>& job_;
     const HierarchyLevels& lv_;
     bool jump_ = false;
     RunStats& stats_;
@@ -434,6 +403,72 @@ class Runner {
 };
 
 }  // namespace
+
+namespace local_to_model_shader {
+namespace {
+
+// Dispatches `invocations` invocations in pieces of at most r.maxInvocations.
+std::size_t dispatch(VkCommandBuffer cb, const Recording& r, PushConstants push,
+                     std::uint64_t invocations) {
+    const std::uint32_t wg = r.pipeline->workgroupSize();
+    push.count = static_cast<std::uint32_t>(invocations);
+    std::size_t dispatches = 0;
+    for (std::uint64_t base = 0; base < invocations; base += r.maxInvocations) {
+        push.base = static_cast<std::uint32_t>(base);
+        r.layout->push(cb, push);
+        const std::uint64_t n = std::min(r.maxInvocations, invocations - base);
+        vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(n, wg)), 1, 1);
+        ++dispatches;
+    }
+    return dispatches;
+}
+
+// Orders one level (or round) before the next: the next reads what this one wrote (a
+// parent's model transform, or the round's output), and in pointer jumping it overwrites
+// the buffer this one read (the ping-pong input of two rounds ago is the next output).
+void levelBarrier(VkCommandBuffer cb) {
+    memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                  VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                  VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+}
+
+}  // namespace
+
+std::size_t recordLevels(VkCommandBuffer cb, const Recording& r,
+                         std::span<const std::uint32_t> levelStart) {
+    std::size_t dispatches = 0;
+    for (std::size_t d = 1; d + 1 < levelStart.size(); ++d) {
+        if (d > 1) levelBarrier(cb);
+        PushConstants push;
+        push.joints = r.joints;
+        push.levelFirst = levelStart[d];
+        push.levelSize = levelStart[d + 1] - levelStart[d];
+        for (std::size_t c = 0; c < r.chunks(); ++c) {
+            r.pipeline->bind(cb, *r.layout, (*r.sets)[c]);
+            dispatches +=
+                dispatch(cb, r, push, std::uint64_t(r.chunkInstances(c)) * push.levelSize);
+        }
+    }
+    return dispatches;
+}
+
+std::size_t recordJumps(VkCommandBuffer cb, const Recording& r, std::uint32_t rounds) {
+    std::size_t dispatches = 0;
+    for (std::uint32_t round = 0; round < rounds; ++round) {
+        if (round > 0) levelBarrier(cb);
+        PushConstants push;
+        push.joints = r.joints;
+        push.levelSize = r.joints;
+        push.pointerFirst = round * r.joints;
+        for (std::size_t c = 0; c < r.chunks(); ++c) {
+            r.pipeline->bind(cb, *r.layout, (*r.sets)[2 * c + (round % 2)]);
+            dispatches += dispatch(cb, r, push, std::uint64_t(r.chunkInstances(c)) * r.joints);
+        }
+    }
+    return dispatches;
+}
+
+}  // namespace local_to_model_shader
 
 const char* hierarchyStrategyName(HierarchyStrategy strategy) noexcept {
     switch (strategy) {
@@ -463,52 +498,53 @@ HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t jo
     return saved > extra ? HierarchyStrategy::pointerJumping : HierarchyStrategy::levels;
 }
 
-Status LocalToModelJob::validate() const {
-    if (strategy != HierarchyStrategy::automatic && strategy != HierarchyStrategy::levels &&
-        strategy != HierarchyStrategy::pointerJumping)
+Status validate(const LocalToModelJob<float>& job, const LocalToModelOptions& options) {
+    if (options.strategy != HierarchyStrategy::automatic &&
+        options.strategy != HierarchyStrategy::levels &&
+        options.strategy != HierarchyStrategy::pointerJumping)
         return makeError(Errc::unsupported, "unknown HierarchyStrategy");
-    return cpu().validate();
+    return job.validate();
 }
 
-Status LocalToModelJob::run(Context& context) const {
+namespace {
+
+// The strategy a run takes: the asked one, or automatic's choice where its pointer table fits
+// one binding (past that, levels still work).
+HierarchyStrategy strategyFor(const Context& context, const LocalToModelJob<float>& job,
+                              const HierarchyLevels& lv, HierarchyStrategy asked) {
+    if (asked != HierarchyStrategy::automatic) return asked;
+    const HierarchyStrategy chosen =
+        chooseHierarchyStrategy(lv.levelCount(), job.parents.size(), job.instances);
+    const std::uint64_t tableBytes = std::uint64_t(pointerJumpingRounds(lv.levelCount())) *
+                                     job.parents.size() * sizeof(std::int32_t);
+    return tableBytes > context.maxBindingBytes() ? HierarchyStrategy::levels : chosen;
+}
+
+}  // namespace
+
+Status run(Context& context, const LocalToModelJob<float>& job,
+           const LocalToModelOptions& options) {
     const auto start = std::chrono::steady_clock::now();
-    if (auto s = validate(); !s) return s;
-    RunStats stats;
-    stats.staged = !context.directMemory();
-    if (!locals.empty()) {
-        try {
+    if (auto s = validate(job, options); !s) return s;
+    return job_buffers::runTimed(
+        context, start, "the GPU local-to-model job", [&](RunStats& stats) -> Status {
+            if (job.locals.empty()) return {};
             std::optional<HierarchyLevels> own;
-            const HierarchyLevels* lv = levels;
+            const HierarchyLevels* lv = job.levels;
             if (lv == nullptr) {
-                own = analyzeHierarchy(parents).value();  // validate() proved it succeeds
+                own = analyzeHierarchy(job.parents).value();  // validate() proved it succeeds
                 lv = &*own;
             }
-            HierarchyStrategy chosen = strategy;
-            if (chosen == HierarchyStrategy::automatic) {
-                chosen = chooseHierarchyStrategy(lv->levelCount(), parents.size(), instances);
-                // The pointer table must fit one binding (21 rounds of 1.6 million joints on
-                // lavapipe); past that, levels still work.
-                const std::uint64_t tableBytes =
-                    std::uint64_t(pointerJumpingRounds(lv->levelCount())) * parents.size() *
-                    sizeof(std::int32_t);
-                if (tableBytes > context.maxBindingBytes()) chosen = HierarchyStrategy::levels;
-            }
+            const HierarchyStrategy chosen = strategyFor(context, job, *lv, options.strategy);
             auto state = context.jobState<LocalToModelState>();
             if (!state) return state.error();
-            Runner runner(context, **state, *this, *lv, chosen, stats);
+            Runner runner(context, **state, job, *lv, chosen, stats);
             if (auto s = runner.run(); !s) {
                 (void)(*state)->submission.wait();  // leave no submission pending on failure
                 return s;
             }
-        } catch (const std::bad_alloc&) {
-            return makeError(Errc::device,
-                             "out of host memory while running the GPU local-to-model job");
-        }
-    }
-    stats.wallSeconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    context.setLastRunStats(stats);
-    return {};
+            return {};
+        });
 }
 
 }  // namespace vqm::gpu

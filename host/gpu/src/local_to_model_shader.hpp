@@ -1,10 +1,14 @@
-// The host side of shaders/local_to_model.comp that more than one job needs: its push constants
-// and specialization constants (host/gpu/src/local_to_model.cpp, and the posing stage of
-// host/gpu/src/skinning.cpp, which records the same levels dispatches into its own submission).
+// The host side of shaders/local_to_model.comp that more than one job needs: its push constants,
+// specialization constants, and the recording of its dispatches into a command buffer over given
+// buffers (host/gpu/src/local_to_model.cpp runs them in its own submissions; the posing stage of
+// host/gpu/src/skinning.cpp records them into the skinning submission).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
+
+#include "vqm/gpu/compute.hpp"
 
 namespace vqm::gpu::local_to_model_shader {
 
@@ -29,5 +33,33 @@ static_assert(offsetof(PushConstants, pointerFirst) == 20);
 constexpr std::uint32_t kSpecMode = 1;
 constexpr std::uint32_t kModeLevels = 0;
 constexpr std::uint32_t kModeJump = 1;
+
+// Where and how the dispatches of one submission go. Chunk c holds min(perChunk, instances -
+// c * perChunk) whole instances and is bound by sets[c] (levels) or sets[2c + r % 2] (round r of
+// pointer jumping); every dispatch covers at most maxInvocations invocations.
+struct Recording {
+    const ComputePipeline* pipeline = nullptr;
+    const ComputeLayout* layout = nullptr;
+    const DescriptorSets* sets = nullptr;
+    std::uint32_t joints = 0;
+    std::size_t instances = 0;
+    std::size_t perChunk = 0;
+    std::uint64_t maxInvocations = 0;
+
+    std::size_t chunks() const { return (instances + perChunk - 1) / perChunk; }
+    std::size_t chunkInstances(std::size_t c) const {
+        return instances - c * perChunk < perChunk ? instances - c * perChunk : perChunk;
+    }
+};
+
+// Records the levels mode (kModeLevels): one dispatch per depth level d >= 1 of `levelStart`
+// (HierarchyLevels::levelStart) and chunk, in place, with a barrier between levels. The caller
+// orders what comes before and after. Returns the number of dispatches recorded.
+std::size_t recordLevels(VkCommandBuffer cb, const Recording& r,
+                         std::span<const std::uint32_t> levelStart);
+
+// Records `rounds` rounds of pointer jumping (kModeJump), with a barrier between rounds. Returns
+// the number of dispatches recorded.
+std::size_t recordJumps(VkCommandBuffer cb, const Recording& r, std::uint32_t rounds);
 
 }  // namespace vqm::gpu::local_to_model_shader

@@ -204,345 +204,398 @@ struct PaletteSource {
     std::span<const VQM> locals;  // with a skeleton: nodes x instances
 };
 
-// Every transform finite; the message names the element ("joint 2 of instance 1: joint global
-// has ...").
-Status checkGlobals(std::span<const VQM> globals, std::size_t perInstance,
-                    const char* element = "joint", const char* what = "joint global") {
-    for (std::size_t e = 0; e < globals.size(); ++e) {
-        const VQM& g = globals[e];
-        if (!detail::finite(g.v()) || !detail::finite(g.q()) || !detail::finite(g.M()))
-            return makeError(Errc::non_finite,
-                             std::string(element) + " " + std::to_string(e % perInstance) +
-                                 " of instance " + std::to_string(e / perInstance) + ": " + what +
-                                 " has a NaN or infinite entry");
+// One run: posing (with a skeleton), palette (unless given) and skinning of every instance, in
+// one submission. run() reads as its steps: plan the chunks, upload the inputs, record posing,
+// palette and skinning, submit, and copy host outputs back.
+class SkinRunner {
+  public:
+    SkinRunner(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, PaletteSource src,
+               std::size_t instances, const SkinTargets& targets, const HostOutputs* host,
+               RunStats& stats)
+        : ctx_(ctx),
+          st_(st),
+          mesh_(mesh),
+          src_(src),
+          sk_(src.skeleton),
+          instances_(instances),
+          targets_(targets),
+          host_(host),
+          stats_(stats) {}
+
+    Status run() {
+        stats_.staged = !ctx_.directMemory();
+        if (V_ == 0 || instances_ == 0) return {};
+        if (auto s = planLimits(); !s) return s;
+        if (auto s = planPalette(); !s) return s;
+        if (auto s = planHierarchy(); !s) return s;
+        planSkin();
+        if (auto s = uploadInputs(); !s) return s;
+        if (auto s = prepareState(); !s) return s;
+
+        auto cbr = st_.submission.begin();
+        if (!cbr) return cbr.error();
+        VkCommandBuffer cb = *cbr;
+        const bool timed = st_.timestamps.supported();
+        if (timed) st_.timestamps.reset(cb, 0, 2);
+        if (stats_.staged) recordUpload(cb);
+        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
+        if (sk_) recordPose(cb);
+        if (onDevice_) recordPalette(cb);
+        recordSkin(cb);
+        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
+        recordOutputs(cb);
+        ++stats_.submissions;
+        stats_.chunks = hierarchyChunks_ + paletteChunks_ + skinChunks_;
+        if (auto s = st_.submission.submit(); !s) return s;
+        if (auto s = st_.submission.wait(); !s) return s;
+        if (timed) {
+            auto t = st_.timestamps.elapsedSeconds(0, 1);
+            if (!t) return t.error();
+            stats_.kernelSeconds = *t;
+            stats_.timed = true;
+        }
+        return readHostOutputs();
     }
-    return {};
-}
 
-// One run: palette (unless given) and skinning of every instance, in one submission.
-Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, PaletteSource src,
-                   std::size_t instances, const SkinTargets& targets, const HostOutputs* host,
-                   RunStats& stats) {
+  private:
     using I = SkinnedMesh::Impl;
-    const std::uint64_t V = mesh.vertexCount(), J = mesh.jointCount(),
-                        K = mesh.influencesPerVertex();
-    const bool doN = targets.normals.buffer != VK_NULL_HANDLE;
-    const bool doT = targets.tangents.buffer != VK_NULL_HANDLE;
-    stats.staged = !ctx.directMemory();
-    if (V == 0 || instances == 0) return {};
+    using SK = SkinSkeleton::Impl;
 
-    const std::uint64_t maxBinding = ctx.maxBindingBytes();
-    const std::uint64_t slack = bindSlack(ctx);
-    if (maxBinding <= 2 * slack)
-        return makeError(Errc::unsupported, "storage bindings are too small for skinning");
-    const std::uint64_t L = maxBinding - slack;  // what a chunk may use of one binding
-    if (J * kPaletteBytes > L || J * kInverseBindBytes > maxBinding)
-        return makeError(Errc::unsupported,
-                         "one instance's palette of " + std::to_string(J) +
-                             " joints does not fit one storage binding of the device (" +
-                             std::to_string(maxBinding) + " bytes)");
-    const std::uint32_t wg = ctx.workgroupSize();
-    const std::uint64_t maxGroupsX = ctx.maxGroupsPerDispatch();
-    const std::uint64_t maxGroupsY =
-        std::min<std::uint64_t>(maxGroupsX, ctx.limits().maxComputeWorkGroupCount[1]);
+    Error skeletonTooLarge() const {
+        return makeError(Errc::unsupported, "one instance of the skeleton (" + std::to_string(N_) +
+                                                " nodes) does not fit one storage binding");
+    }
+
+    // The binding, dispatch and palette limits every chunk keeps.
+    Status planLimits() {
+        maxBinding_ = ctx_.maxBindingBytes();
+        const std::uint64_t slack = bindSlack(ctx_);
+        if (maxBinding_ <= 2 * slack)
+            return makeError(Errc::unsupported, "storage bindings are too small for skinning");
+        L_ = maxBinding_ - slack;  // what a chunk may use of one binding
+        if (J_ * kPaletteBytes > L_ || J_ * kInverseBindBytes > maxBinding_)
+            return makeError(Errc::unsupported,
+                             "one instance's palette of " + std::to_string(J_) +
+                                 " joints does not fit one storage binding of the device (" +
+                                 std::to_string(maxBinding_) + " bytes)");
+        wg_ = ctx_.workgroupSize();
+        maxGroupsX_ = ctx_.maxGroupsPerDispatch();
+        maxGroupsY_ =
+            std::min<std::uint64_t>(maxGroupsX_, ctx_.limits().maxComputeWorkGroupCount[1]);
+        return {};
+    }
 
     // Palette chunks: entries within one binding of globals and of palette, and one dispatch;
     // with a skeleton, whole instances (binding 0 holds all their nodes).
-    using SK = SkinSkeleton::Impl;
-    const SkinSkeleton* sk = src.skeleton;
-    const std::uint64_t N = sk ? sk->nodeCount() : J;  // transforms an instance in `globals`
-    const std::uint64_t entries = J * instances;
-    const bool onDevice = src.palette.empty();
-    std::uint64_t perPalette = std::max<std::uint64_t>(
-        1, std::min({L / kPaletteBytes, L / kGlobalBytes, maxGroupsX * wg}));
-    if (sk) {
-        const std::uint64_t perInstances =
-            std::min({L / (N * kGlobalBytes), L / (J * kPaletteBytes), maxGroupsX * wg / J});
-        if (perInstances == 0)
-            return makeError(Errc::unsupported, "one instance of the skeleton (" +
-                                                    std::to_string(N) +
-                                                    " nodes) does not fit one storage binding");
-        perPalette = perInstances * J;
+    Status planPalette() {
+        perPalette_ = std::max<std::uint64_t>(
+            1, std::min({L_ / kPaletteBytes, L_ / kGlobalBytes, maxGroupsX_ * wg_}));
+        if (sk_) {
+            const std::uint64_t perInstances = std::min(
+                {L_ / (N_ * kGlobalBytes), L_ / (J_ * kPaletteBytes), maxGroupsX_ * wg_ / J_});
+            if (perInstances == 0) return skeletonTooLarge();
+            perPalette_ = perInstances * J_;
+        }
+        paletteChunks_ = onDevice_ ? (entries_ + perPalette_ - 1) / perPalette_ : 0;
+        return {};
     }
-    const std::size_t paletteChunks = onDevice ? (entries + perPalette - 1) / perPalette : 0;
 
     // Hierarchy chunks (skeleton only): whole instances within one binding, at offsets that keep
     // minStorageBufferOffsetAlignment (local_to_model.comp indexes from its binding's start).
-    std::uint64_t perHierarchy = instances;
-    if (sk) {
-        const std::uint64_t instanceBytes = N * kGlobalBytes;
-        const std::uint64_t fit = maxBinding / instanceBytes;
-        if (fit == 0)
-            return makeError(Errc::unsupported, "one instance of the skeleton (" +
-                                                    std::to_string(N) +
-                                                    " nodes) does not fit one storage binding");
-        if (instances > fit) {
+    Status planHierarchy() {
+        perHierarchy_ = instances_;
+        if (!sk_) return {};
+        const std::uint64_t instanceBytes = N_ * kGlobalBytes;
+        const std::uint64_t fit = maxBinding_ / instanceBytes;
+        if (fit == 0) return skeletonTooLarge();
+        if (instances_ > fit) {
             const std::uint64_t align =
-                std::max<VkDeviceSize>(1, ctx.limits().minStorageBufferOffsetAlignment);
+                std::max<VkDeviceSize>(1, ctx_.limits().minStorageBufferOffsetAlignment);
             const std::uint64_t step = align / std::gcd(align, instanceBytes);
             if (fit < step)
                 return makeError(Errc::unsupported,
                                  "skeleton instances cannot be chunked at the device's offset "
                                  "alignment; pose fewer instances a call");
-            perHierarchy = fit / step * step;
+            perHierarchy_ = fit / step * step;
         }
+        hierarchyChunks_ =
+            static_cast<std::size_t>((instances_ + perHierarchy_ - 1) / perHierarchy_);
+        return {};
     }
-    const std::size_t hierarchyChunks =
-        sk ? static_cast<std::size_t>((instances + perHierarchy - 1) / perHierarchy) : 0;
 
     // Skin chunks: a vertex range of the mesh within one binding per attribute and per output
     // and one dispatch row; whole-mesh chunks then take as many instances as fit.
-    const std::uint64_t G = (K + 3) / 4;  // joint and weight vec4s a vertex on the device
-    const std::uint64_t inVertex = 16 * G;
-    const std::uint64_t outVertex = doT ? 16 : 12;
-    const std::uint64_t Vc = std::min({V, L / inVertex, L / outVertex, maxGroupsX * wg});
-    std::uint64_t Ic = 1;
-    if (Vc == V)
-        Ic = std::max<std::uint64_t>(1, std::min({std::uint64_t(instances), L / (V * outVertex),
-                                                  L / (J * kPaletteBytes), maxGroupsY}));
-    const std::uint64_t vertexChunks = (V + Vc - 1) / Vc;
-    const std::uint64_t instanceChunks = (instances + Ic - 1) / Ic;
-    const std::size_t skinChunks = static_cast<std::size_t>(vertexChunks * instanceChunks);
-
-    // Inputs of this run: the globals (or the palette) into shader memory, directly or staged.
-    const VkDeviceSize paletteBytes = entries * kPaletteBytes;
-    const VkDeviceSize inputBytes =
-        sk ? N * instances * kGlobalBytes : (onDevice ? entries * kGlobalBytes : paletteBytes);
-    const MemoryUse use = shaderMemory(ctx);
-    if (auto s =
-            st.palette.ensure(ctx, paletteBytes, kShaderUsage, onDevice ? MemoryUse::device : use);
-        !s)
-        return s;
-    if (onDevice)
-        if (auto s = st.globals.ensure(ctx, inputBytes, kShaderUsage, use); !s) return s;
-    const Buffer& inputTarget = onDevice ? st.globals.buffer : st.palette.buffer;
-    if (stats.staged)
-        if (auto s = st.upload.ensure(ctx, inputBytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                                      MemoryUse::upload);
-            !s)
-            return s;
-    const Buffer& inputHost = stats.staged ? st.upload.buffer : inputTarget;
-    if (sk) {
-        auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
-        for (std::size_t e = 0; e < src.locals.size(); ++e) packed[e] = pack(src.locals[e]);
-    } else if (onDevice) {
-        auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
-        for (std::size_t e = 0; e < entries; ++e) packed[e] = pack(src.globals[e]);
-    } else {
-        std::memcpy(inputHost.mapped(), src.palette.data(), inputBytes);
+    void planSkin() {
+        const std::uint64_t inVertex = 16 * G_;
+        const std::uint64_t outVertex = doT_ ? 16 : 12;
+        Vc_ = std::min({V_, L_ / inVertex, L_ / outVertex, maxGroupsX_ * wg_});
+        Ic_ = 1;
+        if (Vc_ == V_)
+            Ic_ = std::max<std::uint64_t>(
+                1, std::min({std::uint64_t(instances_), L_ / (V_ * outVertex),
+                             L_ / (J_ * kPaletteBytes), maxGroupsY_}));
+        vertexChunks_ = (V_ + Vc_ - 1) / Vc_;
+        instanceChunks_ = (instances_ + Ic_ - 1) / Ic_;
+        skinChunks_ = static_cast<std::size_t>(vertexChunks_ * instanceChunks_);
     }
-    if (auto s = inputHost.flush(0, inputBytes); !s) return s;
 
-    // Host outputs on the staging path: copied into one readback buffer.
-    std::array<VkDeviceSize, 3> outBytes{V * instances * 12, doN ? V * instances * 12 : 0,
-                                         doT ? V * instances * 16 : 0};
-    std::array<VkDeviceSize, 3> readOffset{0, outBytes[0], outBytes[0] + outBytes[1]};
-    const bool copyBack = host != nullptr && stats.staged;
-    if (copyBack)
-        if (auto s = st.readback.ensure(ctx, readOffset[2] + outBytes[2],
-                                        VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::readback);
+    // The run's inputs (the locals, the globals or the palette) into shader memory, directly or
+    // into the upload buffer; and the readback buffer of host outputs on the staging path.
+    Status uploadInputs() {
+        const VkDeviceSize paletteBytes = entries_ * kPaletteBytes;
+        inputBytes_ = sk_ ? N_ * instances_ * kGlobalBytes
+                          : (onDevice_ ? entries_ * kGlobalBytes : paletteBytes);
+        const MemoryUse use = shaderMemory(ctx_);
+        if (auto s = st_.palette.ensure(ctx_, paletteBytes, kShaderUsage,
+                                        onDevice_ ? MemoryUse::device : use);
             !s)
             return s;
+        if (onDevice_)
+            if (auto s = st_.globals.ensure(ctx_, inputBytes_, kShaderUsage, use); !s) return s;
+        if (stats_.staged)
+            if (auto s = st_.upload.ensure(ctx_, inputBytes_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                                           MemoryUse::upload);
+                !s)
+                return s;
+        const Buffer& inputHost = stats_.staged ? st_.upload.buffer : inputTarget();
+        auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
+        if (sk_)
+            for (std::size_t e = 0; e < src_.locals.size(); ++e) packed[e] = pack(src_.locals[e]);
+        else if (onDevice_)
+            for (std::size_t e = 0; e < entries_; ++e) packed[e] = pack(src_.globals[e]);
+        else
+            std::memcpy(inputHost.mapped(), src_.palette.data(), inputBytes_);
+        if (auto s = inputHost.flush(0, inputBytes_); !s) return s;
 
-    if (auto s = st.submission.wait(); !s) return s;
-    if (auto s = job_buffers::growSets(ctx, st.paletteSets, st.paletteLayout, paletteChunks); !s)
-        return s;
-    if (auto s = job_buffers::growSets(ctx, st.skinSets, st.skinLayout, skinChunks); !s) return s;
-    if (auto s = job_buffers::growSets(ctx, st.hierarchySets, st.hierarchyLayout, hierarchyChunks);
-        !s)
-        return s;
-    auto pipe = st.skinPipeline(ctx, static_cast<std::uint32_t>(K), doN, doT);
-    if (!pipe) return pipe.error();
+        // Host outputs on the staging path: copied into one readback buffer.
+        outBytes_ = {V_ * instances_ * 12, doN_ ? V_ * instances_ * 12 : 0,
+                     doT_ ? V_ * instances_ * 16 : 0};
+        readOffset_ = {0, outBytes_[0], outBytes_[0] + outBytes_[1]};
+        copyBack_ = host_ != nullptr && stats_.staged;
+        if (copyBack_)
+            return st_.readback.ensure(ctx_, readOffset_[2] + outBytes_[2],
+                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::readback);
+        return {};
+    }
 
-    auto cbr = st.submission.begin();
-    if (!cbr) return cbr.error();
-    VkCommandBuffer cb = *cbr;
-    const bool timed = st.timestamps.supported();
-    if (timed) st.timestamps.reset(cb, 0, 2);
-    if (stats.staged) {
-        VkBufferCopy c{0, 0, inputBytes};
-        vkCmdCopyBuffer(cb, st.upload.buffer.handle(), inputTarget.handle(), 1, &c);
+    const Buffer& inputTarget() const {
+        return onDevice_ ? st_.globals.buffer : st_.palette.buffer;
+    }
+
+    // Descriptor sets for every chunk and the skinning pipeline, once the last run is done.
+    Status prepareState() {
+        if (auto s = st_.submission.wait(); !s) return s;
+        if (auto s =
+                job_buffers::growSets(ctx_, st_.paletteSets, st_.paletteLayout, paletteChunks_);
+            !s)
+            return s;
+        if (auto s = job_buffers::growSets(ctx_, st_.skinSets, st_.skinLayout, skinChunks_); !s)
+            return s;
+        if (auto s = job_buffers::growSets(ctx_, st_.hierarchySets, st_.hierarchyLayout,
+                                           hierarchyChunks_);
+            !s)
+            return s;
+        auto pipe = st_.skinPipeline(ctx_, static_cast<std::uint32_t>(K_), doN_, doT_);
+        if (!pipe) return pipe.error();
+        skinPipe_ = *pipe;
+        return {};
+    }
+
+    void recordUpload(VkCommandBuffer cb) {
+        VkBufferCopy c{0, 0, inputBytes_};
+        vkCmdCopyBuffer(cb, st_.upload.buffer.handle(), inputTarget().handle(), 1, &c);
         // Makes the uploaded globals, locals or palette visible to the dispatches (the posing
         // stage also overwrites the locals in place).
         memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                       VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
     }
-    if (timed) st.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
 
-    if (sk) {
-        // Posing: local_to_model.comp's levels, in place in `globals`, as gpu::LocalToModelJob.
-        const std::vector<std::uint32_t>& levelStart = SK::levelStart(*sk);
-        const VkDeviceSize instanceBytes = N * kGlobalBytes;
-        for (std::size_t c = 0; c < hierarchyChunks; ++c) {
-            const std::uint64_t ni = std::min(perHierarchy, instances - c * perHierarchy);
-            const BufferBinding data{st.globals.buffer.handle(), c * perHierarchy * instanceBytes,
+    // Posing: the levels of the local-to-model job, recorded by its own function, in place in
+    // `globals` (chunk c: its instances' nodes).
+    void recordPose(VkCommandBuffer cb) {
+        const VkDeviceSize instanceBytes = N_ * kGlobalBytes;
+        for (std::size_t c = 0; c < hierarchyChunks_; ++c) {
+            const std::uint64_t ni = std::min(perHierarchy_, instances_ - c * perHierarchy_);
+            const BufferBinding data{st_.globals.buffer.handle(), c * perHierarchy_ * instanceBytes,
                                      ni * instanceBytes};
             // Binding 1 is unused by the levels mode: the chunk's own range, as in
             // local_to_model.cpp.
-            st.hierarchySets.write(c, {data,
-                                       data,
-                                       {SK::parents(*sk).handle(), 0, VK_WHOLE_SIZE},
-                                       {SK::order(*sk).handle(), 0, VK_WHOLE_SIZE}});
+            st_.hierarchySets.write(c, {data,
+                                        data,
+                                        {SK::parents(*sk_).handle(), 0, VK_WHOLE_SIZE},
+                                        {SK::order(*sk_).handle(), 0, VK_WHOLE_SIZE}});
         }
-        const std::uint64_t maxInvocations = maxGroupsX * wg;
-        for (std::size_t d = 1; d + 1 < levelStart.size(); ++d) {
-            if (d > 1)
-                // Orders one level's writes before the next level reads its parents.
-                memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                              VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                              VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
-            local_to_model_shader::PushConstants push;
-            push.joints = static_cast<std::uint32_t>(N);
-            push.levelFirst = levelStart[d];
-            push.levelSize = levelStart[d + 1] - levelStart[d];
-            for (std::size_t c = 0; c < hierarchyChunks; ++c) {
-                const std::uint64_t ni = std::min(perHierarchy, instances - c * perHierarchy);
-                const std::uint64_t n = ni * push.levelSize;
-                st.hierarchyPipe->bind(cb, st.hierarchyLayout, st.hierarchySets[c]);
-                push.count = static_cast<std::uint32_t>(n);
-                for (std::uint64_t base = 0; base < n; base += maxInvocations) {
-                    push.base = static_cast<std::uint32_t>(base);
-                    st.hierarchyLayout.push(cb, push);
-                    vkCmdDispatch(cb,
-                                  static_cast<std::uint32_t>(
-                                      groupCount(std::min(maxInvocations, n - base), wg)),
-                                  1, 1);
-                    ++stats.dispatches;
-                }
-            }
-        }
+        local_to_model_shader::Recording r;
+        r.pipeline = &*st_.hierarchyPipe;
+        r.layout = &st_.hierarchyLayout;
+        r.sets = &st_.hierarchySets;
+        r.joints = static_cast<std::uint32_t>(N_);
+        r.instances = instances_;
+        r.perChunk = static_cast<std::size_t>(perHierarchy_);
+        r.maxInvocations = maxGroupsX_ * wg_;
+        stats_.dispatches += local_to_model_shader::recordLevels(cb, r, SK::levelStart(*sk_));
         // Makes the model transforms visible to the palette dispatches.
         memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
     }
 
-    if (onDevice) {
-        const BufferBinding ib{I::inverseBinds(mesh).handle(), 0, J * kInverseBindBytes};
-        const BufferBinding map{sk ? SK::jointNodes(*sk).handle() : I::identity(mesh).handle(), 0,
-                                std::max<VkDeviceSize>(16, J * 4)};
-        for (std::size_t c = 0; c < paletteChunks; ++c) {
-            const std::uint64_t first = c * perPalette;
-            const std::uint64_t n = std::min(perPalette, entries - first);
+    void recordPalette(VkCommandBuffer cb) {
+        const BufferBinding ib{I::inverseBinds(mesh_).handle(), 0, J_ * kInverseBindBytes};
+        const BufferBinding map{sk_ ? SK::jointNodes(*sk_).handle() : I::identity(mesh_).handle(),
+                                0, std::max<VkDeviceSize>(16, J_ * 4)};
+        const VkBuffer globals = st_.globals.buffer.handle();
+        for (std::size_t c = 0; c < paletteChunks_; ++c) {
+            const std::uint64_t first = c * perPalette_;
+            const std::uint64_t n = std::min(perPalette_, entries_ - first);
             // Binding 0: the chunk's entries (first = its first entry's joint), or with a
             // skeleton its instances' nodes (chunks are whole instances, first = 0).
-            const Bound g = sk ? bindAt(ctx, st.globals.buffer.handle(),
-                                        first / J * N * kGlobalBytes, n / J * N * kGlobalBytes, 16)
-                               : bindAt(ctx, st.globals.buffer.handle(), first * kGlobalBytes,
-                                        n * kGlobalBytes, 16);
-            const Bound p = bindAt(ctx, st.palette.buffer.handle(), first * kPaletteBytes,
+            const Bound g = sk_ ? bindAt(ctx_, globals, first / J_ * N_ * kGlobalBytes,
+                                         n / J_ * N_ * kGlobalBytes, 16)
+                                : bindAt(ctx_, globals, first * kGlobalBytes, n * kGlobalBytes, 16);
+            const Bound p = bindAt(ctx_, st_.palette.buffer.handle(), first * kPaletteBytes,
                                    n * kPaletteBytes, 16);
-            st.paletteSets.write(c, {g.binding, ib, p.binding, map});
-            st.palettePipe->bind(cb, st.paletteLayout, st.paletteSets[c]);
+            st_.paletteSets.write(c, {g.binding, ib, p.binding, map});
+            st_.palettePipe->bind(cb, st_.paletteLayout, st_.paletteSets[c]);
             PalettePush push;
             push.count = static_cast<std::uint32_t>(n);
-            push.joints = static_cast<std::uint32_t>(J);
-            push.first = static_cast<std::uint32_t>(first % J);  // the joint of entry 0
+            push.joints = static_cast<std::uint32_t>(J_);
+            push.first = static_cast<std::uint32_t>(first % J_);  // the joint of entry 0
             push.globalsSkip = g.skip;
             push.paletteSkip = p.skip;
-            push.nodes = static_cast<std::uint32_t>(N);
-            st.paletteLayout.push(cb, push);
-            vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(n, wg)), 1, 1);
-            ++stats.dispatches;
+            push.nodes = static_cast<std::uint32_t>(N_);
+            st_.paletteLayout.push(cb, push);
+            vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(n, wg_)), 1, 1);
+            ++stats_.dispatches;
         }
         // Makes the palette visible to the skinning dispatches that read it.
         memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
     }
 
-    const VkBuffer dummy = st.dummy.buffer.handle();
-    const BufferBinding none{dummy, 0, 16};
-    std::size_t set = 0;
-    for (std::uint64_t ic = 0; ic < instanceChunks; ++ic) {
-        const std::uint64_t i0 = ic * Ic;
-        const std::uint64_t ni = std::min(Ic, instances - i0);
-        for (std::uint64_t vc = 0; vc < vertexChunks; ++vc, ++set) {
-            const std::uint64_t v0 = vc * Vc;
-            const std::uint64_t nv = std::min(Vc, V - v0);
-            const std::uint64_t o0 = i0 * V + v0;        // first output element
-            const std::uint64_t no = (ni - 1) * V + nv;  // output elements spanned
-            const Bound pos = bindAt(ctx, I::positions(mesh).handle(), v0 * 16, nv * 16, 16);
-            const Bound nrm = mesh.hasNormals() && doN
-                                  ? bindAt(ctx, I::normals(mesh).handle(), v0 * 16, nv * 16, 16)
-                                  : Bound{none, 0};
-            const Bound tan = mesh.hasTangents() && doT
-                                  ? bindAt(ctx, I::tangents(mesh).handle(), v0 * 16, nv * 16, 16)
-                                  : Bound{none, 0};
-            const Bound jnt = bindAt(ctx, I::joints(mesh).handle(), v0 * G * 16, nv * G * 16, 16);
-            const Bound wts = bindAt(ctx, I::weights(mesh).handle(), v0 * G * 16, nv * G * 16, 16);
-            const Bound pal = bindAt(ctx, st.palette.buffer.handle(), i0 * J * kPaletteBytes,
-                                     ni * J * kPaletteBytes, 16);
-            const Bound op = bindAt(ctx, targets.positions.buffer,
-                                    targets.positions.offset + o0 * 12, no * 12, 4);
-            const Bound on = doN ? bindAt(ctx, targets.normals.buffer,
-                                          targets.normals.offset + o0 * 12, no * 12, 4)
-                                 : Bound{none, 0};
-            const Bound ot = doT ? bindAt(ctx, targets.tangents.buffer,
-                                          targets.tangents.offset + o0 * 16, no * 16, 4)
-                                 : Bound{none, 0};
-            st.skinSets.write(set, {pos.binding, nrm.binding, tan.binding, jnt.binding, wts.binding,
-                                    pal.binding, op.binding, on.binding, ot.binding});
-            (*pipe)->bind(cb, st.skinLayout, st.skinSets[set]);
-            SkinPush push;
-            push.vertexCount = static_cast<std::uint32_t>(nv);
-            push.instanceCount = static_cast<std::uint32_t>(ni);
-            push.joints = static_cast<std::uint32_t>(J);
-            push.outStride = static_cast<std::uint32_t>(V);
-            push.positionSkip = pos.skip;
-            push.normalSkip = nrm.skip;
-            push.tangentSkip = tan.skip;
-            push.jointSkip = jnt.skip;
-            push.paletteSkip = pal.skip;
-            push.outPositionSkip = op.skip;
-            push.outNormalSkip = on.skip;
-            push.outTangentSkip = ot.skip;
-            st.skinLayout.push(cb, push);
-            vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(nv, wg)),
-                          static_cast<std::uint32_t>(ni), 1);
-            ++stats.dispatches;
+    void recordSkin(VkCommandBuffer cb) {
+        std::size_t set = 0;
+        for (std::uint64_t ic = 0; ic < instanceChunks_; ++ic)
+            for (std::uint64_t vc = 0; vc < vertexChunks_; ++vc, ++set)
+                recordSkinChunk(cb, set, ic * Ic_, std::min(Ic_, instances_ - ic * Ic_), vc * Vc_,
+                                std::min(Vc_, V_ - vc * Vc_));
+    }
+
+    // Instances [i0, i0 + ni) of vertices [v0, v0 + nv), on descriptor set `set`.
+    void recordSkinChunk(VkCommandBuffer cb, std::size_t set, std::uint64_t i0, std::uint64_t ni,
+                         std::uint64_t v0, std::uint64_t nv) {
+        const BufferBinding none{st_.dummy.buffer.handle(), 0, 16};
+        const std::uint64_t o0 = i0 * V_ + v0;        // first output element
+        const std::uint64_t no = (ni - 1) * V_ + nv;  // output elements spanned
+        const auto in = [&](const Buffer& b, std::uint64_t perVertex) {
+            return bindAt(ctx_, b.handle(), v0 * perVertex, nv * perVertex, 16);
+        };
+        const auto out = [&](const SkinTarget& t, std::uint64_t perVertex) {
+            return bindAt(ctx_, t.buffer, t.offset + o0 * perVertex, no * perVertex, 4);
+        };
+        const Bound pos = in(I::positions(mesh_), 16);
+        const Bound nrm = mesh_.hasNormals() && doN_ ? in(I::normals(mesh_), 16) : Bound{none, 0};
+        const Bound tan = mesh_.hasTangents() && doT_ ? in(I::tangents(mesh_), 16) : Bound{none, 0};
+        const Bound jnt = in(I::joints(mesh_), G_ * 16);
+        const Bound wts = in(I::weights(mesh_), G_ * 16);
+        const Bound pal = bindAt(ctx_, st_.palette.buffer.handle(), i0 * J_ * kPaletteBytes,
+                                 ni * J_ * kPaletteBytes, 16);
+        const Bound op = out(targets_.positions, 12);
+        const Bound on = doN_ ? out(targets_.normals, 12) : Bound{none, 0};
+        const Bound ot = doT_ ? out(targets_.tangents, 16) : Bound{none, 0};
+        st_.skinSets.write(set, {pos.binding, nrm.binding, tan.binding, jnt.binding, wts.binding,
+                                 pal.binding, op.binding, on.binding, ot.binding});
+        skinPipe_->bind(cb, st_.skinLayout, st_.skinSets[set]);
+        SkinPush push;
+        push.vertexCount = static_cast<std::uint32_t>(nv);
+        push.instanceCount = static_cast<std::uint32_t>(ni);
+        push.joints = static_cast<std::uint32_t>(J_);
+        push.outStride = static_cast<std::uint32_t>(V_);
+        push.positionSkip = pos.skip;
+        push.normalSkip = nrm.skip;
+        push.tangentSkip = tan.skip;
+        push.jointSkip = jnt.skip;
+        push.paletteSkip = pal.skip;
+        push.outPositionSkip = op.skip;
+        push.outNormalSkip = on.skip;
+        push.outTangentSkip = ot.skip;
+        st_.skinLayout.push(cb, push);
+        vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(nv, wg_)),
+                      static_cast<std::uint32_t>(ni), 1);
+        ++stats_.dispatches;
+    }
+
+    void recordOutputs(VkCommandBuffer cb) {
+        if (copyBack_) {
+            // Orders the skinning writes before the copies out of the targets.
+            memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+            for (int k = 0; k < 3; ++k) {
+                if (outBytes_[k] == 0) continue;
+                VkBufferCopy c{0, readOffset_[k], outBytes_[k]};
+                vkCmdCopyBuffer(cb, host_->buffers[k]->handle(), st_.readback.buffer.handle(), 1,
+                                &c);
+            }
+            // Makes the copied results visible to the host reads after the fence.
+            memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        } else {
+            // Makes the skinned vertices visible to whatever reads them next: the caller's later
+            // submissions (vertex input, shaders, copies) or the host after the fence.
+            memoryBarrier(
+                cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                VK_PIPELINE_STAGE_ALL_COMMANDS_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT | VK_ACCESS_HOST_READ_BIT);
         }
     }
-    if (timed) st.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-    if (copyBack) {
-        // Orders the skinning writes before the copies out of the targets.
-        memoryBarrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-                      VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+
+    Status readHostOutputs() {
+        if (host_ == nullptr) return {};
         for (int k = 0; k < 3; ++k) {
-            if (outBytes[k] == 0) continue;
-            VkBufferCopy c{0, readOffset[k], outBytes[k]};
-            vkCmdCopyBuffer(cb, host->buffers[k]->handle(), st.readback.buffer.handle(), 1, &c);
+            if (outBytes_[k] == 0) continue;
+            const Buffer& from = copyBack_ ? st_.readback.buffer : *host_->buffers[k];
+            const VkDeviceSize off = copyBack_ ? readOffset_[k] : 0;
+            if (auto s = from.invalidate(off, outBytes_[k]); !s) return s;
+            std::memcpy(host_->data[k], from.mapped() + off, outBytes_[k]);
         }
-        // Makes the copied results visible to the host reads after the fence.
-        memoryBarrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                      VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
-    } else {
-        // Makes the skinned vertices visible to whatever reads them next: the caller's later
-        // submissions (vertex input, shaders, copies) or the host after the fence.
-        memoryBarrier(
-            cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
-            VK_PIPELINE_STAGE_ALL_COMMANDS_BIT | VK_PIPELINE_STAGE_HOST_BIT,
-            VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT | VK_ACCESS_HOST_READ_BIT);
+        return {};
     }
-    ++stats.submissions;
-    stats.chunks = hierarchyChunks + paletteChunks + skinChunks;
-    if (auto s = st.submission.submit(); !s) return s;
-    if (auto s = st.submission.wait(); !s) return s;
-    if (timed) {
-        auto t = st.timestamps.elapsedSeconds(0, 1);
-        if (!t) return t.error();
-        stats.kernelSeconds = *t;
-        stats.timed = true;
-    }
-    if (host != nullptr) {
-        for (int k = 0; k < 3; ++k) {
-            if (outBytes[k] == 0) continue;
-            const Buffer& from = copyBack ? st.readback.buffer : *host->buffers[k];
-            const VkDeviceSize off = copyBack ? readOffset[k] : 0;
-            if (auto s = from.invalidate(off, outBytes[k]); !s) return s;
-            std::memcpy(host->data[k], from.mapped() + off, outBytes[k]);
-        }
-    }
-    return {};
+
+    Context& ctx_;
+    SkinningState& st_;
+    const SkinnedMesh& mesh_;
+    PaletteSource src_;
+    const SkinSkeleton* sk_;
+    std::uint64_t instances_;
+    const SkinTargets& targets_;
+    const HostOutputs* host_;
+    RunStats& stats_;
+
+    const std::uint64_t V_ = mesh_.vertexCount(), J_ = mesh_.jointCount(),
+                        K_ = mesh_.influencesPerVertex();
+    const std::uint64_t G_ = (K_ + 3) / 4;  // joint and weight vec4s a vertex on the device
+    const std::uint64_t N_ = sk_ ? sk_->nodeCount() : J_;  // transforms an instance in `globals`
+    const std::uint64_t entries_ = J_ * instances_;
+    const bool onDevice_ = src_.palette.empty();
+    const bool doN_ = targets_.normals.buffer != VK_NULL_HANDLE;
+    const bool doT_ = targets_.tangents.buffer != VK_NULL_HANDLE;
+
+    std::uint64_t maxBinding_ = 0, L_ = 0, maxGroupsX_ = 0, maxGroupsY_ = 0;
+    std::uint32_t wg_ = 0;
+    std::uint64_t perPalette_ = 0, perHierarchy_ = 0, Vc_ = 0, Ic_ = 0;
+    std::uint64_t vertexChunks_ = 0, instanceChunks_ = 0;
+    std::size_t paletteChunks_ = 0, hierarchyChunks_ = 0, skinChunks_ = 0;
+    VkDeviceSize inputBytes_ = 0;
+    std::array<VkDeviceSize, 3> outBytes_{}, readOffset_{};
+    bool copyBack_ = false;
+    const ComputePipeline* skinPipe_ = nullptr;
+};
+
+// One run: posing, palette and skinning of every instance, in one submission.
+Status runSkinning(Context& ctx, SkinningState& st, const SkinnedMesh& mesh, PaletteSource src,
+                   std::size_t instances, const SkinTargets& targets, const HostOutputs* host,
+                   RunStats& stats) {
+    return SkinRunner(ctx, st, mesh, src, instances, targets, host, stats).run();
 }
 
 Status checkTargetBuffers(const Context& ctx, const SkinnedMesh& mesh, std::size_t instances,
@@ -589,7 +642,7 @@ Status checkTargets(const Context& ctx, const SkinnedMesh& mesh, std::span<const
                                                   std::to_string(jointGlobals.size()) +
                                                   " entries, expected " + std::to_string(n));
     if (auto s = checkTargetBuffers(ctx, mesh, instances, t); !s) return s;
-    return checkGlobals(jointGlobals, mesh.jointCount());
+    return validateFinite<float>(jointGlobals, mesh.jointCount(), "joint", "joint global");
 }
 
 std::vector<AffineStd430> packInverseBinds(std::span<const Mat4<float>> m) {
@@ -626,31 +679,6 @@ Result<Buffer> uploadOnce(Context& ctx, SkinningState& st, const void* data, VkD
     if (auto s = st.submission.submit(); !s) return s.error();
     if (auto s = st.submission.wait(); !s) return s.error();
     return b;
-}
-
-Status validateGpuJob(const SkinningJob& job) {
-    if (!job.palette.empty()) {
-        if (!job.jointGlobals.empty() || !job.inverseBindMatrices.empty())
-            return makeError(Errc::invalid_argument,
-                             "give either a palette or joint globals with inverse binds, not both");
-        return job.cpu().validate();
-    }
-    // The CPU twin's checks with a stand-in palette of the right size (never read).
-    if (job.inverseBindMatrices.size() != job.jointCount)
-        return makeError(Errc::size_mismatch, "inverse bind matrices hold " +
-                                                  std::to_string(job.inverseBindMatrices.size()) +
-                                                  " entries, expected " +
-                                                  std::to_string(job.jointCount));
-    if (auto s = validateInverseBindMatrices<float>(job.inverseBindMatrices); !s) return s;
-    std::size_t n = 0;
-    if (__builtin_mul_overflow(job.jointCount, job.instances, &n))
-        return makeError(Errc::invalid_argument, "joint count times instances overflows");
-    if (job.jointGlobals.size() != n)
-        return makeError(Errc::size_mismatch, "joint globals hold " +
-                                                  std::to_string(job.jointGlobals.size()) +
-                                                  " entries, expected " + std::to_string(n));
-    if (auto s = checkGlobals(job.jointGlobals, job.jointCount); !s) return s;
-    return job.cpu().validateWithoutPalette();
 }
 
 }  // namespace
@@ -718,15 +746,15 @@ Result<SkinnedMesh> SkinnedMesh::create(Context& context, const SkinnedMeshView&
 
 namespace {
 
-// runSkinning into device targets, then the run's stats (wall time from `start`); on failure no
-// submission is left pending.
+// runSkinning into device targets (and from them into `host`, when given), then the run's stats
+// (wall time from `start`); on failure no submission is left pending.
 Status runOnDevice(Context& context, const SkinnedMesh& mesh, PaletteSource src,
-                   std::size_t instances, const SkinTargets& targets,
+                   std::size_t instances, const SkinTargets& targets, const HostOutputs* host,
                    std::chrono::steady_clock::time_point start) {
     auto state = context.jobState<SkinningState>();
     if (!state) return state.error();
     RunStats stats;
-    if (auto s = runSkinning(context, **state, mesh, src, instances, targets, nullptr, stats); !s) {
+    if (auto s = runSkinning(context, **state, mesh, src, instances, targets, host, stats); !s) {
         (void)(*state)->submission.wait();
         return s;
     }
@@ -792,20 +820,20 @@ Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkel
                                                   " transforms, expected " +
                                                   std::to_string(skeleton.nodeCount()) +
                                                   " nodes x " + std::to_string(instances));
-    if (auto s = checkGlobals(locals, skeleton.nodeCount(), "node", "local transform"); !s)
+    if (auto s = validateFinite<float>(locals, skeleton.nodeCount(), "node", "local transform"); !s)
         return s;
     if (auto s = checkTargetBuffers(context, mesh, instances, targets); !s) return s;
     PaletteSource src;
     src.skeleton = &skeleton;
     src.locals = locals;
-    return runOnDevice(context, mesh, src, instances, targets, start);
+    return runOnDevice(context, mesh, src, instances, targets, nullptr, start);
 }
 
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets) {
     const auto start = std::chrono::steady_clock::now();
     if (auto s = checkTargets(context, mesh, jointGlobals, instances, targets); !s) return s;
-    return runOnDevice(context, mesh, {jointGlobals, {}}, instances, targets, start);
+    return runOnDevice(context, mesh, {jointGlobals, {}}, instances, targets, nullptr, start);
 }
 
 namespace {
@@ -845,52 +873,38 @@ Result<SkinnedBuffers> skin(Context& context, const SkinnedMesh& mesh,
     return out;
 }
 
-Status SkinningJob::validate() const {
-    return validateGpuJob(*this);
-}
-
-Status SkinningJob::run(Context& context) const {
+Status run(Context& context, const SkinningJob<float>& job) {
     const auto start = std::chrono::steady_clock::now();
-    if (auto s = validate(); !s) return s;
-    if (mesh.vertexCount == 0 || instances == 0) {
+    if (auto s = job.validate(); !s) return s;
+    if (job.mesh.vertexCount == 0 || job.instances == 0) {
         context.setLastRunStats(RunStats{});
         return {};
     }
     try {
         // With a host palette the inverse binds are not needed: the identity stands in.
         std::vector<Mat4<float>> identities;
-        std::span<const Mat4<float>> binds = inverseBindMatrices;
-        if (!palette.empty()) {
-            identities.assign(jointCount, Mat4<float>(1.0f));
+        std::span<const Mat4<float>> binds = job.inverseBindMatrices;
+        if (!job.palette.empty()) {
+            identities.assign(job.jointCount, Mat4<float>(1.0f));
             binds = identities;
         }
-        auto gm = SkinnedMesh::create(context, mesh, binds);
+        auto gm = SkinnedMesh::create(context, job.mesh, binds);
         if (!gm) return gm.error();
-        auto out = makeOutputs(context, *gm, instances, !normals.empty(), !tangents.empty());
+        auto out =
+            makeOutputs(context, *gm, job.instances, !job.normals.empty(), !job.tangents.empty());
         if (!out) return out.error();
         HostOutputs host;
         host.buffers[0] = &out->positions;
         host.buffers[1] = &out->normals;
         host.buffers[2] = &out->tangents;
-        host.data[0] = positions.data();
-        host.data[1] = normals.data();
-        host.data[2] = tangents.data();
-        auto state = context.jobState<SkinningState>();
-        if (!state) return state.error();
-        RunStats stats;
-        if (auto s = runSkinning(context, **state, *gm, {jointGlobals, palette}, instances,
-                                 targetsOf(*out), &host, stats);
-            !s) {
-            (void)(*state)->submission.wait();
-            return s;
-        }
-        stats.wallSeconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        context.setLastRunStats(stats);
+        host.data[0] = job.positions.data();
+        host.data[1] = job.normals.data();
+        host.data[2] = job.tangents.data();
+        return runOnDevice(context, *gm, {job.jointGlobals, job.palette}, job.instances,
+                           targetsOf(*out), &host, start);
     } catch (const std::bad_alloc&) {
         return makeError(Errc::device, "out of host memory while running the GPU skinning job");
     }
-    return {};
 }
 
 }  // namespace vqm::gpu

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "job_buffers.hpp"
 #include "shaders.hpp"
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/compute.hpp"
@@ -218,25 +219,20 @@ void scatter(const float* src, std::uint32_t ds, const StridedPoints<float>& dst
     }
 }
 
-template <typename A, typename B>
-bool sameArray(const StridedPoints<A>& a, const StridedPoints<B>& b) {
-    return static_cast<const void*>(a.data) == static_cast<const void*>(b.data) &&
-           a.stride == b.stride;
-}
-
 // One run's plan and its bookkeeping.
 class Runner {
   public:
-    Runner(Context& ctx, TransformPointsState& st, const TransformPointsJob& job, RunStats& stats)
-        : ctx_(ctx), st_(st), job_(job), stats_(stats) {}
+    Runner(Context& ctx, TransformPointsState& st, const TransformPointsJob<float>& job,
+           const TransformPointsOptions& options, RunStats& stats)
+        : ctx_(ctx), st_(st), job_(job), options_(options), stats_(stats) {}
 
     Status run() {
         const std::size_t n = job_.input.count;
         staged_ = !ctx_.directMemory();
         ps_ = job_.input.stride == 4 ? 4u : 3u;
         ns_ = job_.normalsIn.count == 0 ? 0u : (job_.normalsIn.stride == 4 ? 4u : 3u);
-        ppi_ = job_.pointsPerInvocation != 0 ? job_.pointsPerInvocation
-                                             : defaultPointsPerInvocation(ctx_.deviceInfo());
+        ppi_ = options_.pointsPerInvocation != 0 ? options_.pointsPerInvocation
+                                                 : defaultPointsPerInvocation(ctx_.deviceInfo());
         const std::uint64_t pb = ps_ * sizeof(float), nb = ns_ * sizeof(float);
 
         // Points per chunk: within one binding, one dispatch and the chunk budget.
@@ -265,7 +261,7 @@ class Runner {
         if (auto s = st_.ensureSlots(ctx_, slots_, perChunk_ * pb, perChunk_ * nb, staged_); !s)
             return s;
         auto pipe =
-            st_.pipeline(ctx_, {ps_, job_.form == TransformForm::affine ? 1u : 0u, ns_, ppi_});
+            st_.pipeline(ctx_, {ps_, options_.form == TransformForm::affine ? 1u : 0u, ns_, ppi_});
         if (!pipe) return pipe.error();
         pipe_ = *pipe;
         if (auto s = writeParams(); !s) return s;
@@ -524,7 +520,8 @@ class Runner {
 
     Context& ctx_;
     TransformPointsState& st_;
-    const TransformPointsJob& job_;
+    const TransformPointsJob<float>& job_;
+    const TransformPointsOptions& options_;
     RunStats& stats_;
     bool staged_ = false;
     bool single_ = false;
@@ -539,39 +536,32 @@ std::uint32_t defaultPointsPerInvocation(const DeviceInfo& device) noexcept {
     return device.type == DeviceType::cpu ? 8u : 1u;
 }
 
-Status TransformPointsJob::validate() const {
-    if (form != TransformForm::quaternion && form != TransformForm::affine)
+Status validate(const TransformPointsJob<float>& job, const TransformPointsOptions& options) {
+    if (options.form != TransformForm::quaternion && options.form != TransformForm::affine)
         return makeError(Errc::invalid_argument, "unknown TransformForm");
-    if (pointsPerInvocation != 0 && pointsPerInvocation != 1 && pointsPerInvocation != 4 &&
-        pointsPerInvocation != 8 && pointsPerInvocation != 16)
+    const std::uint32_t ppi = options.pointsPerInvocation;
+    if (ppi != 0 && ppi != 1 && ppi != 4 && ppi != 8 && ppi != 16)
         return makeError(Errc::invalid_argument,
                          "pointsPerInvocation must be 0 (default), 1, 4, 8 or 16");
-    return cpu().validate();
+    return job.validate();
 }
 
-Status TransformPointsJob::run(Context& context) const {
+Status run(Context& context, const TransformPointsJob<float>& job,
+           const TransformPointsOptions& options) {
     const auto start = std::chrono::steady_clock::now();
-    if (auto s = validate(); !s) return s;
-    RunStats stats;
-    stats.staged = !context.directMemory();
-    if (input.count != 0) {
-        try {
+    if (auto s = validate(job, options); !s) return s;
+    return job_buffers::runTimed(
+        context, start, "the GPU point transform", [&](RunStats& stats) -> Status {
+            if (job.input.count == 0) return {};
             auto state = context.jobState<TransformPointsState>();
             if (!state) return state.error();
-            Runner runner(context, **state, *this, stats);
+            Runner runner(context, **state, job, options, stats);
             if (auto s = runner.run(); !s) {
                 (void)(*state)->waitAll();  // leave no submission pending on failure
                 return s;
             }
-        } catch (const std::bad_alloc&) {
-            return makeError(Errc::device,
-                             "out of host memory while running the GPU point transform");
-        }
-    }
-    stats.wallSeconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    context.setLastRunStats(stats);
-    return {};
+            return {};
+        });
 }
 
 }  // namespace vqm::gpu

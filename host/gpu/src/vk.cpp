@@ -94,14 +94,29 @@ const char* vkResultName(VkResult result) noexcept {
     return nullptr;
 }
 
+Errc errcOf(VkResult result) noexcept {
+    switch (result) {
+        case VK_ERROR_OUT_OF_DEVICE_MEMORY:
+            return Errc::out_of_device_memory;
+        case VK_ERROR_DEVICE_LOST:
+            return Errc::device_lost;
+        case VK_ERROR_INCOMPATIBLE_DRIVER:
+            return Errc::no_vulkan;
+        default:
+            return Errc::device;
+    }
+}
+
 Status check(VkResult result, const char* call) {
     if (result >= 0) return {};
     const char* name = vkResultName(result);
-    return makeError(
-        Errc::device,
+    Error e = makeError(
+        errcOf(result),
         std::string(call) + " failed: " +
             (name != nullptr ? std::string(name)
                              : "VkResult(" + std::to_string(static_cast<int>(result)) + ")"));
+    e.vkResult = static_cast<std::int32_t>(result);
+    return e;
 }
 
 Status loadVulkan() {
@@ -114,7 +129,7 @@ Status loadVulkan() {
         void* handle = dlopen(library.c_str(), RTLD_NOW | RTLD_LOCAL);
         if (handle == nullptr) {
             const char* why = dlerror();
-            loaded = makeError(Errc::device,
+            loaded = makeError(Errc::no_vulkan,
                                "the Vulkan loader " + library + " could not be loaded (" +
                                    (why != nullptr ? why : "not found") +
                                    "): install libvulkan1, and mesa-vulkan-drivers for lavapipe");
@@ -123,8 +138,9 @@ Status loadVulkan() {
         auto* getInstanceProcAddr =
             reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(handle, "vkGetInstanceProcAddr"));
         if (getInstanceProcAddr == nullptr) {
-            loaded = makeError(
-                Errc::device, library + " has no vkGetInstanceProcAddr: it is not a Vulkan loader");
+            loaded =
+                makeError(Errc::no_vulkan,
+                          library + " has no vkGetInstanceProcAddr: it is not a Vulkan loader");
             return;
         }
         volkInitializeCustom(getInstanceProcAddr);

@@ -1,22 +1,24 @@
-// The native CPU path: the same jobs as the reference (vqm/jobs.hpp), built for throughput.
+// The native CPU path: the reference's jobs (vqm/jobs.hpp), run for throughput by
+// native::run(job, options). The job struct is the reference's; Options holds what only this
+// back end needs (threads, instruction set, stores).
 //
 // What differs from the reference, and why it is still the same job:
 //   - Points are transformed by the affine 3x4 [R M | v], computed once per job in double
 //     (MATH.md 3.2, 3.7), instead of by the quaternion sandwich per point. Results agree with the
 //     reference within float rounding, not bit for bit (tests/test_native.cpp states the bound).
 //   - Work is spread over a persistent ThreadPool (no thread is created per call) and small
-//     batches run inline on the calling thread, so a call on 100 points costs what a loop costs.
+//     batches run inline on the calling thread.
 //   - The kernels are vectorised: packed x,y,z are deinterleaved in blocks of 4 to 16 points
 //     with blends and permutes. Which instruction set runs is chosen at run time (Path); every
 //     binary ships the portable path, so nothing here needs -march=native.
 //   - Huge outputs may be written with non-temporal (streaming) stores, which skip the read
 //     that an ordinary store makes of each destination cache line (Stores).
 //
-// Fields, validation and errors are the reference's: validate() returns exactly the Status that
-// vqm::TransformPointsJob / vqm::LocalToModelJob would, plus Errc::unsupported when `options`
-// asks for a path this CPU or build cannot run. run() validates first and leaves outputs
-// untouched on failure. Jobs own nothing; run() allocates nothing except what the reference
-// allocates (the hierarchy levels when `levels` is null).
+// Validation and errors are the reference's: native::validate(job, options) returns exactly the
+// Status that job.validate() would, plus Errc::unsupported when `options` asks for a path this
+// CPU or build cannot run. native::run() validates first and leaves outputs untouched on
+// failure; it allocates nothing except what the reference allocates (the hierarchy levels when
+// `levels` is null).
 #pragma once
 
 #include <cstddef>
@@ -102,11 +104,8 @@ class ThreadPool {
 ThreadPool& defaultPool();
 
 // A batch is split over min(threads, items / minimum) threads; below two minimums it runs inline
-// on the caller. Points: a thread moves cache-resident points at 50-70 GB/s and the cores share
-// the last-level cache, so on the machine measured a second thread paid only from 256 Ki points
-// when it was quiet and from 512 Ki to 1 Mi under load (bench/NOTES.md, native_small). Joints cost
-// about 40 times more each, so a few thousand per thread already outweigh waking a worker (about 5
-// to 50 us on a loaded VM).
+// on the caller. The minimums are where a second thread starts to pay for waking a worker; a
+// joint costs far more than a point, so its minimum is far lower (bench/NOTES.md, native_small).
 inline constexpr std::size_t kDefaultMinPointsPerThread = 262144;
 inline constexpr std::size_t kDefaultMinJointsPerThread = 4096;
 
@@ -119,59 +118,39 @@ struct Options {
     Stores stores = Stores::automatic;
 };
 
-// Formula (1) over a batch, as vqm::TransformPointsJob: output[i] = transform(input[i]), and
-// normals (optional: leave both empty) by the inverse transpose, renormalised. Strides are in
-// elements of T (3 packed, 4 padded vec4, more for interleaved records); only x, y, z of each
-// output point are written, padding is left as it was. Input and output may be the same array
-// (same data and stride); any other overlap is refused, as by the reference.
+// vqm::TransformPointsJob (vqm/jobs.hpp) on this path: the same outputs and rules (only x, y, z
+// of each output record are written; in place allowed, any other overlap refused).
 //
 // Accuracy: each output coordinate is within a few units of rounding of the exact result,
 // measured against |v| + ||M|| |r| (see tests/test_native.cpp for the bound that is checked).
+//
+// validate() fails as job.validate() does, and with unsupported when !pathSupported(path).
 template <typename T>
-struct TransformPointsJob {
-    BasicVQM<T> transform;
-    StridedPoints<const T> input;
-    StridedPoints<T> output;
-    StridedPoints<const T> normalsIn;
-    StridedPoints<T> normalsOut;
-    Options options;
-
-    // The same fields as a reference job, for running both on one input.
-    static TransformPointsJob from(const vqm::TransformPointsJob<T>& reference,
-                                   const Options& options = {});
-    vqm::TransformPointsJob<T> reference() const;
-
-    Status validate() const;
-    Status run() const;
-};
-
-// Local to model space for `instances` copies of one hierarchy, as vqm::LocalToModelJob:
-// models[i * joints + j] = models[i * joints + parent(j)] * locals[i * joints + j], roots copied.
-// Instances are spread over the pool; inside a thread, groups of 4 to 16 instances are
-// composed side by side, one per vector lane. The arithmetic is the reference's compose() in
-// the same order, so results differ from it only where the compiler fuses a multiply-add.
-// Path::automatic runs the AVX2 kernel where the CPU has it, even when AVX-512 is there too:
-// measured faster (bench/NOTES.md); ask for Path::avx512 explicitly to run that one.
+Status validate(const TransformPointsJob<T>& job, const Options& options = {});
 template <typename T>
-struct LocalToModelJob {
-    std::span<const std::int32_t> parents;
-    const HierarchyLevels* levels = nullptr;
-    std::size_t instances = 1;
-    std::span<const BasicVQM<T>> locals;
-    std::span<BasicVQM<T>> models;
-    Options options;
+Status run(const TransformPointsJob<T>& job, const Options& options = {});
 
-    static LocalToModelJob from(const vqm::LocalToModelJob<T>& reference,
-                                const Options& options = {});
-    vqm::LocalToModelJob<T> reference() const;
+// vqm::LocalToModelJob (vqm/jobs.hpp) on this path. Instances are spread over the pool; inside a
+// thread, groups of 4 to 16 instances are composed side by side, one per vector lane. The
+// arithmetic is the reference's compose() in the same order, so results differ from it only
+// where the compiler fuses a multiply-add. Path::automatic runs the AVX2 kernel where the CPU has
+// it, even when AVX-512 is there too (the faster of the two where it was measured:
+// bench/NOTES.md); ask for Path::avx512 explicitly to run that one.
+//
+// validate() fails as job.validate() does, and with unsupported when !pathSupported(path).
+template <typename T>
+Status validate(const LocalToModelJob<T>& job, const Options& options = {});
+template <typename T>
+Status run(const LocalToModelJob<T>& job, const Options& options = {});
 
-    Status validate() const;
-    Status run() const;
-};
-
-extern template struct TransformPointsJob<float>;
-extern template struct TransformPointsJob<double>;
-extern template struct LocalToModelJob<float>;
-extern template struct LocalToModelJob<double>;
+// Built for float and double (vqm/src/native.cpp).
+extern template Status validate<float>(const TransformPointsJob<float>&, const Options&);
+extern template Status validate<double>(const TransformPointsJob<double>&, const Options&);
+extern template Status run<float>(const TransformPointsJob<float>&, const Options&);
+extern template Status run<double>(const TransformPointsJob<double>&, const Options&);
+extern template Status validate<float>(const LocalToModelJob<float>&, const Options&);
+extern template Status validate<double>(const LocalToModelJob<double>&, const Options&);
+extern template Status run<float>(const LocalToModelJob<float>&, const Options&);
+extern template Status run<double>(const LocalToModelJob<double>&, const Options&);
 
 }  // namespace vqm::native

@@ -3,10 +3,12 @@
 // prefer exceptions (value() on a failed Result throws vqm::Exception).
 #pragma once
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <variant>
+#include <vector>
 
 namespace vqm {
 
@@ -21,15 +23,32 @@ enum class Errc {
     size_mismatch,       // spans whose lengths disagree
     io,                  // reading or writing a file
     parse,               // malformed text or file contents
-    device,              // a Vulkan or device failure
+    device,              // a Vulkan or device failure not named below
     unsupported,         // valid input this build or device cannot handle
+    // Device failures a caller may want to tell apart (isDeviceError() is true for each):
+    no_vulkan,             // no Vulkan loader, or a loader with no driver (no device at all)
+    no_suitable_device,    // devices exist, but none the selection accepts (Error::refusals)
+    out_of_device_memory,  // VK_ERROR_OUT_OF_DEVICE_MEMORY
+    device_lost,           // VK_ERROR_DEVICE_LOST
 };
 
+// "invalid argument", "device error", "no Vulkan", ...: a short name for messages and logs.
 const char* errcName(Errc code) noexcept;
+// True for Errc::device and the device failures listed after it.
+bool isDeviceError(Errc code) noexcept;
 
+// Why a call failed. `message` is the one line a user reads; the other fields keep the cause
+// for a caller that acts on it (in the manner of vk-bootstrap's Error{type, vk_result,
+// detailed_failure_reasons}). vqm does not include Vulkan: vkResult is the VkResult as an int32.
 struct Error {
     Errc code = Errc::invalid_argument;
     std::string message;
+    // The VkResult of the Vulkan call that failed (negative), or 0 (VK_SUCCESS) when the failure
+    // is not a Vulkan call's.
+    std::int32_t vkResult = 0;
+    // Device selection (Errc::no_suitable_device): one line per refused device, "[index] name:
+    // reason", in device order; empty otherwise.
+    std::vector<std::string> refusals;
 };
 
 class Exception : public std::runtime_error {
@@ -95,7 +114,10 @@ class [[nodiscard]] Status {
 };
 
 inline Error makeError(Errc code, std::string message) {
-    return Error{code, std::move(message)};
+    Error e;
+    e.code = code;
+    e.message = std::move(message);
+    return e;
 }
 
 }  // namespace vqm

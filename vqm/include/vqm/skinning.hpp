@@ -1,5 +1,5 @@
-// Linear blend skinning (glTF 2.0, Skins): the joint palette and the CPU reference skinning job
-// that the GPU job (host/gpu/include/vqm/gpu/skinning.hpp) is tested against.
+// Linear blend skinning (glTF 2.0, Skins): the joint palette, the skinning job description and its
+// CPU reference, which the GPU back end (host/gpu/include/vqm/gpu/skinning.hpp) is tested against.
 //
 // The joint matrix of joint j is global(j) * inverseBind(j); the transform of the skinned mesh's
 // own node is ignored, as the glTF specification requires, so skinned output is in the space of
@@ -77,27 +77,56 @@ Status makeSkinPalette(std::span<const BasicVQM<T>> jointGlobals,
                        std::span<const glm::mat<4, 4, T, glm::defaultp>> inverseBindMatrices,
                        std::size_t instances, std::span<SkinPaletteStd430> out);
 
+// Every transform finite: the first that is not fails with non_finite, its message naming it as
+// "<element> e of instance i: <what> has a NaN or infinite entry", where the transforms are
+// instance-major with `perInstance` a instance (e.g. "joint 2 of instance 1: joint global ...").
+template <typename T>
+Status validateFinite(std::span<const BasicVQM<T>> transforms, std::size_t perInstance,
+                      const char* element, const char* what);
+
 // Linear blend skinning of `instances` poses of one mesh, computed in T. Instance i reads
 // palette[i * jointCount ..] and writes positions/normals/tangents[i * vertexCount ..]. Output
 // normals (tangents) may be empty to skip them; when given they need normals (tangents) in the
-// mesh and instances * vertexCount entries. Outputs must not overlap the mesh or one another;
-// run() validates first and leaves the outputs untouched on failure. Non-finite positions pass
-// through as NaN/inf; a normal or tangent that skins to zero is written as zero.
+// mesh and instances * vertexCount entries. Non-finite positions pass through as NaN/inf; a
+// normal or tangent that skins to zero is written as zero.
+//
+// The palette comes one of two ways: `palette` (jointCount * instances entries), or, with
+// `palette` empty, `jointGlobals` (jointCount * instances model-space joint transforms,
+// instance-major) and `inverseBindMatrices` (jointCount), from which run() makes the palette as
+// makeSkinPalette does (allocating it; a GPU back end makes it on the device).
+//
+// validate() fails, and run() writes nothing, when:
+//   - the mesh fails SkinnedMeshView::validate(jointCount);
+//   - positions, normals or tangents (when given) hold another count than instances *
+//     vertexCount, or normals (tangents) are asked of a mesh without them (size_mismatch,
+//     invalid_argument);
+//   - an output overlaps the mesh, another output or the palette (invalid_argument);
+//   - with a palette: it holds another count than jointCount * instances (size_mismatch), or
+//     joint globals or inverse binds are given too (invalid_argument);
+//   - with joint globals: their count or the inverse binds' is wrong (size_mismatch), an inverse
+//     bind is projective or non-finite (validateInverseBindMatrices), or a global is non-finite
+//     (validateFinite, non_finite).
+// With joint globals, run() also fails (writing nothing) where makeSkinPalette does: a palette
+// entry that overflows a float.
 template <typename T>
 struct SkinningJob {
     SkinnedMeshView mesh;
     std::size_t jointCount = 0;
     std::size_t instances = 1;
-    std::span<const SkinPaletteStd430> palette;  // jointCount * instances
+    std::span<const SkinPaletteStd430> palette;  // jointCount * instances, or empty
     std::span<glm::vec3> positions;              // instances * vertexCount
     std::span<glm::vec3> normals;                // empty, or instances * vertexCount
     std::span<glm::vec4> tangents;               // empty, or instances * vertexCount
+    // With an empty palette: jointCount * instances joint globals and jointCount inverse binds.
+    std::span<const BasicVQM<T>> jointGlobals = {};
+    std::span<const glm::mat<4, 4, T, glm::defaultp>> inverseBindMatrices = {};
 
+    // True when the palette is to be made from jointGlobals and inverseBindMatrices.
+    bool paletteFromGlobals() const noexcept {
+        return palette.empty() && (!jointGlobals.empty() || !inverseBindMatrices.empty());
+    }
     Status validate() const;
     Status run() const;
-    // Every check of validate() except the palette's (its size, outputs overlapping it): for the
-    // GPU twin, which may compute the palette on the device instead.
-    Status validateWithoutPalette() const;
 };
 
 extern template struct SkinningJob<float>;

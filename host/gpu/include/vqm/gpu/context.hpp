@@ -1,7 +1,7 @@
 // The Vulkan context: instance (optionally with the Khronos validation layer and a debug
 // messenger), the device the caller picked or the best one, a compute queue, a pipeline cache
 // persisted on disk, and the long-lived per-job state (pipelines, reusable buffers) of the GPU
-// jobs. Jobs describe one batch; everything that outlives a batch lives here (STYLE.md 2).
+// jobs. Jobs describe one batch; everything that outlives a batch lives here.
 //
 // A Context is used by one thread at a time; two threads need two contexts. It is movable; every
 // object it hands out (buffers, pipelines, job state) must be destroyed before it.
@@ -77,6 +77,14 @@ struct DeviceSelector {
     static DeviceSelector byType(DeviceType t) { return {By::type, 0, {}, t}; }
 };
 
+// The index of the device `selector` picks among `devices` (as Context::create picks it): the
+// best usable match, a refused device never. Fails with Errc::no_suitable_device when none fits
+// (an index past the end, a refused device asked by index, or no usable match); the message is
+// one line listing the devices, and Error::refusals holds "[index] name: reason" for every
+// refused device.
+Result<std::uint32_t> selectDevice(const DeviceSelector& selector,
+                                   const std::vector<DeviceInfo>& devices);
+
 struct ValidationMessage {
     enum class Severity { verbose, info, warning, error };
     Severity severity = Severity::error;
@@ -140,10 +148,12 @@ class Context {
         virtual ~JobState() = default;
     };
 
-    // Creates the instance, selects a device and opens it. Fails with Errc::device and a message
-    // that says why: no loader or driver ("no Vulkan device found: is mesa-vulkan-drivers
-    // (lavapipe) installed?"), a selection that matches nothing (the message lists every device
-    // and why each was refused), or a failing Vulkan call.
+    // Creates the instance, selects a device (selectDevice()) and opens it. Fails with a message
+    // that says why: Errc::no_vulkan for no loader or driver ("no Vulkan device found: is
+    // mesa-vulkan-drivers (lavapipe) installed?"), Errc::no_suitable_device for a selection that
+    // matches nothing (the message lists every device, Error::refusals why each refused one was),
+    // errcOf() of a failing Vulkan call's VkResult (kept in Error::vkResult), Errc::unsupported
+    // when validation is asked and the layer is missing.
     static Result<Context> create(const ContextOptions& options = {});
 
     // Lists every physical device with the reason it would be refused (a temporary instance).

@@ -1,5 +1,6 @@
-// The GPU twin of vqm::LocalToModelJob<float>: local to model space for many instances of one
-// joint hierarchy, with the exact composition law of MATH.md 3.5, on a Vulkan device.
+// vqm::LocalToModelJob<float> (vqm/jobs.hpp) on a Vulkan device: local to model space for many
+// instances of one joint hierarchy, with the exact composition law of MATH.md 3.5. The job
+// struct is the reference's; the device settings are LocalToModelOptions.
 #pragma once
 
 #include <cstddef>
@@ -37,54 +38,43 @@ const char* hierarchyStrategyName(HierarchyStrategy strategy) noexcept;
 std::uint32_t pointerJumpingRounds(std::size_t levelCount) noexcept;
 
 // The strategy HierarchyStrategy::automatic runs for `instances` instances of a hierarchy of
-// `joints` joints in `levelCount` levels. A cost model measured on lavapipe: levels take
-// levelCount - 1 dispatches and n = instances x joints composes, pointer jumping r =
-// pointerJumpingRounds(levelCount) dispatches and r n composes, and one dispatch costs about 250
-// composes; pointer jumping is chosen when (levelCount - 1 - r) 250 > (r - 1) n, and always
-// past 16,384 levels (so depth never costs a dispatch per level). Never returns automatic.
+// `joints` joints in `levelCount` levels, by a cost model: levels take levelCount - 1 dispatches
+// and n = instances x joints composes, pointer jumping r = pointerJumpingRounds(levelCount)
+// dispatches and r n composes, and one dispatch costs as much as a fixed number of composes (the
+// constant is in local_to_model.cpp; its measurement in bench/NOTES.md). Pointer jumping is also
+// chosen whatever the model says past 16,384 levels, so that depth never costs a dispatch per
+// level. Never returns automatic.
 HierarchyStrategy chooseHierarchyStrategy(std::size_t levelCount, std::size_t joints,
                                           std::size_t instances) noexcept;
 
-// Same fields and rules as vqm::LocalToModelJob<float> (vqm/jobs.hpp): for every instance i and
-// joint j, models[i * joints + j] = models[i * joints + parents[j]] * locals[i * joints + j]
-// (roots copied), with joints = parents.size(). Parents may come after their children. `levels`
-// may point at analyzeHierarchy(parents) computed once (it is checked against `parents`, O(n));
-// when null, run() computes it. locals and models must not overlap.
+// How the device runs a local-to-model job.
+struct LocalToModelOptions {
+    HierarchyStrategy strategy = HierarchyStrategy::automatic;
+};
+
+// job.validate(), then the options: an unknown strategy fails with unsupported.
+Status validate(const LocalToModelJob<float>& job, const LocalToModelOptions& options = {});
+
+// Validates, then runs `job` on `context` and waits for the result: the model transforms equal
+// the reference's up to float rounding.
 //
-// Errors (nothing is written to `models`, nothing is submitted): the CPU twin's size_mismatch,
-// invalid_argument (overlap), index_out_of_range and hierarchy_cycle; unsupported for an unknown
-// strategy, one instance larger than a storage binding, or pointerJumping forced where its
-// pointer table (rounds x joints x 4 bytes) exceeds one binding (automatic then takes levels).
-// After the device ran, Errc::device for a Vulkan failure; `models` may then hold partial
-// results. Non-finite inputs are not refused (as on the CPU): NaN and infinity pass through to
-// the joint's subtree.
+// Errors (nothing is written to `models`, nothing is submitted): validate()'s; unsupported for
+// one instance larger than a storage binding, or pointerJumping forced where its pointer table
+// (rounds x joints x 4 bytes) exceeds one binding (automatic then takes levels). After the device
+// ran, a device error (Error::vkResult holds the failed call's VkResult); `models` may then hold
+// partial results.
 //
 // All instances go to the device in one submission up to 8 x ContextOptions::chunkBytes of
 // transforms (more are split into submissions of that size, one after another). Within a
 // submission the instances are cut into chunks that fit one storage binding
 // (Context::maxBindingBytes(), 80 bytes per transform), and every dispatch into pieces of at
 // most Context::maxGroupsPerDispatch() workgroups, so no device limit reaches the caller; one
-// instance must fit one binding (1.6 million joints on lavapipe). Inputs are written straight
-// into mapped device memory on unified-memory devices and staged otherwise.
+// instance must fit one binding. Inputs are written straight into mapped device memory on
+// unified-memory devices and staged otherwise.
 //
 // On success the context's lastRunStats() holds the GPU time of the dispatches (timestamps), the
 // dispatch, chunk and submission counts and whether it staged.
-struct LocalToModelJob {
-    std::span<const std::int32_t> parents;
-    const HierarchyLevels* levels = nullptr;
-    std::size_t instances = 1;
-    std::span<const VQM> locals;
-    std::span<VQM> models;
-    HierarchyStrategy strategy = HierarchyStrategy::automatic;
-
-    // The CPU twin's validation (sizes, overlap, the parent array or the precomputed levels),
-    // plus the strategy.
-    Status validate() const;
-    // Validates, then runs on `context` and waits for the result.
-    Status run(Context& context) const;
-
-    // The CPU twin with the same fields.
-    vqm::LocalToModelJob<float> cpu() const { return {parents, levels, instances, locals, models}; }
-};
+Status run(Context& context, const LocalToModelJob<float>& job,
+           const LocalToModelOptions& options = {});
 
 }  // namespace vqm::gpu

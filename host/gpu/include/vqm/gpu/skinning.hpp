@@ -1,19 +1,20 @@
-// Linear blend skinning on a Vulkan device: the GPU twin of vqm::SkinningJob<float>
-// (vqm/skinning.hpp) for host arrays, and a device-resident API for a renderer (a mesh uploaded
-// once, skinned into buffers that stay on the device).
+// Linear blend skinning on a Vulkan device: vqm::SkinningJob<float> (vqm/skinning.hpp) run on
+// the device for host arrays (gpu::run), and a device-resident API for a renderer (a mesh
+// uploaded once, skinned into buffers that stay on the device).
 //
 // Per run, the device first computes the palette once per joint per instance from the joint
 // globals (skin_palette.comp: toMatrix(global) * inverseBind, and the inverse transpose for
 // normals, as vqm::makeSkinPalette), then skins every vertex of every instance
 // (skin.comp), in one submission for all instances. Joint globals come from the host
-// (skinInto, skin, SkinningJob: e.g. gpu::LocalToModelJob's output), or poseAndSkinInto poses
+// (skinInto, skin, gpu::run: e.g. a local-to-model job's output), or poseAndSkinInto poses
 // the skeleton from local transforms on the device first, in the same submission.
 //
 // Limits: any vertex and instance count (chunked at maxStorageBufferRange and
 // maxComputeWorkGroupCount, ContextOptions::maxBindingBytes / maxGroupsPerDispatch lower them for
 // tests); up to kMaxSkinInfluences influences a vertex; one instance's palette (96 bytes a joint)
 // and the inverse bind matrices (48 bytes a joint) must each fit one storage binding (1.3 million
-// joints on lavapipe), otherwise Errc::unsupported. Everything else is bounded by device memory.
+// joints where a binding holds 128 MiB), otherwise Errc::unsupported. Everything else is bounded
+// by device memory.
 #pragma once
 
 #include <cstddef>
@@ -118,7 +119,8 @@ Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> 
                 std::size_t instances, const SkinTargets& targets);
 
 // Poses and skins in one submission: the model transforms of every node of every instance from
-// locals[i * nodeCount + n] (the levels of gpu::LocalToModelJob, same shader and law), joint j's
+// locals[i * nodeCount + n] (the levels of gpu::run for a LocalToModelJob, recorded by the same
+// function, same shader and law), joint j's
 // global = model of node jointNodes[j], then palette and skinning as skinInto. Nothing comes back
 // to the host in between. Errors as skinInto, plus size_mismatch (locals, or a skeleton with
 // another joint count than the mesh), non_finite (a local), unsupported (one instance of the
@@ -138,35 +140,13 @@ Result<SkinnedBuffers> skin(Context& context, const SkinnedMesh& mesh,
                             std::span<const VQM> jointGlobals, std::size_t instances,
                             bool normals = true, bool tangents = true);
 
-// Same fields and rules as vqm::SkinningJob<float> (vqm/skinning.hpp) for host arrays, plus a
-// second way to give the palette: leave `palette` empty and set jointGlobals (jointCount x
-// instances model-space transforms) and inverseBindMatrices (jointCount), and the palette is
-// computed on the device. Results equal the CPU twin's up to float rounding (tests state the
-// bounds). Each run uploads the mesh (SkinnedMesh) and downloads the results; a renderer keeps a
-// SkinnedMesh and calls skinInto() instead. On failure outputs may hold partial results only for
-// Errc::device; validation failures write nothing.
-struct SkinningJob {
-    SkinnedMeshView mesh;
-    std::size_t jointCount = 0;
-    std::size_t instances = 1;
-    std::span<const SkinPaletteStd430> palette;  // jointCount * instances, or empty
-    std::span<glm::vec3> positions;              // instances * vertexCount
-    std::span<glm::vec3> normals;                // empty, or instances * vertexCount
-    std::span<glm::vec4> tangents;               // empty, or instances * vertexCount
-    std::span<const VQM> jointGlobals;           // with an empty palette: jointCount * instances
-    std::span<const Mat4<float>> inverseBindMatrices;  // with an empty palette: jointCount
-
-    // The CPU twin's validation (with a palette), or the same checks with jointGlobals and
-    // inverseBindMatrices in its place.
-    Status validate() const;
-    // Validates, then runs on `context` and waits. lastRunStats() holds the kernel time.
-    Status run(Context& context) const;
-
-    // The CPU twin with the same fields (it needs the palette: vqm::makeSkinPalette<float> makes
-    // it from jointGlobals and inverseBindMatrices).
-    vqm::SkinningJob<float> cpu() const {
-        return {mesh, jointCount, instances, palette, positions, normals, tangents};
-    }
-};
+// Validates (job.validate()), then runs `job` on `context` and waits: the outputs equal the
+// reference's up to float rounding (tests state the bounds). With a palette, it is uploaded as
+// it is; with joint globals and inverse binds, the palette is made on the device. Each run
+// uploads the mesh (SkinnedMesh) and downloads the results; a renderer keeps a SkinnedMesh and
+// calls skinInto() instead. Errors: validate()'s (nothing written); unsupported (a limit above);
+// a device error (Error::vkResult holds the failed call's VkResult), after which the outputs may
+// hold partial results. On success lastRunStats() holds the kernel time.
+Status run(Context& context, const SkinningJob<float>& job);
 
 }  // namespace vqm::gpu

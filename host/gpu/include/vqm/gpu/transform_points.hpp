@@ -1,5 +1,6 @@
-// The GPU twin of vqm::TransformPointsJob<float>: formula (1) over a batch of points, and
-// normals by the inverse transpose, on a Vulkan device.
+// vqm::TransformPointsJob<float> (vqm/jobs.hpp) on a Vulkan device: formula (1) over a batch of
+// points, and normals by the inverse transpose. The job struct is the reference's; the device
+// settings are TransformPointsOptions.
 #pragma once
 
 #include <cstdint>
@@ -17,49 +18,39 @@ enum class TransformForm {
     affine,      // [R M | v] r: the 3x4 matrix computed once on the host (vqm::gpu::packAffine)
 };
 
-// Same fields and rules as vqm::TransformPointsJob<float> (see vqm/jobs.hpp): output[i] =
-// transform(input[i]); normalsOut[i] = normalize(R M^-T normalsIn[i]) when normals are given
-// (leave both empty otherwise). input and output may be the same array; any other overlap is
-// refused. Only x, y, z of each output record are written: the rest of a record (w of a vec4,
-// other interleaved fields) is left as it was, as on the CPU. On failure outputs may hold partial
-// results (chunks already done).
-//
-// Any point count works: the input is cut into chunks that fit one binding, one dispatch and
-// ContextOptions::chunkBytes, streamed through a ring of reusable chunk buffers.
-// Layouts: stride 3 (packed x, y, z) and stride 4 (vec4) go to the device as they are; any other
-// stride >= 3 is gathered on the host into the packed layout while it is copied to the device,
-// and scattered back (so every StridedPoints the CPU job accepts works here too).
-struct TransformPointsJob;
-
 // The points per invocation that pointsPerInvocation = 0 runs on `device`: 8 on CPU devices
-// (lavapipe), where an SSBO access costs a loop over the SIMD lanes whatever its width, so 8
-// packed points as 6 vec4 accesses beat 24 float accesses (about 3x); 1 elsewhere, until
-// bench/gpu-check.sh has measured a real GPU. Measured in bench/bench_gpu.cpp (bench/NOTES.md,
-// GPU section).
+// (lavapipe), where an SSBO access costs a loop over the SIMD lanes whatever its width, so that
+// 8 packed points as 6 vec4 accesses beat 24 float accesses; 1 on every other device.
 std::uint32_t defaultPointsPerInvocation(const DeviceInfo& device) noexcept;
 
-struct TransformPointsJob {
-    VQM transform;
-    StridedPoints<const float> input;
-    StridedPoints<float> output;
-    StridedPoints<const float> normalsIn;
-    StridedPoints<float> normalsOut;
+// How the device runs a point transform. Every setting gives results that pass the same bounds
+// against the reference; pointsPerInvocation changes nothing, bit for bit.
+struct TransformPointsOptions {
     TransformForm form = TransformForm::quaternion;
-    // Points one shader invocation transforms: 1, 4, 8 or 16, or 0 for the default
-    // (defaultPointsPerInvocation()). A tuning knob for benchmarks and tests: every value gives
-    // the same results, bit for bit. Any other value fails validate() with invalid_argument.
+    // Points one shader invocation transforms: 1, 4, 8 or 16, or 0 for
+    // defaultPointsPerInvocation(). A tuning knob for benchmarks and tests.
     std::uint32_t pointsPerInvocation = 0;
-
-    // The CPU twin's validation, plus the form and pointsPerInvocation.
-    Status validate() const;
-    // Validates, then runs on `context` and waits for the result. On success the context's
-    // lastRunStats() holds the kernel time (timestamps) and the chunking.
-    Status run(Context& context) const;
-
-    // The CPU twin with the same fields.
-    vqm::TransformPointsJob<float> cpu() const {
-        return {transform, input, output, normalsIn, normalsOut};
-    }
 };
+
+// job.validate(), then the options: an unknown form or a pointsPerInvocation other than 0, 1, 4,
+// 8 or 16 fails with invalid_argument.
+Status validate(const TransformPointsJob<float>& job, const TransformPointsOptions& options = {});
+
+// Validates, then runs `job` on `context` and waits for the result: the outputs equal the
+// reference's up to float rounding (the quaternion form in the reference's order of operations),
+// only x, y, z of each output record written, in place allowed as on the CPU.
+//
+// Any point count works: the input is cut into chunks that fit one binding, one dispatch and
+// ContextOptions::chunkBytes, streamed through a ring of reusable chunk buffers. Strides 3
+// (packed) and 4 (vec4) go to the device as they are; any other stride >= 3 is gathered on the
+// host into the packed layout and scattered back.
+//
+// Errors: validate()'s (nothing written, nothing submitted); unsupported when the device's
+// binding limit is below one point; after the device ran, a device error (Error::vkResult holds
+// the failed call's VkResult), and the outputs may then hold partial results (chunks already
+// done). On success the context's lastRunStats() holds the kernel time (timestamps) and the
+// chunking.
+Status run(Context& context, const TransformPointsJob<float>& job,
+           const TransformPointsOptions& options = {});
 
 }  // namespace vqm::gpu

@@ -25,15 +25,20 @@ namespace vqm::gpu {
 // build does not know (check() then writes "VkResult(<n>)").
 const char* vkResultName(VkResult result) noexcept;
 
+// The Errc of a failed VkResult: out_of_device_memory, device_lost, no_vulkan
+// (VK_ERROR_INCOMPATIBLE_DRIVER), else device.
+Errc errcOf(VkResult result) noexcept;
+
 // The single VkResult check (in the manner of VMA's guard): a negative result is an error that
-// names the call, e.g. Errc::device "vkCreateBuffer failed: VK_ERROR_OUT_OF_DEVICE_MEMORY".
-// Non-negative results (VK_SUCCESS, and the status values VK_TIMEOUT, VK_NOT_READY,
-// VK_INCOMPLETE) are success here: a caller that cares about them tests the VkResult itself.
+// names the call, e.g. "vkCreateBuffer failed: VK_ERROR_OUT_OF_DEVICE_MEMORY", with the code
+// errcOf(result) and Error::vkResult = result. Non-negative results (VK_SUCCESS, and the status
+// values VK_TIMEOUT, VK_NOT_READY, VK_INCOMPLETE) are success here: a caller that cares about
+// them tests the VkResult itself.
 Status check(VkResult result, const char* call);
 
 // Loads the Vulkan loader (libvulkan.so.1, or the file named by $VQM_VULKAN_LOADER) and its
-// global functions once per process; later calls return the first result. Errc::device with a
-// message naming the library when it is missing. Thread-safe.
+// global functions once per process; later calls return the first result. Errc::no_vulkan with
+// a message naming the library when it is missing. Thread-safe.
 Status loadVulkan();
 // After vkCreateInstance: loads the instance- and device-level functions through
 // vkGetInstanceProcAddr (loader trampolines, valid for every instance and device).
