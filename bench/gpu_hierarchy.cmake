@@ -1,4 +1,4 @@
-# GPU hierarchy benchmarks (bench_gpu_hierarchy.cpp): vqm::gpu::LocalToModelJob by levels and by
+# GPU hierarchy benchmarks (bench_gpu_hierarchy.cpp): gpu::run of a LocalToModelJob by levels and by
 # pointer jumping, timed by the device's timestamps (manual time), beside the CPU reference.
 if(TARGET vqm_gpu)
   add_executable(vqm_bench_gpu_hierarchy ${CMAKE_CURRENT_LIST_DIR}/bench_gpu_hierarchy.cpp)

@@ -1,4 +1,4 @@
-# The GPU hierarchy job (vqm::gpu::LocalToModelJob) against its CPU twin and a double matrix
+# The GPU hierarchy job (vqm::gpu::run of a LocalToModelJob) against job.run() and a double matrix
 # chain, on the Vulkan device found (Mesa lavapipe in CI) with the Khronos validation layer on:
 # any validation message fails a test, and so does a missing device (never a skip).
 if(TARGET vqm_gpu)

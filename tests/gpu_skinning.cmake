@@ -1,4 +1,4 @@
-# The GPU skinning job (vqm::gpu::SkinningJob, SkinnedMesh, skinInto) against the CPU reference and
+# The GPU skinning job (gpu::run of a SkinningJob, SkinnedMesh, skinInto) against the reference and
 # the double 4x4 oracle, with the Khronos validation layer on (any message fails a test, and so
 # does a missing device).
 if(TARGET vqm_gpu)

@@ -52,7 +52,8 @@ struct LocalToModelOptions {
     HierarchyStrategy strategy = HierarchyStrategy::automatic;
 };
 
-// job.validate(), then the options: an unknown strategy fails with unsupported.
+// The options, then job.validate(): an unknown strategy fails with unsupported; otherwise
+// job.validate()'s Status.
 Status validate(const LocalToModelJob<float>& job, const LocalToModelOptions& options = {});
 
 // Validates, then runs `job` on `context` and waits for the result: the model transforms equal

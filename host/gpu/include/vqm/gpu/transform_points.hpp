@@ -32,8 +32,8 @@ struct TransformPointsOptions {
     std::uint32_t pointsPerInvocation = 0;
 };
 
-// job.validate(), then the options: an unknown form or a pointsPerInvocation other than 0, 1, 4,
-// 8 or 16 fails with invalid_argument.
+// The options, then job.validate(): an unknown form or a pointsPerInvocation other than 0, 1, 4,
+// 8 or 16 fails with invalid_argument; otherwise job.validate()'s Status.
 Status validate(const TransformPointsJob<float>& job, const TransformPointsOptions& options = {});
 
 // Validates, then runs `job` on `context` and waits for the result: the outputs equal the
