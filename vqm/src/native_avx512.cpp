@@ -317,35 +317,9 @@ void vec4Double(const Affine<double>& a, const double* in, double* out, std::siz
 
 // ---- dispatch ------------------------------------------------------------------------------
 
-template <typename T>
-void pointsKernel(const Affine<T>& a, const T* in, std::size_t is, T* out, std::size_t os,
-                  std::size_t count, bool normalize, bool stream) noexcept {
-    if (is == 3 && os == 3) {
-        stream = stream && packedAlignmentHead(out, 64) >= 0;
-        if constexpr (sizeof(T) == sizeof(float)) {
-            if (stream)
-                normalize ? packedFloat<true, true>(a, in, out, count)
-                          : packedFloat<true, false>(a, in, out, count);
-            else
-                normalize ? packedFloat<false, true>(a, in, out, count)
-                          : packedFloat<false, false>(a, in, out, count);
-        } else {
-            if (stream)
-                normalize ? packedDouble<true, true>(a, in, out, count)
-                          : packedDouble<true, false>(a, in, out, count);
-            else
-                normalize ? packedDouble<false, true>(a, in, out, count)
-                          : packedDouble<false, false>(a, in, out, count);
-        }
-    } else if (is == 4 && os == 4) {
-        if constexpr (sizeof(T) == sizeof(float))
-            normalize ? vec4Float<true>(a, in, out, count) : vec4Float<false>(a, in, out, count);
-        else
-            normalize ? vec4Double<true>(a, in, out, count) : vec4Double<false>(a, in, out, count);
-    } else {
-        stridedKernel(a, in, is, out, os, count, normalize);
-    }
-}
+// A streaming store writes this many bytes, so the packed output's streamed blocks start there.
+constexpr std::size_t kStreamAlignment = 64;
+#include "native_dispatch.inl"
 
 }  // namespace
 }  // namespace vqm::native::detail
