@@ -255,13 +255,19 @@ void expectPaddingUntouched(const Buffer<T>& buf, const Buffer<T>* original, std
     if (!buf.guardsIntact()) ADD_FAILURE() << what << ": an element around the array was written";
 }
 
-class NativePoints : public testing::TestWithParam<Config> {
+// A test over native paths: skipped where this machine cannot run the path.
+template <typename Param>
+class NativeTest : public testing::TestWithParam<Param> {
   protected:
     void SetUp() override {
-        if (!native::pathSupported(GetParam().path))
-            GTEST_SKIP() << native::pathName(GetParam().path)
+        if (!native::pathSupported(this->GetParam().path))
+            GTEST_SKIP() << native::pathName(this->GetParam().path)
                          << " is not supported on this machine";
     }
+};
+
+class NativePoints : public NativeTest<Config> {
+  protected:
 
     template <typename T>
     void run(std::uint64_t seed) {
@@ -543,13 +549,8 @@ void PrintTo(const HierarchyConfig& c, std::ostream* os) {
     *os << native::pathName(c.path) << ", " << c.threads << " threads";
 }
 
-class NativeHierarchy : public testing::TestWithParam<HierarchyConfig> {
+class NativeHierarchy : public NativeTest<HierarchyConfig> {
   protected:
-    void SetUp() override {
-        if (!native::pathSupported(GetParam().path))
-            GTEST_SKIP() << native::pathName(GetParam().path)
-                         << " is not supported on this machine";
-    }
 
     template <typename T>
     void check(const std::vector<std::int32_t>& parents, std::size_t instances, std::uint64_t seed,

@@ -34,6 +34,25 @@ std::vector<SkinPaletteStd430> paletteOf(const TestSkinPose<T>& pose, std::size_
     return pal;
 }
 
+// A random mesh of V vertices with 4 influences over J joints, a pose of I instances and its
+// palette, drawn in that order from one generator seeded with `seed`.
+template <typename T>
+struct SkinScene {
+    TestSkinMesh mesh;
+    TestSkinPose<T> pose;
+    std::vector<SkinPaletteStd430> palette;
+};
+
+template <typename T>
+SkinScene<T> randomSkinScene(std::uint64_t seed, std::size_t J, std::size_t V, std::size_t I) {
+    Random rng(seed);
+    SkinScene<T> s;
+    s.mesh = randomSkinMesh(rng, V, 4, J);
+    s.pose = randomSkinPose<T>(rng, J, I);
+    s.palette = paletteOf(s.pose, I);
+    return s;
+}
+
 struct SkinOutputs {
     std::vector<glm::vec3> positions, normals;
     std::vector<glm::vec4> tangents;
@@ -112,11 +131,9 @@ TYPED_TEST(Skinning, MatchesDoubleMatrixOracle) {
 // run() as makeSkinPalette makes it, so the outputs are those of the palette job, bit for bit.
 TYPED_TEST(Skinning, PaletteFromGlobalsEqualsAGivenPalette) {
     using T = TypeParam;
-    Random rng(29);
     const std::size_t J = 6, V = 41, I = 3;
-    const auto mesh = randomSkinMesh(rng, V, 4, J);
-    const auto pose = randomSkinPose<T>(rng, J, I);
-    const auto pal = paletteOf(pose, I);
+    const SkinScene<T> scene = randomSkinScene<T>(29, J, V, I);
+    const auto& [mesh, pose, pal] = scene;
     SkinOutputs given(I * V), made(I * V);
     ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, given).run().ok());
     const std::vector<SkinPaletteStd430> none;
@@ -280,11 +297,9 @@ TYPED_TEST(Skinning, EmptyMeshAndZeroInstancesAreValid) {
 // Every refusal of validate(): run() returns it and leaves the outputs untouched.
 TYPED_TEST(Skinning, ValidateRefusesEveryBadInput) {
     using T = TypeParam;
-    Random rng(77);
     const std::size_t J = 5, V = 12, I = 2;
-    const auto good = randomSkinMesh(rng, V, 4, J);
-    const auto pose = randomSkinPose<T>(rng, J, I);
-    const auto pal = paletteOf(pose, I);
+    const SkinScene<T> scene = randomSkinScene<T>(77, J, V, I);
+    const auto& [good, pose, pal] = scene;
 
     struct Case {
         const char* name;

@@ -41,6 +41,18 @@ inline Status growSets(const Context& ctx, DescriptorSets& sets, const ComputeLa
     return {};
 }
 
+// The begin/end timestamp pair and the one submission of a job that keeps one in flight.
+inline Status createSubmission(const Context& ctx, TimestampQueries& timestamps,
+                               Submission& submission) {
+    auto ts = TimestampQueries::create(ctx, 2);
+    if (!ts) return ts.error();
+    timestamps = std::move(*ts);
+    auto sub = Submission::create(ctx);
+    if (!sub) return sub.error();
+    submission = std::move(*sub);
+    return {};
+}
+
 // The frame of a job's run after validation: `body(stats)` does the work; a std::bad_alloc
 // becomes Errc::device "out of host memory while running <what>"; on success the context's
 // lastRunStats() is set, with the wall time since `start`.

@@ -60,12 +60,8 @@ class LocalToModelState final : public Context::JobState {
             sizeof(PushConstants));
         if (!layout) return layout.error();
         s->layout = std::move(*layout);
-        auto ts = TimestampQueries::create(ctx, 2);
-        if (!ts) return ts.error();
-        s->timestamps = std::move(*ts);
-        auto sub = Submission::create(ctx);
-        if (!sub) return sub.error();
-        s->submission = std::move(*sub);
+        if (auto st = job_buffers::createSubmission(ctx, s->timestamps, s->submission); !st)
+            return st.error();
         return s;
     }
 

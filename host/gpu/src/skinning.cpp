@@ -129,12 +129,8 @@ class SkinningState final : public Context::JobState {
         auto hp = ComputePipeline::create(ctx, s->hierarchyLayout, shaders::localToModel(), mode);
         if (!hp) return hp.error();
         s->hierarchyPipe.emplace(std::move(*hp));
-        auto ts = TimestampQueries::create(ctx, 2);
-        if (!ts) return ts.error();
-        s->timestamps = std::move(*ts);
-        auto sub = Submission::create(ctx);
-        if (!sub) return sub.error();
-        s->submission = std::move(*sub);
+        if (auto st = job_buffers::createSubmission(ctx, s->timestamps, s->submission); !st)
+            return st.error();
         if (auto st = s->dummy.ensure(ctx, 16, kShaderUsage, MemoryUse::device); !st)
             return st.error();
         return s;
