@@ -34,6 +34,25 @@ std::vector<SkinPaletteStd430> paletteOf(const TestSkinPose<T>& pose, std::size_
     return pal;
 }
 
+// A random mesh of V vertices with 4 influences over J joints, a pose of I instances and its
+// palette, drawn in that order from one generator seeded with `seed`.
+template <typename T>
+struct SkinScene {
+    TestSkinMesh mesh;
+    TestSkinPose<T> pose;
+    std::vector<SkinPaletteStd430> palette;
+};
+
+template <typename T>
+SkinScene<T> randomSkinScene(std::uint64_t seed, std::size_t J, std::size_t V, std::size_t I) {
+    Random rng(seed);
+    SkinScene<T> s;
+    s.mesh = randomSkinMesh(rng, V, 4, J);
+    s.pose = randomSkinPose<T>(rng, J, I);
+    s.palette = paletteOf(s.pose, I);
+    return s;
+}
+
 struct SkinOutputs {
     std::vector<glm::vec3> positions, normals;
     std::vector<glm::vec4> tangents;
@@ -106,6 +125,36 @@ TYPED_TEST(Skinning, MatchesDoubleMatrixOracle) {
             }
         }
     }
+}
+
+// The second way to give the palette: joint globals and inverse binds, made into the palette by
+// run() as makeSkinPalette makes it, so the outputs are those of the palette job, bit for bit.
+TYPED_TEST(Skinning, PaletteFromGlobalsEqualsAGivenPalette) {
+    using T = TypeParam;
+    const std::size_t J = 6, V = 41, I = 3;
+    const SkinScene<T> scene = randomSkinScene<T>(29, J, V, I);
+    const auto& [mesh, pose, pal] = scene;
+    SkinOutputs given(I * V), made(I * V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, given).run().ok());
+    const std::vector<SkinPaletteStd430> none;
+    SkinningJob<T> job = jobFor<T>(mesh, J, I, none, made);
+    job.jointGlobals = pose.globals;
+    job.inverseBindMatrices = pose.inverseBinds;
+    EXPECT_TRUE(job.paletteFromGlobals());
+    const Status s = job.run();
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    EXPECT_EQ(0, std::memcmp(given.positions.data(), made.positions.data(),
+                             given.positions.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(0, std::memcmp(given.normals.data(), made.normals.data(),
+                             given.normals.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(0, std::memcmp(given.tangents.data(), made.tangents.data(),
+                             given.tangents.size() * sizeof(glm::vec4)));
+    // Both ways at once is refused, and so are globals of the wrong count.
+    job.palette = pal;
+    EXPECT_EQ(job.validate().error().code, Errc::invalid_argument);
+    job.palette = {};
+    job.jointGlobals = job.jointGlobals.first(J * I - 1);
+    EXPECT_EQ(job.validate().error().code, Errc::size_mismatch);
 }
 
 TYPED_TEST(Skinning, WeightsAreDividedByTheirSum) {
@@ -248,11 +297,9 @@ TYPED_TEST(Skinning, EmptyMeshAndZeroInstancesAreValid) {
 // Every refusal of validate(): run() returns it and leaves the outputs untouched.
 TYPED_TEST(Skinning, ValidateRefusesEveryBadInput) {
     using T = TypeParam;
-    Random rng(77);
     const std::size_t J = 5, V = 12, I = 2;
-    const auto good = randomSkinMesh(rng, V, 4, J);
-    const auto pose = randomSkinPose<T>(rng, J, I);
-    const auto pal = paletteOf(pose, I);
+    const SkinScene<T> scene = randomSkinScene<T>(77, J, V, I);
+    const auto& [good, pose, pal] = scene;
 
     struct Case {
         const char* name;
