@@ -342,6 +342,72 @@ TEST(gltf_pose, StepLinearAndCubicSplineOnASyntheticClip) {
     }
 }
 
+// Rotation keys whose signs alternate (q, -q', q'', ...): every neighbouring pair has a negative
+// dot product, so LINEAR must take the shortest arc (glTF 2.0, 3.11: slerp after negating one
+// key), STEP must hold the key as written and CUBICSPLINE must use the values as written (no
+// sign flips) and normalise. Node 0 turns about z by 50 degrees a second, so its LINEAR pose is
+// also known in closed form; node 1 (its child) turns about a tilted axis.
+TEST(gltf_pose, AlternatingSignRotationKeysInEveryInterpolation) {
+    const auto key = [](glm::dvec3 axis, double degrees, double sign) {
+        const glm::dvec3 a = glm::normalize(axis) * std::sin(degrees * M_PI / 360.0);
+        return std::vector<float>{float(sign * a.x), float(sign * a.y), float(sign * a.z),
+                                  float(sign * std::cos(degrees * M_PI / 360.0))};
+    };
+    const std::string dir = test::tempDir("vqm_gltf");
+    for (const char* interp : {"LINEAR", "STEP", "CUBICSPLINE"}) {
+        SCOPED_TRACE(interp);
+        const bool cubic = std::string(interp) == "CUBICSPLINE";
+        test::GltfBuilder g;
+        g.json["nodes"] = nlohmann::json::array(
+            {{{"name", "spin"}, {"children", {1}}},
+             {{"name", "tilt"}, {"translation", {1.0, 0.0, 0.0}}}});
+        g.json["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
+        const int in = g.floats({0.0f, 1.0f, 2.0f, 3.0f}, "SCALAR", 1);
+        std::vector<int> outs;
+        for (const glm::dvec3 axis : {glm::dvec3(0, 0, 1), glm::dvec3(1, -2, 3)}) {
+            std::vector<float> rot;
+            for (int k = 0; k < 4; ++k) {
+                const double sign = k % 2 == 0 ? 1.0 : -1.0;
+                const auto v = key(axis, 50.0 * k, sign);
+                // CUBICSPLINE: in-tangent, value, out-tangent (signed like the value, and
+                // different, so that taking one for the other shows).
+                const std::vector<float> tin{float(0.1 * sign), float(-0.05 * sign), 0.0f,
+                                             float(0.02 * sign)};
+                const std::vector<float> tout{float(-0.03 * sign), float(0.08 * sign),
+                                              float(0.04 * sign), 0.0f};
+                if (cubic) rot.insert(rot.end(), tin.begin(), tin.end());
+                rot.insert(rot.end(), v.begin(), v.end());
+                if (cubic) rot.insert(rot.end(), tout.begin(), tout.end());
+            }
+            outs.push_back(g.floats(rot, "VEC4", 4));
+        }
+        g.json["animations"] = nlohmann::json::array(
+            {{{"name", "signs"},
+              {"samplers",
+               {{{"input", in}, {"output", outs[0]}, {"interpolation", interp}},
+                {{"input", in}, {"output", outs[1]}, {"interpolation", interp}}}},
+              {"channels",
+               {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}},
+                {{"sampler", 1}, {"target", {{"node", 1}, {"path", "rotation"}}}}}}}});
+        const std::string path = dir + "/signs_" + interp + ".gltf";
+        test::writeBytes(path, g.gltf());
+        const Model m = loadOrFail(path);
+        ASSERT_EQ(m.animations.size(), 1u);
+        for (double t = 0.0; t <= 3.0; t += 0.125) {
+            auto pose = gltf::poseNodes(m, {0, t}, gltf::TimeMode::clamp);
+            ASSERT_TRUE(pose) << pose.error().message;
+            const auto want = oracleGlobals(m, 0, t);
+            for (std::size_t n = 0; n < m.nodes.size(); ++n)
+                EXPECT_LT(matrixError(pose->models[n].toMatrix(), want[n]), 1e-12) << t;
+            if (std::string(interp) != "LINEAR") continue;
+            // The shortest arc about z: 50 t degrees, never the 360 - 50 degree way round.
+            const Vec3<double> x = pose->locals[0].q() * Vec3<double>(1, 0, 0);
+            EXPECT_NEAR(x.x, std::cos(50.0 * t * M_PI / 180.0), 1e-6) << t;
+            EXPECT_NEAR(x.y, std::sin(50.0 * t * M_PI / 180.0), 1e-6) << t;
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // MATH.md 3.12: a non-uniformly scaled parent and a rotated child.
 
