@@ -226,9 +226,11 @@ TEST_P(gpu_skinning, BindPoseSkinsToRestPositions) {
     ASSERT_TRUE(gpuJob(s, gpu, true).run(ctx).ok());
     for (std::size_t i = 0; i < 3; ++i) {
         for (std::size_t v = 0; v < 500; ++v) {
-            // The same float bound as the CPU reference's bind-pose test.
-            EXPECT_LE(glm::length(gpu.positions[i * 500 + v] - s.mesh.positions[v]), 2e-3f);
-            EXPECT_LE(glm::length(gpu.normals[i * 500 + v] - s.mesh.normals[v]), 2e-3f);
+            // The derivation of the CPU reference's bind-pose test (test_skinning.cpp), in float
+            // on the device: measured on lavapipe 5.1e-6 (positions) and 4.2e-7 (normals); the
+            // bounds are about 4x those.
+            EXPECT_LE(glm::length(gpu.positions[i * 500 + v] - s.mesh.positions[v]), 2e-5f);
+            EXPECT_LE(glm::length(gpu.normals[i * 500 + v] - s.mesh.normals[v]), 2e-6f);
         }
     }
 }

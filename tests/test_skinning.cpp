@@ -61,6 +61,12 @@ TYPED_TEST(Skinning, PaletteIsGlobalTimesInverseBind) {
     const std::size_t J = 9, I = 3;
     const auto pose = randomSkinPose<T>(rng, J, I);
     const auto pal = paletteOf(pose, I);
+    // Relative to max(1, |entry|). An entry of A = (R M) B is 3 products of entries of R M (each
+    // 3 products itself) with B's plus a translation: about 8 roundings, ~8 eps in float; N =
+    // A^-T adds the adjugate over the determinant. The palette is stored as float, so for
+    // T = double only its final rounding (2^-24 = 6e-8) is left. Measured: float affine 1.08e-6,
+    // normal 1.13e-6 (9.5 eps); double 5.7e-8 and 5.4e-8. The bounds are about 3.5x those.
+    const double tol = std::is_same_v<T, float> ? 4e-6 : 2e-7;
     for (std::size_t i = 0; i < I; ++i) {
         for (std::size_t j = 0; j < J; ++j) {
             const glm::dmat4 A = oracleJointMatrix(pose.globals[i * J + j], pose.inverseBinds[j]);
@@ -68,10 +74,10 @@ TYPED_TEST(Skinning, PaletteIsGlobalTimesInverseBind) {
             const SkinPaletteStd430& e = pal[i * J + j];
             for (int r = 0; r < 3; ++r) {
                 for (int c = 0; c < 4; ++c)
-                    EXPECT_NEAR(e.affine[r][c], A[c][r], 1e-4 * std::max(1.0, std::abs(A[c][r])))
+                    EXPECT_NEAR(e.affine[r][c], A[c][r], tol * std::max(1.0, std::abs(A[c][r])))
                         << "affine row " << r << " col " << c;
                 for (int c = 0; c < 3; ++c)
-                    EXPECT_NEAR(e.normal[r][c], N[c][r], 2e-3 * std::max(1.0, std::abs(N[c][r])))
+                    EXPECT_NEAR(e.normal[r][c], N[c][r], tol * std::max(1.0, std::abs(N[c][r])))
                         << "normal row " << r << " col " << c;
                 EXPECT_EQ(e.normal[r][3], 0.0f);
             }
@@ -189,15 +195,20 @@ TYPED_TEST(Skinning, BindPoseSkinsToRestPositions) {
     const auto pal = paletteOf(pose, I);
     SkinOutputs out(I * V);
     ASSERT_TRUE(jobFor<T>(mesh, J, I, pal, out).run().ok());
-    // The joint matrices are the identity to within float rounding of products of entries up to
-    // ~10 (from the random inverse binds): positions up to 2 then move by well under 1e-4.
-    const float tol = std::is_same_v<T, float> ? 2e-3f : 2e-4f;
+    // Each entry of the joint matrix G B - I is a few roundings of products of entries up to ~10
+    // (from the random inverse binds), some 10 eps, which moves positions |x| <= 2 by a few 1e-6
+    // in float; the renormalised normals and tangents move by a few eps. T = double leaves the
+    // rounding of the float outputs (2^-24 |x| a component, |x| <= 2: at most 2.1e-7).
+    // Measured: float positions 3.46e-6, normals 5.0e-7, tangents 5.5e-7; double positions 0,
+    // normals 7.5e-9, tangents 6.0e-8. The bounds are about 4x the largest of each.
+    const float tol = std::is_same_v<T, float> ? 1.5e-5f : 2.5e-7f;
+    const float unitTol = std::is_same_v<T, float> ? 2e-6f : 2.5e-7f;
     for (std::size_t i = 0; i < I; ++i) {
         for (std::size_t v = 0; v < V; ++v) {
             const std::size_t at = i * V + v;
             EXPECT_LE(glm::length(out.positions[at] - mesh.positions[v]), tol) << v;
-            EXPECT_LE(glm::length(out.normals[at] - mesh.normals[v]), tol) << v;
-            EXPECT_LE(glm::length(out.tangents[at] - mesh.tangents[v]), tol) << v;
+            EXPECT_LE(glm::length(out.normals[at] - mesh.normals[v]), unitTol) << v;
+            EXPECT_LE(glm::length(out.tangents[at] - mesh.tangents[v]), unitTol) << v;
         }
     }
 }

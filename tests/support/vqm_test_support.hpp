@@ -21,9 +21,12 @@
 
 namespace vqm::test {
 
-// MATH.md 3.9: the largest errors seen were 1e-13 (double) and 6.5e-5 (float, coordinates up
-// to about 50); these bounds leave headroom and are relative to max(1, |reference|).
-inline constexpr double kDoubleTol = 1e-10;
+// Relative to max(1, |reference|). MATH.md 3.9: the largest errors seen were 1e-13 (double) and
+// 6.5e-5 (float, coordinates up to about 50). Double: a compose, inverse or apply is a few dozen
+// roundings of terms of the size of the result, then chains of up to a few of them: some hundred
+// eps = 2.2e-14 each; the largest measured over the double tests (test_vqm, test_paper,
+// test_jobs) is 4.8e-14 (Vqm/double.InverseBothSides), so 2e-13 is 4x that.
+inline constexpr double kDoubleTol = 2e-13;
 inline constexpr float kFloatTol = 2e-4f;
 
 template <typename T>
