@@ -153,22 +153,29 @@ TEST_F(gpu_context, NameMatchingNothingListsTheDevices) {
     EXPECT_NE(m.find("[0] "), std::string::npos) << m;
 }
 
+// Every device type, in any configuration: a type with a usable device opens one of that type;
+// a type without one is refused with a message that names the type.
 TEST_F(gpu_context, TypeMatchingNothingSaysSo) {
     auto devices = Context::enumerateDevices();
     ASSERT_TRUE(devices);
     for (DeviceType t :
          {DeviceType::discrete, DeviceType::integrated, DeviceType::virtual_gpu, DeviceType::cpu}) {
+        SCOPED_TRACE(deviceTypeName(t));
         bool present = false;
         for (const auto& d : *devices) present = present || (d.type == t && d.refusal.empty());
-        if (present) continue;
-        ContextOptions o;
+        auto o = options();
         o.device = DeviceSelector::byType(t);
-        auto c = Context::create(o);
-        ASSERT_FALSE(c);
-        EXPECT_NE(c.error().message.find(std::string("of type ") + deviceTypeName(t)),
-                  std::string::npos)
-            << c.error().message;
-        return;
+        if (present) {
+            EXPECT_EQ(open(o).deviceInfo().type, t);
+            closeAndCheck();
+        } else {
+            auto c = Context::create(o);
+            ASSERT_FALSE(c);
+            EXPECT_EQ(c.error().code, Errc::device);
+            EXPECT_NE(c.error().message.find(std::string("of type ") + deviceTypeName(t)),
+                      std::string::npos)
+                << c.error().message;
+        }
     }
 }
 

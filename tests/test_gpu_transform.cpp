@@ -94,6 +94,44 @@ void expectPointsClose(const VQM& t, const std::vector<float>& in, std::size_t i
                        << ")";
 }
 
+// GPU normals against R M^-T formed in double here (glm::inverse, not the host normalMatrix()
+// the job uploads). The host rounds N = R M^-T to float: forming M^-1 (adjugate over det) and
+// the product with R leaves each entry within a few eps kappa(M) |N| of the exact one, with
+// kappa(M) = |M|_F |M^-1|_F; the shader then adds the error of normalTolerance(). So
+// |gpu - exact| <= kExactNormalUlps eps (kappa(M) |N| |n| / |N n| + 1), with |N| the Frobenius
+// norm of the exact N. kappa_F >= 3 already covers the few eps of each step, so one eps per unit
+// is the bound: on lavapipe over this file's inputs the largest |gpu - exact| was 0.27 of it
+// (3.7x margin), and normals by M instead of M^-T fail it by orders of magnitude.
+constexpr double kExactNormalUlps = 1.0;
+
+void expectNormalsExact(const VQM& t, const std::vector<float>& in, std::size_t inStride,
+                        const std::vector<float>& gpu, std::size_t outStride, std::size_t n) {
+    const Mat3<double> M(t.M()), Minv = glm::inverse(M);
+    const Mat3<double> N = glm::mat3_cast(glm::normalize(Quat<double>(t.q()))) * glm::transpose(Minv);
+    const auto frob = [](const Mat3<double>& A) {
+        double s = 0.0;
+        for (int c = 0; c < 3; ++c)
+            for (int r = 0; r < 3; ++r) s += A[c][r] * A[c][r];
+        return std::sqrt(s);
+    };
+    const double kappa = frob(M) * frob(Minv), normN = frob(N);
+    std::size_t bad = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec3<double> r(at(in, inStride, i)), m = N * r;
+        const Vec3<double> want = m / glm::length(m);
+        const double tol = kExactNormalUlps * double(FLT_EPSILON) *
+                           (kappa * normN * glm::length(r) / glm::length(m) + 1.0);
+        const Vec3<float> g = at(gpu, outStride, i);
+        for (int k = 0; k < 3; ++k) {
+            const double ratio = std::abs(double(g[k]) - want[k]) / tol;
+            worst = std::max(worst, ratio);
+            if (!(ratio <= 1.0)) ++bad;
+        }
+    }
+    EXPECT_EQ(bad, 0u) << "worst normal |gpu - exact| / tolerance = " << worst;
+}
+
 void expectNormalsClose(const VQM& t, const std::vector<float>& in, std::size_t inStride,
                         const std::vector<float>& gpu, const std::vector<float>& cpu,
                         std::size_t outStride, std::size_t n) {
@@ -112,6 +150,7 @@ void expectNormalsClose(const VQM& t, const std::vector<float>& in, std::size_t 
             if (gpu[i * outStride + k] != cpu[i * outStride + k]) ++bad;
     }
     EXPECT_EQ(bad, 0u) << "worst normal |gpu - cpu| / tolerance = " << worst;
+    expectNormalsExact(t, in, inStride, gpu, outStride, n);
 }
 
 // ---------------------------------------------------------------------------------------------
