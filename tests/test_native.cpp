@@ -399,15 +399,25 @@ TEST(NativePointsStores, AutomaticAboveThresholdMatchesCached) {
 // ---------------------------------------------------------------------------------------------
 // Validation: the same Status as the reference for every invalid input, outputs untouched.
 
+// The native job of a reference job (points or hierarchy), on path o.path.
 template <typename T>
-void expectSameError(const vqm::TransformPointsJob<T>& ref, const char* what) {
+native::TransformPointsJob<T> nativeJob(const vqm::TransformPointsJob<T>& ref, native::Options o) {
+    return native::TransformPointsJob<T>::from(ref, o);
+}
+template <typename T>
+native::LocalToModelJob<T> nativeJob(const vqm::LocalToModelJob<T>& ref, native::Options o) {
+    return native::LocalToModelJob<T>::from(ref, o);
+}
+
+template <typename RefJob>
+void expectSameError(const RefJob& ref, const char* what) {
     SCOPED_TRACE(what);
     const Status want = ref.validate();
     ASSERT_FALSE(want.ok()) << "the reference accepts this case";
     for (Path p : native::supportedPaths()) {
         native::Options o;
         o.path = p;
-        const auto job = native::TransformPointsJob<T>::from(ref, o);
+        const auto job = nativeJob(ref, o);
         const Status v = job.validate();
         const Status r = job.run();
         ASSERT_FALSE(v.ok());
@@ -647,26 +657,6 @@ INSTANTIATE_TEST_SUITE_P(AllPaths, NativeHierarchy, testing::ValuesIn(hierarchyC
                          hierarchyConfigName);
 
 template <typename T>
-void expectSameHierarchyError(const vqm::LocalToModelJob<T>& ref, const char* what) {
-    SCOPED_TRACE(what);
-    const Status want = ref.validate();
-    ASSERT_FALSE(want.ok()) << "the reference accepts this case";
-    for (Path p : native::supportedPaths()) {
-        native::Options o;
-        o.path = p;
-        const auto job = native::LocalToModelJob<T>::from(ref, o);
-        const Status v = job.validate();
-        const Status r = job.run();
-        ASSERT_FALSE(v.ok());
-        ASSERT_FALSE(r.ok());
-        EXPECT_EQ(v.error().code, want.error().code);
-        EXPECT_EQ(v.error().message, want.error().message);
-        EXPECT_EQ(r.error().code, want.error().code);
-        EXPECT_EQ(r.error().message, want.error().message);
-    }
-}
-
-template <typename T>
 void invalidHierarchyJobs() {
     const std::vector<std::int32_t> parents{-1, 0, 1, 1};
     const std::vector<std::int32_t> cycle{1, 2, 0, -1};
@@ -677,18 +667,18 @@ void invalidHierarchyJobs() {
     std::span<const BasicVQM<T>> L(locals);
     std::span<BasicVQM<T>> Mo(models);
     using Job = vqm::LocalToModelJob<T>;
-    expectSameHierarchyError(Job{parents, &three, 2, L, Mo}, "levels for another hierarchy");
-    expectSameHierarchyError(Job{parents, nullptr, 3, L, Mo}, "too many instances");
-    expectSameHierarchyError(Job{parents, nullptr, 1, L, Mo}, "too few instances for the locals");
-    expectSameHierarchyError(Job{parents, nullptr, 2, L, Mo.first(7)}, "models too short");
-    expectSameHierarchyError(Job{parents, nullptr, 2, L, std::span<BasicVQM<T>>(locals)},
+    expectSameError(Job{parents, &three, 2, L, Mo}, "levels for another hierarchy");
+    expectSameError(Job{parents, nullptr, 3, L, Mo}, "too many instances");
+    expectSameError(Job{parents, nullptr, 1, L, Mo}, "too few instances for the locals");
+    expectSameError(Job{parents, nullptr, 2, L, Mo.first(7)}, "models too short");
+    expectSameError(Job{parents, nullptr, 2, L, std::span<BasicVQM<T>>(locals)},
                              "models are the locals");
-    expectSameHierarchyError(Job{cycle, nullptr, 2, L, Mo}, "cycle");
-    expectSameHierarchyError(Job{outOfRange, nullptr, 2, L, Mo}, "parent out of range");
-    expectSameHierarchyError(Job{self, nullptr, 2, L, Mo}, "own parent");
-    expectSameHierarchyError(Job{cycle, nullptr, 3, L, Mo},
+    expectSameError(Job{cycle, nullptr, 2, L, Mo}, "cycle");
+    expectSameError(Job{outOfRange, nullptr, 2, L, Mo}, "parent out of range");
+    expectSameError(Job{self, nullptr, 2, L, Mo}, "own parent");
+    expectSameError(Job{cycle, nullptr, 3, L, Mo},
                              "bad sizes are reported before the cycle");
-    expectSameHierarchyError(Job{parents, nullptr, std::numeric_limits<std::size_t>::max(), L, Mo},
+    expectSameError(Job{parents, nullptr, std::numeric_limits<std::size_t>::max(), L, Mo},
                              "instance count that overflows");
     for (const auto& m : models)
         EXPECT_TRUE(m.v() == Vec3<T>(0) && m.q() == quatWXYZ<T>(1, 0, 0, 0));
