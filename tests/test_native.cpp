@@ -255,13 +255,19 @@ void expectPaddingUntouched(const Buffer<T>& buf, const Buffer<T>* original, std
     if (!buf.guardsIntact()) ADD_FAILURE() << what << ": an element around the array was written";
 }
 
-class NativePoints : public testing::TestWithParam<Config> {
+// A test over a native path, skipped where this CPU cannot run the path.
+template <typename Param>
+class OnSupportedPath : public testing::TestWithParam<Param> {
   protected:
     void SetUp() override {
-        if (!native::pathSupported(GetParam().path))
-            GTEST_SKIP() << native::pathName(GetParam().path)
+        if (!native::pathSupported(this->GetParam().path))
+            GTEST_SKIP() << native::pathName(this->GetParam().path)
                          << " is not supported on this machine";
     }
+};
+
+class NativePoints : public OnSupportedPath<Config> {
+  protected:
 
     template <typename T>
     void run(std::uint64_t seed) {
@@ -554,13 +560,8 @@ void PrintTo(const HierarchyConfig& c, std::ostream* os) {
     *os << native::pathName(c.path) << ", " << c.threads << " threads";
 }
 
-class NativeHierarchy : public testing::TestWithParam<HierarchyConfig> {
+class NativeHierarchy : public OnSupportedPath<HierarchyConfig> {
   protected:
-    void SetUp() override {
-        if (!native::pathSupported(GetParam().path))
-            GTEST_SKIP() << native::pathName(GetParam().path)
-                         << " is not supported on this machine";
-    }
 
     template <typename T>
     void check(const std::vector<std::int32_t>& parents, std::size_t instances, std::uint64_t seed,
