@@ -15,3 +15,8 @@ endif()
 if(TARGET vqm_cli)
   vqm_add_test(test_cli_device SOURCES test_cli_device.cpp LIBS vqm_cli_commands PROPERTIES TIMEOUT 300)
 endif()
+# Golden files (tests/golden): every help text, --version, deterministic runs and bad usages,
+# byte for byte, in process. VQM_GOLDEN_UPDATE=1 rewrites the files and fails (see the test).
+if(TARGET vqm_cli)
+  vqm_add_test(test_cli_golden SOURCES test_cli_golden.cpp LIBS vqm_cli_commands PROPERTIES TIMEOUT 120)
+endif()
