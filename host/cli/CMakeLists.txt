@@ -1,18 +1,21 @@
 # The vqm command-line tool.
 #
-#   vqm_cli_options   the options every command shares, --device and the transform chain (no
-#                     main(), no I/O, no Vulkan): for commands, tests and fuzzers
-#   vqm_cli_commands  the commands (vqm apply, vqm transform, vqm devices), the point text reader/writer, the
+#   vqm_cli_options   the option parser and --help formatter (option_table), the options every
+#                     command shares, --device and the transform chain (no main(), no I/O, no
+#                     Vulkan): for commands, tests and fuzzers
+#   vqm_cli_commands  the command table (command_table.cpp) and one file per command (apply,
+#                     transform, devices, bench, pose, skin), the point text reader/writer, the
 #                     PointEngine seam and its engines: the CPU reference, the native CPU path
 #                     and, with VQM_BUILD_GPU=ON, the Vulkan engine
 #   vqm_cli           the executable `vqm`
 
-add_library(vqm_cli_options STATIC transform_options.cpp device_option.cpp)
+add_library(vqm_cli_options STATIC option_table.cpp transform_options.cpp device_option.cpp)
 target_include_directories(vqm_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings)
 
-add_library(vqm_cli_commands STATIC apply.cpp point_text.cpp help.cpp devices.cpp native_engine.cpp
-  transform.cpp bench_command.cpp pose.cpp skin.cpp)
+add_library(vqm_cli_commands STATIC command_table.cpp output.cpp apply.cpp point_text.cpp
+  reference_engine.cpp devices.cpp native_engine.cpp transform.cpp bench_command.cpp pose.cpp
+  skin.cpp)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io vqm::gltf Threads::Threads PRIVATE vqm_warnings
   nlohmann_json::nlohmann_json)

@@ -22,27 +22,6 @@
 namespace vqm::cli {
 namespace {
 
-class CpuReferenceEngine final : public PointEngine {
-  public:
-    std::string_view name() const override { return "cpu reference"; }
-    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
-        return run(chain.transformFloat, xyz);
-    }
-    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
-        return run(chain.transform, xyz);
-    }
-
-  private:
-    template <typename T>
-    static Status run(const BasicVQM<T>& transform, std::span<T> xyz) {
-        TransformPointsJob<T> job;
-        job.transform = transform;
-        job.input = packed(std::span<const T>(xyz));
-        job.output = packed(xyz);  // in place: the job allows input and output to be one array
-        return job.run();
-    }
-};
-
 template <typename T>
 constexpr std::string_view precisionName() {
     return sizeof(T) == sizeof(float) ? "float" : "double";
@@ -89,24 +68,30 @@ void verifyBatch(const ResolvedChain& chain, Precision precision, const PointEng
     }
 }
 
-template <typename T>
-ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
-                const StreamFds& fds, std::string_view choice) {
-    using Clock = std::chrono::steady_clock;
-    const auto start = Clock::now();
-    Clock::duration inEngine{};
+using Clock = std::chrono::steady_clock;
 
+// What the batches of one run added up to.
+struct StreamTotals {
+    std::uint64_t points = 0;
+    Clock::duration inEngine{};
+    Verification verification;
+};
+
+// Reads, transforms (and verifies) and writes batch after batch until the end of the input.
+// On an error: one line on err, the output flushed up to the last whole batch, failure.
+template <typename T>
+ExitCode streamBatches(const ApplyOptions& options, const ResolvedChain& chain,
+                       PointEngine& engine, const StreamFds& fds, StreamTotals& totals) {
     const std::size_t batch = options.batchPoints == 0 ? 1 : options.batchPoints;
     const RawBuffer<T> xyz(3 * batch);
-    std::vector<double> verifyIn, verifyRef;
-    if (options.verify) {
-        verifyIn.resize(3 * batch);
-        verifyRef.resize(3 * batch);
-    }
-    Verification verification;
+    std::vector<double> verifyIn(options.verify ? 3 * batch : 0), verifyRef(verifyIn.size());
     PointTextReader<T> reader(fds.in, options.readBlockBytes);
     PointTextWriter writer(fds.out);
-    std::uint64_t points = 0;
+    const auto fail = [&](std::string message) {
+        (void)writer.flush();  // the points before the failure go out whole
+        reportError(fds.err, message);
+        return ExitCode::failure;
+    };
     while (true) {
         const std::size_t n = reader.read(std::span<T>(xyz.data(), xyz.size()));
         if (n != 0) {
@@ -114,163 +99,207 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
             if (options.verify) std::copy(part.begin(), part.end(), verifyIn.begin());
             const auto t0 = Clock::now();
             const Status s = engine.transformBatch(chain, part);
-            inEngine += Clock::now() - t0;
-            if (!s) {
-                (void)writer.flush();  // the batches before this one, as for a bad line
-                reportError(fds.err, std::string(engine.name()) + ": " + s.error().message);
-                return ExitCode::failure;
-            }
+            totals.inEngine += Clock::now() - t0;
+            if (!s) return fail(std::string(engine.name()) + ": " + s.error().message);
             if (options.verify)
                 verifyBatch<T>(chain, options.precision, engine,
                                std::span<const double>(verifyIn.data(), 3 * n),
                                std::span<double>(verifyRef.data(), 3 * n), std::span<const T>(part),
-                               points, verification);
+                               totals.points, totals.verification);
             if (auto w = writer.write(std::span<const T>(part)); !w) {
                 reportError(fds.err, "standard output: " + w.error().message);
                 return ExitCode::failure;
             }
-            points += n;
+            totals.points += n;
         }
-        if (const auto& e = reader.error()) {
-            // The points before the bad line go out whole, so that the output shows where it
-            // stopped; the exit status says it is incomplete.
-            (void)writer.flush();
-            reportError(fds.err, (e->code == Errc::io ? "standard input: " : "") + e->message);
-            return ExitCode::failure;
-        }
+        // A bad line: the output shows where it stopped; the exit status says it is incomplete.
+        if (const auto& e = reader.error())
+            return fail((e->code == Errc::io ? "standard input: " : "") + e->message);
         if (n < batch) break;  // the end of the input
     }
     if (auto w = writer.flush(); !w) {
         reportError(fds.err, "standard output: " + w.error().message);
         return ExitCode::failure;
     }
+    return ExitCode::success;
+}
+
+// The --summary line (without "vqm: ").
+std::string summaryLine(std::string_view precision, const PointEngine& engine, double seconds,
+                        const StreamTotals& totals, bool verify, std::string_view choice) {
+    const double engineSeconds = std::chrono::duration<double>(totals.inEngine).count();
+    auto mps = [&](double s) { return s > 0.0 ? double(totals.points) / s / 1e6 : 0.0; };
+    std::string line = "summary: " + std::to_string(totals.points) + " points, " +
+                       std::string(precision) + " precision, " + std::string(engine.name());
+    char buf[512];
+    std::snprintf(buf, sizeof buf, ", %.3g s (transform %.3g s", seconds, engineSeconds);
+    line += buf;
+    if (engine.deviceSeconds() >= 0.0) {
+        std::snprintf(buf, sizeof buf, ", device kernels %.3g s", engine.deviceSeconds());
+        line += buf;
+    }
+    std::snprintf(buf, sizeof buf,
+                  "), transform %.4g million points/s, overall %.4g million points/s",
+                  mps(engineSeconds), mps(seconds));
+    line += buf;
+    if (verify) {
+        const Verification& v = totals.verification;
+        std::snprintf(buf, sizeof buf,
+                      ", verify: largest difference from the CPU reference %.3g absolute, "
+                      "%.3g relative, %.3g of the bound (%s)",
+                      v.maxAbs, v.maxRel, v.worstRatio, v.beyond == 0 ? "pass" : "FAIL");
+        line += buf;
+    }
+    if (!choice.empty()) line += "; " + std::string(choice);
+    return line;
+}
+
+// The --verify failure line (without "vqm: ").
+std::string verifyFailureLine(const Verification& v) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "--verify: %llu of %llu coordinates differ from the CPU reference by more "
+                  "than the bound 16 eps (|v|_inf + ||M||_F |r|_2) (largest %.3g, %.3g times "
+                  "the bound; first at point %llu)",
+                  static_cast<unsigned long long>(v.beyond),
+                  static_cast<unsigned long long>(v.compared), v.maxAbs, v.worstRatio,
+                  static_cast<unsigned long long>(v.firstBeyond));
+    return buf;
+}
+
+template <typename T>
+ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
+                const StreamFds& fds, std::string_view choice) {
+    const auto start = Clock::now();
+    StreamTotals totals;
+    if (const ExitCode code = streamBatches<T>(options, chain, engine, fds, totals);
+        code != ExitCode::success)
+        return code;
     if (options.summary) {
         const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-        const double engineSeconds = std::chrono::duration<double>(inEngine).count();
-        auto mps = [&](double s) { return s > 0.0 ? double(points) / s / 1e6 : 0.0; };
-        std::string line = "summary: " + std::to_string(points) + " points, " +
-                           std::string(precisionName<T>()) + " precision, " +
-                           std::string(engine.name());
-        char buf[512];
-        std::snprintf(buf, sizeof buf, ", %.3g s (transform %.3g s", seconds, engineSeconds);
-        line += buf;
-        if (engine.deviceSeconds() >= 0.0) {
-            std::snprintf(buf, sizeof buf, ", device kernels %.3g s", engine.deviceSeconds());
-            line += buf;
-        }
-        std::snprintf(buf, sizeof buf,
-                      "), transform %.4g million points/s, overall %.4g million points/s",
-                      mps(engineSeconds), mps(seconds));
-        line += buf;
-        if (options.verify) {
-            std::snprintf(buf, sizeof buf,
-                          ", verify: largest difference from the CPU reference %.3g absolute, "
-                          "%.3g relative, %.3g of the bound (%s)",
-                          verification.maxAbs, verification.maxRel, verification.worstRatio,
-                          verification.beyond == 0 ? "pass" : "FAIL");
-            line += buf;
-        }
-        if (!choice.empty()) line += "; " + std::string(choice);
-        reportError(fds.err, line);
+        reportError(fds.err, summaryLine(precisionName<T>(), engine, seconds, totals,
+                                         options.verify, choice));
     }
-    if (verification.beyond != 0) {
-        char buf[512];
-        std::snprintf(buf, sizeof buf,
-                      "--verify: %llu of %llu coordinates differ from the CPU reference by more "
-                      "than the bound 16 eps (|v|_inf + ||M||_F |r|_2) (largest %.3g, %.3g times "
-                      "the bound; first at point %llu)",
-                      static_cast<unsigned long long>(verification.beyond),
-                      static_cast<unsigned long long>(verification.compared), verification.maxAbs,
-                      verification.worstRatio,
-                      static_cast<unsigned long long>(verification.firstBeyond));
-        reportError(fds.err, buf);
+    if (totals.verification.beyond != 0) {
+        reportError(fds.err, verifyFailureLine(totals.verification));
         return ExitCode::failure;
     }
     return ExitCode::success;
 }
 
-}  // namespace
-
-bool writeAll(int fd, std::string_view text) {
-    while (!text.empty()) {
-        const ssize_t n = ::write(fd, text.data(), text.size());
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return false;
-        text.remove_prefix(static_cast<std::size_t>(n));
+// The options of vqm apply besides the transform chain (TransformOptionParser, offered each
+// argument first). Help: the rows at column 28, then the shared --device and chain paragraphs.
+Status setPrecision(ApplyOptions& o, std::string_view value) {
+    if (value == "float") {
+        o.precision = Precision::float32;
+    } else if (value == "double") {
+        o.precision = Precision::float64;
+    } else {
+        return usage("--precision: '" + printable(value) + "' is not float or double");
     }
-    return true;
+    return {};
 }
 
-ExitCode writeText(const StreamFds& fds, std::string_view text) {
-    if (writeAll(fds.out, text)) return ExitCode::success;
-    reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
-    return ExitCode::failure;
+constexpr OptionRow<ApplyOptions> kApplyOptions[] = {
+    {option("--precision", "float|double", "double",
+            "arithmetic and output precision (default double); the chain is\n"
+            "composed in double, then rounded once to float")
+         .withMissingValue("--precision needs a value: float or double"),
+     setPrecision},
+    {option("--summary", "", "", "one line on standard error: points, precision, the device (and,\n"
+              "under auto, what it chose and why), seconds, million points per\n"
+              "second of the transform itself and overall (from the first read\n"
+              "to the last write; opening the device is not counted), and with\n"
+              "--verify the largest difference"),
+     [](ApplyOptions& o, std::string_view) -> Status {
+         o.summary = true;
+         return {};
+     }},
+    {option("--verify", "", "", "also transform every point in double with the CPU reference and\n"
+              "compare: the summary gives the largest absolute and relative\n"
+              "difference, and vqm exits 1 if any coordinate differs by more than\n"
+              "16 eps (|v|_inf + ||M||_F |r|_2), eps = 2^-23 in float precision and\n"
+              "2^-52 in double (r the input point, [v, q, M] the chain); on a\n"
+              "Vulkan device in double precision 16 * 2^-23 ||M||_F |r - o|_2 is\n"
+              "added (o the batch's local origin, see below)"),
+     [](ApplyOptions& o, std::string_view) -> Status {
+         o.verify = true;
+         return {};
+     }},
+    {deviceOptionSpec({}, true),
+     [](ApplyOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
+    {helpOptionSpec()},
+};
+
+constexpr std::string_view kApplyUsage =
+    "Usage: vqm apply [TRANSFORM] [--device D] [--precision float|double] [--verify] [--summary]\n"
+    "                 < in.xyz > out.xyz\n";
+
+constexpr std::string_view kApplyIntro = R"(
+Reads points on standard input, one "x y z" line each, and writes each transformed point as one
+"x y z" line on standard output, in input order, streaming (the input is never held whole).
+
+Input: three numbers per line separated by spaces or tabs (CRLF line ends are accepted). Empty
+lines, blank lines and lines whose first non-blank character is '#' are skipped and produce no
+output. Any other line must hold exactly three numbers; "inf" and "nan" pass through. A bad line
+stops vqm with one error naming its line number (counting every line from 1) and exit status 1;
+the points before it have been written, so such output is incomplete.
+Output: each number in the shortest form that reads back as the same value: at most 9
+significant digits in float precision, 17 in double.
+
+Options:
+)";
+
+constexpr std::string_view kApplyOutro = R"(
+Double precision on a Vulkan device: the GPU computes in float, so each batch (65536 points) is
+moved to a local origin o, the centre of its bounding box, in double; the GPU transforms the
+float offsets r - o by R M, and T(o) is added back in double. The error is float rounding of
+|M| |r - o| rather than of |M| |r| + |v|: close to double accuracy for data far from the origin
+and small in extent, float accuracy of the extent otherwise. Use --device cpu for full double.
+
+)";
+
+constexpr std::string_view kExample = R"(
+Example: scale x by 2, turn 90 degrees about z, then move by (1,2,3); then undo it:
+  printf '1 1 1\n' | vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3
+  4.440892098500626e-16 4 4           (0 4 4 to the rounding of a 90 degree turn, on the CPU)
+  vqm apply --scale 2,1,1 --rotate 0,0,1,90 --translate 1,2,3 --invert < out.xyz
+A chain: turn about z, then about x (the second transform applies to the result of the first):
+  vqm apply --rotate 0,0,1,30 --then --rotate 1,0,0,90 --precision float < in.xyz
+
+Exit status: 0 success; 1 bad data or another failure (a bad input line, a read or write
+error, --invert of a chain with a singular scale); 2 bad usage (an unknown option, a bad option
+value such as a zero --quat).
+)";
+
+CommandSyntax applySyntax() {
+    CommandSyntax syntax;
+    syntax.command = "apply";
+    syntax.unknownOption = "apply: unknown option '%s' (see vqm apply --help)";
+    syntax.refusePositional =
+        "apply: unexpected argument '%s': points are read on standard input (see vqm apply "
+        "--help)";
+    return syntax;
 }
 
-void reportError(int fd, std::string_view message) {
-    std::string line = "vqm: ";
-    line += message;
-    line += '\n';
-    (void)writeAll(fd, line);  // if standard error fails, nothing is left to tell
-}
+}  // namespace
 
 Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
     ApplyOptions options;
     TransformOptionParser transforms;
-    DeviceOptionParser device;
-    bool precisionSeen = false;
-    for (std::size_t i = 0; i < args.size();) {
-        const auto matched = consumeSharedOptions(transforms, device, args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-
-        const std::string_view arg = args[i];
-        const std::size_t eq = arg.find('=');
-        const std::string_view name = arg.substr(0, eq);
-        if (arg == "-h" || arg == "--help") {
-            options.help = true;
-            return options;
-        }
-        if (name == "--precision") {
-            std::string_view value;
-            if (eq != std::string_view::npos) {
-                value = arg.substr(eq + 1);
-            } else if (i + 1 < args.size()) {
-                value = args[++i];
-            } else {
-                return usage("--precision needs a value: float or double");
-            }
-            if (precisionSeen) return usage("--precision given twice");
-            precisionSeen = true;
-            if (value == "float") {
-                options.precision = Precision::float32;
-            } else if (value == "double") {
-                options.precision = Precision::float64;
-            } else {
-                return usage("--precision: '" + printable(value) + "' is not float or double");
-            }
-            ++i;
-        } else if (name == "--summary") {
-            if (eq != std::string_view::npos) return usage("--summary takes no value");
-            if (options.summary) return usage("--summary given twice");
-            options.summary = true;
-            ++i;
-        } else if (name == "--verify") {
-            if (eq != std::string_view::npos) return usage("--verify takes no value");
-            if (options.verify) return usage("--verify given twice");
-            options.verify = true;
-            ++i;
-        } else if (looksLikeOption(arg)) {
-            return usage("apply: unknown option '" + printable(arg) + "' (see vqm apply --help)");
-        } else {
-            return usage("apply: unexpected argument '" + printable(arg) +
-                         "': points are read on standard input (see vqm apply --help)");
-        }
+    CommandSyntax syntax = applySyntax();
+    syntax.chain = [&](std::span<const std::string_view> a, std::size_t& i) {
+        return transforms.consume(a, i);
+    };
+    auto parsed = parseOptions(syntax, kApplyOptions, args, options);
+    if (!parsed) return parsed.error();
+    if (parsed->help) {
+        options.help = true;
+        return options;
     }
     auto chain = transforms.finish();
     if (!chain) return chain.error();
     options.chain = std::move(*chain);
-    options.device = device.choice();
     return options;
 }
 
@@ -293,17 +322,6 @@ Result<ResolvedChain> resolveForApply(const TransformChain& chain, Precision pre
                         "the transform overflows float precision (try --precision double)");
     }
     return r;
-}
-
-double PointEngine::errorBound(const ResolvedChain& chain, Precision precision,
-                               const Vec3<double>& r) const {
-    const double eps = precision == Precision::float32 ? std::numeric_limits<float>::epsilon()
-                                                       : std::numeric_limits<double>::epsilon();
-    return 16.0 * eps * (chain.normV + chain.normM * glm::length(r));
-}
-
-std::unique_ptr<PointEngine> makeCpuReferenceEngine() {
-    return std::make_unique<CpuReferenceEngine>();
 }
 
 ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
@@ -359,44 +377,16 @@ ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& f
     return code;
 }
 
-ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
-    try {
-        if (args.empty()) {
-            reportError(fds.err,
-                        "no command given (usage: vqm apply [TRANSFORM] < in.xyz > out.xyz; see "
-                        "vqm --help)");
-            return ExitCode::usage;
-        }
-        const std::string_view command = args[0];
-        if (command == "-h" || command == "--help" || command == "help") {
-            const std::string_view topic = command == "help" && args.size() > 1 ? args[1] : "";
-            return writeText(fds, topic == "apply"       ? applyHelp()
-                                  : topic == "devices"   ? devicesHelp()
-                                  : topic == "transform" ? transformHelp()
-                                  : topic == "bench"     ? benchHelp()
-                                  : topic == "pose"      ? poseHelp()
-                                  : topic == "skin"      ? skinHelp()
-                                                         : vqmHelp());
-        }
-        if (command == "--version") {
-            return writeText(fds, "vqm " + std::string(vqmVersion()) + "\n");
-        }
-        if (command == "apply") return applyCommand(args.subspan(1), fds);
-        if (command == "devices") return devicesCommand(args.subspan(1), fds);
-        if (command == "transform") return transformCommand(args.subspan(1), fds);
-        if (command == "bench") return benchCommand(args.subspan(1), fds);
-        if (command == "pose") return poseCommand(args.subspan(1), fds);
-        if (command == "skin") return skinCommand(args.subspan(1), fds);
-        if (looksLikeOption(command))
-            reportError(fds.err, "unknown option '" + printable(command) + "' (see vqm --help)");
-        else
-            reportError(fds.err, "unknown command '" + printable(command) + "' (see vqm --help)");
-        return ExitCode::usage;
-    } catch (const std::exception& e) {
-        // Nothing in vqm is expected to throw here; std::bad_alloc is the likely one.
-        reportError(fds.err, std::string("internal error: ") + e.what());
-        return ExitCode::failure;
-    }
+std::string_view applyHelp() {
+    static const std::string text = std::string(kApplyUsage) + std::string(kApplyIntro) +
+                                    formatOptions(kApplyOptions, 28) + std::string(kApplyOutro) +
+                                    std::string(deviceOptionHelp()) + "\n" +
+                                    std::string(transformOptionsHelp()) + std::string(kExample);
+    return text;
+}
+
+std::string_view applyExample() {
+    return kExample;
 }
 
 }  // namespace vqm::cli

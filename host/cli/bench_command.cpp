@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "device_option.hpp"
+#include "option_table.hpp"
 #include "engines.hpp"
 #include "vqm/hierarchy.hpp"
 #include "vqm/jobs.hpp"
@@ -578,10 +579,7 @@ Result<std::size_t> parseCount(std::string_view name, std::string_view value, st
     return n;
 }
 
-}  // namespace
-
-std::string_view benchHelp() {
-    return R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
+constexpr std::string_view kBenchIntro = R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
 
 Measures VQM throughput on the chosen devices: the native CPU path ("cpu") and, with --device
 all (the default), every usable Vulkan device too. For each device: its own copy bandwidth
@@ -597,68 +595,71 @@ kernel, load average, date) and each device's driver come first. Two warm-up run
 median and the spread (min, max), items a second, GB/s, and the fraction of the device's
 roofline and of the host's memcpy (on all threads).
 
-  --device D         all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)
-  --size N           points per transform run, joints per hierarchy run, vertices per
-                     skinning run (default 1048576)
-  --repetitions K    timed repetitions after the warm-up (default 5)
-  --json FILE        also write everything (machine, devices, rows, raw times) as JSON
-  -h, --help         this help
 )";
+
+constexpr OptionSpec benchRow(std::string_view name, std::string_view value,
+                              std::string_view defaultValue, std::string_view help) {
+    return option(name, value, defaultValue, help).withRepeat(Repeat::refusedBeforeValue);
 }
 
+// vqm bench's options; --help lists them at column 21.
+constexpr OptionRow<BenchOptions> kBenchOptions[] = {
+    {benchRow("--device", "D", "all",
+              "all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         if (v != "all") {
+             auto c = parseDeviceChoice(v);
+             if (!c) return makeError(Errc::invalid_argument, "bench: " + c.error().message);
+         }
+         o.device = std::string(v);
+         return {};
+     }},
+    {benchRow("--size", "N", "1048576",
+              "points per transform run, joints per hierarchy run, vertices per\n"
+              "skinning run (default 1048576)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         auto n = parseCount("--size", v, std::size_t(1) << 30);
+         if (!n) return n.error();
+         o.size = *n;
+         return {};
+     }},
+    {benchRow("--repetitions", "K", "5", "timed repetitions after the warm-up (default 5)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         auto n = parseCount("--repetitions", v, 100000);
+         if (!n) return n.error();
+         o.repetitions = *n;
+         return {};
+     }},
+    {benchRow("--json", "FILE", "",
+              "also write everything (machine, devices, rows, raw times) as JSON"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         if (v.empty()) return makeError(Errc::invalid_argument, "bench: --json needs a file name");
+         o.json = std::string(v);
+         return {};
+     }},
+    {helpOptionSpec()},
+};
+
+}  // namespace
+
+std::string_view benchHelp() {
+    static const std::string text = std::string(kBenchIntro) + formatOptions(kBenchOptions, 21);
+    return text;
+}
+
+// -h/--help anywhere is noted and the parse goes on: a bad option after it is still an error.
 Result<BenchOptions> parseBenchOptions(std::span<const std::string_view> args) {
     BenchOptions o;
-    bool seen[4] = {false, false, false, false};
-    for (std::size_t i = 0; i < args.size(); ++i) {
-        std::string_view arg = args[i];
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            continue;
-        }
-        std::string_view name = arg, value;
-        bool hasValue = false;
-        if (const auto eq = arg.find('=');
-            arg.rfind("--", 0) == 0 && eq != std::string_view::npos) {
-            name = arg.substr(0, eq);
-            value = arg.substr(eq + 1);
-            hasValue = true;
-        }
-        const std::string_view names[4] = {"--device", "--size", "--repetitions", "--json"};
-        const auto k = std::find(std::begin(names), std::end(names), name) - std::begin(names);
-        if (k == 4)
-            return makeError(
-                Errc::invalid_argument,
-                "bench: unexpected argument '" + printable(arg) + "' (see vqm bench --help)");
-        if (seen[k])
-            return makeError(Errc::invalid_argument,
-                             "bench: " + std::string(name) + " given twice");
-        seen[k] = true;
-        if (!hasValue) {
-            if (i + 1 >= args.size())
-                return makeError(Errc::invalid_argument,
-                                 "bench: " + std::string(name) + " needs a value");
-            value = args[++i];
-        }
-        if (k == 0) {
-            if (value != "all") {
-                auto c = parseDeviceChoice(value);
-                if (!c) return makeError(Errc::invalid_argument, "bench: " + c.error().message);
-            }
-            o.device = std::string(value);
-        } else if (k == 1) {
-            auto n = parseCount(name, value, std::size_t(1) << 30);
-            if (!n) return n.error();
-            o.size = *n;
-        } else if (k == 2) {
-            auto n = parseCount(name, value, 100000);
-            if (!n) return n.error();
-            o.repetitions = *n;
-        } else {
-            if (value.empty())
-                return makeError(Errc::invalid_argument, "bench: --json needs a file name");
-            o.json = std::string(value);
-        }
-    }
+    CommandSyntax syntax;
+    syntax.command = "bench";
+    syntax.unknownOption = syntax.refusePositional =
+        "bench: unexpected argument '%s' (see vqm bench --help)";
+    syntax.helpStops = false;
+    syntax.errorPrefix = "bench: ";
+    syntax.splitDashDashOnly = true;
+    auto parsed = parseOptions(syntax, kBenchOptions, args, o);
+    if (!parsed) return parsed.error();
+    o.help = parsed->help;
     return o;
 }
 

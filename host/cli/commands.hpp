@@ -1,5 +1,7 @@
-// The vqm commands, without main(): `vqm apply` streams x y z points from standard input to
-// standard output through a PointEngine; runVqm() dispatches argv to it.
+// The vqm tool without main(): runVqm() dispatches argv through the command table
+// (command_table.hpp: apply, transform, devices, bench, pose, skin), and what every command
+// shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
+// x y z points from standard input to standard output through a PointEngine.
 #pragma once
 
 #include <cstddef>
@@ -89,11 +91,13 @@ ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, Point
 // The whole command: parse, --help, resolve, run.
 ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& fds);
 
-// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm apply ...`,
-// `vqm devices ...`.
+// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm help NAME` and
+// `vqm NAME ...` for every command of the table.
 ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds);
 
 std::string_view applyHelp();
+// The example paragraph that ends vqm apply --help and vqm --help.
+std::string_view applyExample();
 std::string_view vqmHelp();
 std::string_view vqmVersion();
 

@@ -114,45 +114,32 @@ Result<DeviceChoice> parseDeviceChoice(std::string_view value) {
     return c;
 }
 
-Result<Matched> DeviceOptionParser::consume(std::span<const std::string_view> args,
-                                            std::size_t& i) {
-    const std::string_view arg = args[i];
-    const std::size_t eq = arg.find('=');
-    if (arg.substr(0, eq) != "--device") return Matched::no;
-    std::string_view value;
-    std::size_t next = i + 1;
-    if (eq != std::string_view::npos) {
-        value = arg.substr(eq + 1);
-    } else {
-        if (next >= args.size())
-            return usage("--device needs a value: auto, cpu, gpu, a device index or a name");
-        value = args[next++];
-        if (looksLikeOption(value))
-            return usage("--device needs a value, got the option '" + printable(value) + "'");
-    }
-    if (given_) return usage("--device given twice");
-    auto c = parseDeviceChoice(value);
-    if (!c) return c.error();
-    choice_ = std::move(*c);
-    given_ = true;
-    i = next;
-    return Matched::yes;
-}
+namespace {
+
+// The rows of the shared --device paragraph (help only: the option itself is deviceOptionSpec).
+constexpr OptionSpec kDeviceValues[] = {
+    helpRow("--device auto",
+                   "(default) a real Vulkan GPU (discrete, integrated or virtual) when there\n"
+                   "is one; where the only Vulkan device is a software one (lavapipe) or\n"
+                   "there is none, the native CPU path, which is faster than lavapipe here"),
+    helpRow("--device cpu",
+                   "the native CPU path: every core, vectorised (AVX2/AVX-512 when present)"),
+    helpRow("--device gpu",
+                   "the Vulkan path on the best Vulkan device (lavapipe where it is the\n"
+                   "only one)"),
+    helpRow("--device INDEX", "the Vulkan device with that index (vqm devices lists them)"),
+    helpRow("--device NAME", "the Vulkan device whose name contains NAME, ignoring case"),
+};
+
+}  // namespace
 
 std::string_view deviceOptionHelp() {
-    return R"(Device option:
-  --device auto          (default) a real Vulkan GPU (discrete, integrated or virtual) when there
-                         is one; where the only Vulkan device is a software one (lavapipe) or
-                         there is none, the native CPU path, which is faster than lavapipe here
-  --device cpu           the native CPU path: every core, vectorised (AVX2/AVX-512 when present)
-  --device gpu           the Vulkan path on the best Vulkan device (lavapipe where it is the
-                         only one)
-  --device INDEX         the Vulkan device with that index (vqm devices lists them)
-  --device NAME          the Vulkan device whose name contains NAME, ignoring case
-An INDEX or NAME that matches no device (or a NAME that matches several) is bad usage (exit 2);
-gpu on a machine without a usable Vulkan device is a failure (exit 1). VQM_VALIDATION=1 in the
-environment enables the Khronos validation layer, and any validation message is an error.
-)";
+    static const std::string text =
+        "Device option:\n" + formatOptions(kDeviceValues, 25) +
+        "An INDEX or NAME that matches no device (or a NAME that matches several) is bad usage (exit 2);\n"
+        "gpu on a machine without a usable Vulkan device is a failure (exit 1). VQM_VALIDATION=1 in the\n"
+        "environment enables the Khronos validation layer, and any validation message is an error.\n";
+    return text;
 }
 
 const char* candidateTypeName(DeviceCandidate::Type type) noexcept {

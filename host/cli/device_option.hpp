@@ -23,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "option_table.hpp"
 #include "transform_options.hpp"
 #include "vqm/result.hpp"
 
@@ -41,31 +42,22 @@ struct DeviceChoice {
 // Parses one --device value. Every error is a usage error.
 Result<DeviceChoice> parseDeviceChoice(std::string_view value);
 
-// Collects --device from an argument list in which other options are interleaved, as
-// TransformOptionParser does: a command offers each argument to consume() first.
-class DeviceOptionParser {
-  public:
-    // If args[i] is --device VALUE or --device=VALUE, parses it, moves i past it and returns
-    // Matched::yes; Matched::no, i unchanged, for any other argument. A second --device, a
-    // missing or bad value are usage errors.
-    Result<Matched> consume(std::span<const std::string_view> args, std::size_t& i);
-    const DeviceChoice& choice() const { return choice_; }
-    bool given() const { return given_; }
+// The --device row of a command's option table (option_table.hpp), with the command's own help
+// text; `hidden` when the command lists it in the shared paragraph (deviceOptionHelp) instead.
+// A second --device, a missing value or one that looks like an option are usage errors.
+constexpr OptionSpec deviceOptionSpec(std::string_view help = {}, bool hidden = false) {
+    return option("--device", "D", "auto", help)
+        .refusingOptionValues()
+        .withMissingValue("--device needs a value: auto, cpu, gpu, a device index or a name")
+        .asHidden(hidden);
+}
 
-  private:
-    DeviceChoice choice_;
-    bool given_ = false;
-};
-
-// The options every command shares, offered in turn: the transform options, then --device.
-// Matched::yes (i moved past them) or Matched::no (i unchanged); errors as each parser's.
-inline Result<Matched> consumeSharedOptions(TransformOptionParser& transforms,
-                                            DeviceOptionParser& device,
-                                            std::span<const std::string_view> args,
-                                            std::size_t& i) {
-    auto matched = transforms.consume(args, i);
-    if (!matched || *matched == Matched::yes) return matched;
-    return device.consume(args, i);
+// The setter of that row: parses VALUE into `out`.
+inline Status setDeviceChoice(DeviceChoice& out, std::string_view value) {
+    auto c = parseDeviceChoice(value);
+    if (!c) return c.error();
+    out = std::move(*c);
+    return {};
 }
 
 // The paragraph of --help that describes --device, shared by every command.

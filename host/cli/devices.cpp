@@ -158,25 +158,25 @@ device, 1 for a choice this machine cannot run).
 }
 
 ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    DeviceOptionParser parser;
-    for (std::size_t i = 0; i < args.size();) {
-        if (args[i] == "-h" || args[i] == "--help") {
-            if (writeAll(fds.out, devicesHelp())) return ExitCode::success;
-            reportError(fds.err,
-                        std::string("standard output: write failed: ") + std::strerror(errno));
-            return ExitCode::failure;
-        }
-        auto m = parser.consume(args, i);
-        if (!m) {
-            reportError(fds.err, m.error().message);
-            return ExitCode::usage;
-        }
-        if (*m == Matched::no) {
-            reportError(fds.err, "devices: unexpected argument '" + printable(args[i]) +
-                                     "' (see vqm devices --help)");
-            return ExitCode::usage;
-        }
+    struct DevicesOptions {
+        DeviceChoice device;
+        bool given = false;
+    } options;
+    static constexpr OptionRow<DevicesOptions> kRows[] = {
+        {deviceOptionSpec(), [](DevicesOptions& o, std::string_view v) {
+             o.given = true;
+             return setDeviceChoice(o.device, v);
+         }}};
+    CommandSyntax syntax;
+    syntax.command = "devices";
+    syntax.unknownOption = syntax.refusePositional =
+        "devices: unexpected argument '%s' (see vqm devices --help)";
+    auto parsed = parseOptions(syntax, kRows, args, options);
+    if (!parsed) {
+        reportError(fds.err, parsed.error().message);
+        return ExitCode::usage;
     }
+    if (parsed->help) return writeText(fds, devicesHelp());
 
     std::string out;
 #if VQM_CLI_GPU
@@ -201,8 +201,8 @@ ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds&
     auto autoPlan = chooseDevice(DeviceChoice{}, inv);
     out += (autoPlan ? autoPlan->why : "auto: " + autoPlan.error().message) + "\n";
     std::optional<Error> failed;
-    if (parser.given() && parser.choice().by != DeviceChoice::By::automatic) {
-        auto plan = chooseDevice(parser.choice(), inv);
+    if (options.given && options.device.by != DeviceChoice::By::automatic) {
+        auto plan = chooseDevice(options.device, inv);
         if (plan)
             out += plan->why + "\n";
         else

@@ -32,6 +32,7 @@ struct GltfOptions {
     std::int32_t skin = 0;                 // --skin INDEX (vqm pose)
     std::size_t instances = 0;             // --instances K (vqm skin)
     double timeStep = 0.0;                 // --time-step DT (vqm skin --instances)
+    bool timeStepGiven = false;
     DeviceChoice device;
     bool help = false;
 };

@@ -11,6 +11,7 @@
 #include "engines.hpp"
 #include "gltf_commands.hpp"
 #include "number_text.hpp"
+#include "option_table.hpp"
 #include "vqm/jobs.hpp"
 
 #if VQM_CLI_GPU
@@ -32,92 +33,153 @@ bool endsWith(const std::string& s, const char* suffix) {
 
 }  // namespace
 
-Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin) {
-    GltfOptions o;
-    DeviceOptionParser device;
-    std::vector<std::string_view> positional;
-    bool timeSeen = false, skinSeen = false, stepSeen = false;
-    for (std::size_t i = 0; i < args.size();) {
-        const auto matched = device.consume(args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-        const std::string_view arg = args[i];
-        const std::size_t eq = arg.find('=');
-        const std::string_view name = arg.substr(0, eq);
-        std::string_view v;
-        const auto value = [&]() -> Status {
-            if (eq != std::string_view::npos)
-                v = arg.substr(eq + 1);
-            else if (i + 1 < args.size())
-                v = args[++i];
-            else
-                return usage(std::string(name) + " needs a value");
-            return {};
-        };
-        const auto number = [&](double& out, bool positive) -> Status {
-            if (auto s = value(); !s) return s;
-            if (parseNumber(v.data(), v.data() + v.size(), out) != NumberParse::ok ||
-                !std::isfinite(out) || (positive && !(out > 0.0)))
-                return usage(std::string(name) + ": '" + printable(v) + "' is not a " +
-                             (positive ? "positive " : "") + "number of seconds");
-            return {};
-        };
-        const auto count = [&](std::uint64_t& out) -> Status {
-            if (auto s = value(); !s) return s;
-            double d = 0;
-            if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
-                !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
-                return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
-            out = static_cast<std::uint64_t>(d);
-            return {};
-        };
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            return o;
-        } else if (name == "--animation") {
-            if (o.animation) return usage("--animation given twice");
-            if (auto s = value(); !s) return s.error();
-            o.animation = std::string(v);
-        } else if (name == "--time") {
-            if (timeSeen) return usage("--time given twice");
-            timeSeen = true;
-            if (auto s = number(o.time, false); !s) return s.error();
-        } else if (name == "--loop") {
-            if (eq != std::string_view::npos) return usage("--loop takes no value");
-            o.loop = true;
-        } else if (name == "--skin" && !skin) {
-            if (skinSeen) return usage("--skin given twice");
-            skinSeen = true;
-            std::uint64_t k = 0;
-            if (auto s = count(k); !s) return s.error();
-            if (k > 0x7fffffff) return usage("--skin: index too large");
-            o.skin = static_cast<std::int32_t>(k);
-        } else if (name == "--instances" && skin) {
-            if (o.instances != 0) return usage("--instances given twice");
-            std::uint64_t k = 0;
-            if (auto s = count(k); !s) return s.error();
-            if (k == 0) return usage("--instances: at least 1");
-            o.instances = static_cast<std::size_t>(k);
-        } else if (name == "--time-step" && skin) {
-            if (stepSeen) return usage("--time-step given twice");
-            stepSeen = true;
-            if (auto s = number(o.timeStep, false); !s) return s.error();
-        } else if (looksLikeOption(arg)) {
-            return usage("unknown option '" + printable(arg) + "' (see vqm " +
-                         (skin ? "skin" : "pose") + " --help)");
-        } else {
-            positional.push_back(arg);
-        }
-        ++i;
-    }
-    o.device = device.choice();
+namespace {
+
+constexpr std::string_view kPoseIntro = R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
+                [--skin INDEX] [--device D]
+
+Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
+of one animation and prints, as JSON on standard output, every joint of the skin: its name and
+node index, its model-space transform as a VQM (v; q as [w, x, y, z]; M as three rows) and as the
+equivalent 4x4 matrix (16 numbers, row-major), and its joint matrix global(joint) *
+inverseBind(joint) (16 numbers, row-major), the matrix that skinning applies.
+
+Options:
+)";
+
+constexpr std::string_view kPoseOutro = R"(
+Sampling follows glTF: LINEAR (rotations by shortest-arc slerp), STEP and CUBICSPLINE. The
+transform of the skinned mesh's own node is ignored, as the glTF specification requires.
+
+Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 bad usage.
+)";
+
+constexpr std::string_view kSkinIntro = R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
+                [--loop] [--device D]
+       vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
+
+Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
+skinned mesh primitive by linear blend skinning: positions, and normals by the inverse transpose
+of each joint matrix (correct under non-uniform and negative scale). The first form writes the
+skinned primitives, concatenated, as one mesh (positions, normals where every primitive has
+them, and triangles) to OUT, an ASCII PLY or a Wavefront OBJ by its extension, through a
+temporary file renamed into place when complete.
+
+The second form poses K instances at times 0, DT, 2 DT, ... in one submission and skins them all,
+and reports the throughput (vertices a second) on standard output; nothing is written.
+
+Options:
+)";
+
+constexpr std::string_view kSkinOutro = R"(
+The transform of the skinned mesh's own node is ignored (glTF 2.0, Skins): the output is in
+scene space.
+
+Exit status: 0 success; 1 an unreadable or invalid model (one line says why), a write error;
+2 bad usage.
+)";
+
+Status setSeconds(double& out, std::string_view name, std::string_view v) {
+    if (parseNumber(v.data(), v.data() + v.size(), out) != NumberParse::ok || !std::isfinite(out))
+        return usage(std::string(name) + ": '" + printable(v) + "' is not a number of seconds");
+    return {};
+}
+
+Result<std::uint64_t> parseCountValue(std::string_view name, std::string_view v) {
+    double d = 0;
+    if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
+        !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
+        return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
+    return static_cast<std::uint64_t>(d);
+}
+
+constexpr OptionSpec gltfRow(std::string_view name, std::string_view value,
+                             std::string_view defaultValue, std::string_view help) {
+    return option(name, value, defaultValue, help)
+        .withRepeat(value.empty() ? Repeat::allowed : Repeat::refusedBeforeValue);
+}
+
+Status setAnimation(GltfOptions& o, std::string_view v) {
+    o.animation = std::string(v);
+    return {};
+}
+Status setTime(GltfOptions& o, std::string_view v) {
+    return setSeconds(o.time, "--time", v);
+}
+Status setLoop(GltfOptions& o, std::string_view) {
+    o.loop = true;
+    return {};
+}
+Status setDevice(GltfOptions& o, std::string_view v) {
+    return setDeviceChoice(o.device, v);
+}
+
+// vqm pose's options; --help lists them at column 26.
+constexpr OptionRow<GltfOptions> kPoseOptions[] = {
+    {gltfRow("--animation", "NAME|INDEX", "0",
+             "the clip, by name or index (default: the first; 'rest': no animation,\n"
+             "the nodes' own transforms)"),
+     setAnimation},
+    {gltfRow("--time", "SECONDS", "0",
+             "the time to sample (default 0), clamped to the clip's first and last\n"
+             "key unless --loop"),
+     setTime},
+    {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"), setLoop},
+    {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"),
+     [](GltfOptions& o, std::string_view v) -> Status {
+         auto k = parseCountValue("--skin", v);
+         if (!k) return k.error();
+         if (*k > 0x7fffffff) return usage("--skin: index too large");
+         o.skin = static_cast<std::int32_t>(*k);
+         return {};
+     }},
+    {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
+                      "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
+                      "a real GPU when there is one"),
+     setDevice},
+    {helpOptionSpec()},
+};
+
+// vqm skin's options; --help lists them at column 26.
+constexpr OptionRow<GltfOptions> kSkinOptions[] = {
+    {gltfRow("--animation", "NAME|INDEX", "0",
+             "the clip, by name or index (default: the first; 'rest': the rest pose)"),
+     setAnimation},
+    {gltfRow("--time", "SECONDS", "0",
+             "the time to sample (default 0), clamped to the clip unless --loop"),
+     setTime},
+    {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"), setLoop},
+    {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
+     [](GltfOptions& o, std::string_view v) -> Status {
+         auto k = parseCountValue("--instances", v);
+         if (!k) return k.error();
+         if (*k == 0) return usage("--instances: at least 1");
+         o.instances = static_cast<std::size_t>(*k);
+         return {};
+     }},
+    {gltfRow("--time-step", "DT", "0",
+             "with --instances: instance i is sampled at i * DT seconds (default 0)"),
+     [](GltfOptions& o, std::string_view v) -> Status {
+         o.timeStepGiven = true;
+         return setSeconds(o.timeStep, "--time-step", v);
+     }},
+    {deviceOptionSpec("where posing and skinning run: cpu (the CPU reference, float), gpu\n"
+                      "or a Vulkan device (see vqm --help); auto takes a real GPU when there\n"
+                      "is one"),
+     setDevice},
+    {helpOptionSpec()},
+};
+
+// MODEL (and OUT) after the options.
+Status takeGltfPositionals(GltfOptions& o, std::span<const std::string_view> positional,
+                           bool skin) {
     const std::size_t want = skin && o.instances == 0 ? 2 : 1;
     if (positional.size() != want)
         return usage(skin ? (o.instances == 0 ? "vqm skin needs MODEL and OUT (.ply or .obj), or "
                                                 "MODEL and --instances K"
                                               : "vqm skin --instances takes MODEL alone")
                           : "vqm pose needs one MODEL");
-    if (stepSeen && o.instances == 0) return usage("--time-step needs --instances");
+    if (o.timeStepGiven && o.instances == 0) return usage("--time-step needs --instances");
     o.model = std::string(positional[0]);
     if (want == 2) {
         o.out = std::string(positional[1]);
@@ -125,6 +187,25 @@ Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, boo
         if (!o.obj && !endsWith(o.out, ".ply"))
             return usage("OUT must end in .ply or .obj: '" + printable(o.out) + "'");
     }
+    return {};
+}
+
+}  // namespace
+
+Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin) {
+    GltfOptions o;
+    CommandSyntax syntax;
+    syntax.command = skin ? "skin" : "pose";
+    syntax.unknownOption = skin ? "unknown option '%s' (see vqm skin --help)"
+                                : "unknown option '%s' (see vqm pose --help)";
+    auto parsed = skin ? parseOptions(syntax, kSkinOptions, args, o)
+                       : parseOptions(syntax, kPoseOptions, args, o);
+    if (!parsed) return parsed.error();
+    if (parsed->help) {
+        o.help = true;
+        return o;
+    }
+    if (auto s = takeGltfPositionals(o, parsed->positional, skin); !s) return s.error();
     return o;
 }
 
@@ -304,32 +385,15 @@ ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fd
 }
 
 std::string_view poseHelp() {
-    return R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
-                [--skin INDEX] [--device D]
+    static const std::string text = std::string(kPoseIntro) + formatOptions(kPoseOptions, 26) +
+                                    std::string(kPoseOutro);
+    return text;
+}
 
-Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
-of one animation and prints, as JSON on standard output, every joint of the skin: its name and
-node index, its model-space transform as a VQM (v; q as [w, x, y, z]; M as three rows) and as the
-equivalent 4x4 matrix (16 numbers, row-major), and its joint matrix global(joint) *
-inverseBind(joint) (16 numbers, row-major), the matrix that skinning applies.
-
-Options:
-  --animation NAME|INDEX  the clip, by name or index (default: the first; 'rest': no animation,
-                          the nodes' own transforms)
-  --time SECONDS          the time to sample (default 0), clamped to the clip's first and last
-                          key unless --loop
-  --loop                  wrap the time into the clip instead of clamping it
-  --skin INDEX            which skin's joints to print (default 0)
-  --device D              where the hierarchy is concatenated: cpu (the double-precision
-                          reference), gpu or a Vulkan device (float; see vqm --help); auto takes
-                          a real GPU when there is one
-  -h, --help              this help
-
-Sampling follows glTF: LINEAR (rotations by shortest-arc slerp), STEP and CUBICSPLINE. The
-transform of the skinned mesh's own node is ignored, as the glTF specification requires.
-
-Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 bad usage.
-)";
+std::string_view skinHelp() {
+    static const std::string text = std::string(kSkinIntro) + formatOptions(kSkinOptions, 26) +
+                                    std::string(kSkinOutro);
+    return text;
 }
 
 }  // namespace vqm::cli

@@ -324,38 +324,4 @@ ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fd
     return writeText(fds, std::string(line) + "\n");
 }
 
-std::string_view skinHelp() {
-    return R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
-                [--loop] [--device D]
-       vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
-
-Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
-skinned mesh primitive by linear blend skinning: positions, and normals by the inverse transpose
-of each joint matrix (correct under non-uniform and negative scale). The first form writes the
-skinned primitives, concatenated, as one mesh (positions, normals where every primitive has
-them, and triangles) to OUT, an ASCII PLY or a Wavefront OBJ by its extension, through a
-temporary file renamed into place when complete.
-
-The second form poses K instances at times 0, DT, 2 DT, ... in one submission and skins them all,
-and reports the throughput (vertices a second) on standard output; nothing is written.
-
-Options:
-  --animation NAME|INDEX  the clip, by name or index (default: the first; 'rest': the rest pose)
-  --time SECONDS          the time to sample (default 0), clamped to the clip unless --loop
-  --loop                  wrap times into the clip instead of clamping them
-  --instances K           skin K instances (at least 1) and report the speed
-  --time-step DT          with --instances: instance i is sampled at i * DT seconds (default 0)
-  --device D              where posing and skinning run: cpu (the CPU reference, float), gpu
-                          or a Vulkan device (see vqm --help); auto takes a real GPU when there
-                          is one
-  -h, --help              this help
-
-The transform of the skinned mesh's own node is ignored (glTF 2.0, Skins): the output is in
-scene space.
-
-Exit status: 0 success; 1 an unreadable or invalid model (one line says why), a write error;
-2 bad usage.
-)";
-}
-
 }  // namespace vqm::cli

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "engines.hpp"
+#include "option_table.hpp"
 #include "transform_command.hpp"
 #include "vqm/io/las.hpp"
 
@@ -404,89 +405,154 @@ std::string figure(const char* fmt, double v) {
     return buf;
 }
 
+constexpr std::string_view kTransformIntro = R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
+                     [--verify] [--quiet] [--in-format F] [--out-format F] [--points FIRST:COUNT]
+
+Transforms the points of the file IN into the new file OUT, streamed in chunks of 524288 points
+(a reader, the device and a writer work on three chunks at once: memory stays near 100 MiB
+whatever the file's size), and keeps every other attribute.
+
+TRANSFORM: the transform options of vqm apply (--translate, --rotate, --quat, --scale, --matrix,
+--then, --invert; see vqm apply --help).
+
+Formats, by extension or by --in-format/--out-format (ply, ply-ascii, ply-binary,
+ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed):
+  .ply        ascii, binary_little_endian or binary_big_endian; x y z float or double; nx ny nz
+              transformed as normals (by R M^-T, renormalised, in double); every other vertex
+              property (lists too), the other elements (faces) and the comments kept as they
+              are. Written in IN's encoding unless --out-format says another.
+  .xyz .txt .pts  text, "x y z" and any further columns (kept verbatim); '#' and blank lines
+              are skipped
+  .f32 .f64   packed float32 / float64 x y z
+  .las        LAS 1.0 to 1.4, point formats 0 to 10: X Y Z decoded in double, transformed,
+              encoded with IN's scale (and offset, unless a coordinate would overflow int32:
+              then a new offset, said in the summary); every other byte of every record, every
+              VLR and EVLR kept; bounds and counts set. A coordinate system record is kept as it
+              is (the summary says the points may no longer match it). LAZ is refused.
+  .pcd        PCD v0.7 and v.5, DATA ascii, binary or binary_compressed (written in IN's
+              unless --out-format says another): every field and header line (VIEWPOINT,
+              WIDTH x HEIGHT) kept; normal_x normal_y normal_z transformed as normals.
+              binary_compressed is held in memory whole (one LZF block, stored by field).
+LAS and PCD are written from their own format only. A conversion that would drop data (a PLY
+with faces or colours to .f32) is refused.
+
+Options:
+)";
+
+constexpr std::string_view kTransformOutro = R"(
+Safety: OUT is written to a temporary file beside it and renamed into place only when
+complete; on an error, SIGINT or SIGTERM nothing is left. OUT naming IN is refused.
+NaN coordinates pass through and are counted in the summary.
+
+Exit status: 0 success; 1 bad data (truncated file, counts that disagree with the data, a bad
+number or type), an I/O error (unwritable directory, full disk), an interruption, or --verify
+beyond the bound; 2 bad usage (options, OUT = IN, a conversion that loses data).
+)";
+
+Status setPrecisionMode(TransformFileOptions& o, std::string_view v) {
+    if (v == "auto") {
+        o.precision = PrecisionMode::automatic;
+    } else if (v == "float") {
+        o.precision = PrecisionMode::float32;
+    } else if (v == "double") {
+        o.precision = PrecisionMode::float64;
+    } else {
+        return usage("--precision: '" + printable(v) + "' is not auto, float or double");
+    }
+    return {};
+}
+
+// --in-format and --out-format: a bad name is reported before a second one.
+Status setFormat(std::optional<io::FileSpec>& slot, std::string_view name, std::string_view v) {
+    auto spec = io::specFromName(v);
+    if (!spec) return usage(std::string(name) + ": " + spec.error().message);
+    if (slot) return usage(std::string(name) + " given twice");
+    slot = *spec;
+    return {};
+}
+
+Status setPoints(TransformFileOptions& o, std::string_view v) {
+    const std::size_t colon = v.find(':');
+    std::uint64_t first = 0, count = 0;
+    if (colon == std::string_view::npos || !parseCount(v.substr(0, colon), first) ||
+        !parseCount(v.substr(colon + 1), count))
+        return usage("--points: '" + printable(v) + "' is not FIRST:COUNT");
+    o.first = first;
+    o.count = count;
+    return {};
+}
+
+// The options of vqm transform besides the chain; --help lists them at column 14.
+constexpr OptionRow<TransformFileOptions> kTransformOptions[] = {
+    {option("--precision", "auto|float|double", "auto",
+            "auto: double when IN or OUT stores doubles, else float.\n"
+              "float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).\n"
+              "double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each\n"
+              "chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU\n"
+              "transforms the float offsets r - o, T(o) is added back in double, and the bound gains\n"
+              "16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within\n"
+              "300 m of their centre under a rotation (||M||_F = sqrt 3).")
+         .withContinuation(6),
+     setPrecisionMode},
+    {option("--verify", "", "", "recompute every point (above 10 million points a uniform sample of about 10\n"
+              "million: every k-th) in double on the CPU; the summary gives the largest error and\n"
+              "vqm exits 1 when one exceeds the bound of the mode"),
+     [](TransformFileOptions& o, std::string_view) -> Status {
+         o.verify = true;
+         return {};
+     }},
+    {option("--quiet", "", "",
+            "no progress bar (drawn on standard error when it is a terminal) and no summary"),
+     [](TransformFileOptions& o, std::string_view) -> Status {
+         o.quiet = true;
+         return {};
+     }},
+    {option("--points", "FIRST:COUNT", "", "transform points FIRST .. FIRST+COUNT-1 only and write only them (a\n"
+              "shard; a PLY shard keeps only its vertex element; not for LAS or PCD)"),
+     setPoints},
+    {deviceOptionSpec("as for vqm apply (auto, cpu, gpu, INDEX, NAME)"),
+     [](TransformFileOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
+    {option("--in-format", "F", "", "").withRepeat(Repeat::allowed).asHidden(),
+     [](TransformFileOptions& o, std::string_view v) {
+         return setFormat(o.inFormat, "--in-format", v);
+     }},
+    {option("--out-format", "F", "", "").withRepeat(Repeat::allowed).asHidden(),
+     [](TransformFileOptions& o, std::string_view v) {
+         return setFormat(o.outFormat, "--out-format", v);
+     }},
+};
+
+CommandSyntax transformSyntax() {
+    CommandSyntax syntax;
+    syntax.command = "transform";
+    syntax.unknownOption = "transform: unknown option '%s' (see vqm transform --help)";
+    return syntax;
+}
+
 }  // namespace
 
 Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::string_view> args) {
     TransformFileOptions o;
     TransformOptionParser transforms;
-    DeviceOptionParser device;
-    bool precisionSeen = false;
-    std::vector<std::string_view> positional;
-    for (std::size_t i = 0; i < args.size();) {
-        const auto matched = consumeSharedOptions(transforms, device, args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-
-        const std::string_view arg = args[i];
-        const std::size_t eq = arg.find('=');
-        const std::string_view name = arg.substr(0, eq);
-        auto value = [&](std::string_view& v) -> Status {
-            if (eq != std::string_view::npos) {
-                v = arg.substr(eq + 1);
-            } else if (i + 1 < args.size()) {
-                v = args[++i];
-            } else {
-                return usage(std::string(name) + " needs a value");
-            }
-            return {};
-        };
-        std::string_view v;
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            return o;
-        } else if (name == "--precision") {
-            if (auto s = value(v); !s) return s.error();
-            if (precisionSeen) return usage("--precision given twice");
-            precisionSeen = true;
-            if (v == "auto") {
-                o.precision = PrecisionMode::automatic;
-            } else if (v == "float") {
-                o.precision = PrecisionMode::float32;
-            } else if (v == "double") {
-                o.precision = PrecisionMode::float64;
-            } else {
-                return usage("--precision: '" + printable(v) + "' is not auto, float or double");
-            }
-        } else if (name == "--in-format" || name == "--out-format") {
-            if (auto s = value(v); !s) return s.error();
-            auto spec = io::specFromName(v);
-            if (!spec) return usage(std::string(name) + ": " + spec.error().message);
-            auto& slot = name == "--in-format" ? o.inFormat : o.outFormat;
-            if (slot) return usage(std::string(name) + " given twice");
-            slot = *spec;
-        } else if (name == "--points") {
-            if (auto s = value(v); !s) return s.error();
-            if (o.first) return usage("--points given twice");
-            const std::size_t colon = v.find(':');
-            std::uint64_t first = 0, count = 0;
-            if (colon == std::string_view::npos || !parseCount(v.substr(0, colon), first) ||
-                !parseCount(v.substr(colon + 1), count))
-                return usage("--points: '" + printable(v) + "' is not FIRST:COUNT");
-            o.first = first;
-            o.count = count;
-        } else if (name == "--verify" || name == "--quiet") {
-            if (eq != std::string_view::npos) return usage(std::string(name) + " takes no value");
-            bool& flag = name == "--verify" ? o.verify : o.quiet;
-            if (flag) return usage(std::string(name) + " given twice");
-            flag = true;
-        } else if (looksLikeOption(arg)) {
-            return usage("transform: unknown option '" + printable(arg) +
-                         "' (see vqm transform --help)");
-        } else {
-            positional.push_back(arg);
-        }
-        ++i;
+    CommandSyntax syntax = transformSyntax();
+    syntax.chain = [&](std::span<const std::string_view> a, std::size_t& i) {
+        return transforms.consume(a, i);
+    };
+    auto parsed = parseOptions(syntax, kTransformOptions, args, o);
+    if (!parsed) return parsed.error();
+    if (parsed->help) {
+        o.help = true;
+        return o;
     }
-    if (positional.size() != 2)
+    if (parsed->positional.size() != 2)
         return usage(
             "transform needs IN and OUT (usage: vqm transform IN OUT [TRANSFORM]; see vqm "
             "transform --help)");
-    o.in = std::string(positional[0]);
-    o.out = std::string(positional[1]);
+    o.in = std::string(parsed->positional[0]);
+    o.out = std::string(parsed->positional[1]);
     auto chain = transforms.finish();
     if (!chain) return chain.error();
     o.chain = std::move(*chain);
-    o.device = device.choice();
     return o;
 }
 
@@ -703,80 +769,14 @@ ExitCode transformCommand(std::span<const std::string_view> args, const StreamFd
         reportError(fds.err, options.error().message);
         return ExitCode::usage;
     }
-    if (options->help) {
-        const std::string_view text = transformHelp();
-        std::size_t done = 0;
-        while (done < text.size()) {
-            const ssize_t n = ::write(fds.out, text.data() + done, text.size() - done);
-            if (n < 0 && errno == EINTR) continue;
-            if (n <= 0) {
-                reportError(fds.err,
-                            std::string("standard output: write failed: ") + std::strerror(errno));
-                return ExitCode::failure;
-            }
-            done += static_cast<std::size_t>(n);
-        }
-        return ExitCode::success;
-    }
+    if (options->help) return writeText(fds, transformHelp());
     return runTransformFile(*options, fds);
 }
 
 std::string_view transformHelp() {
-    return R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
-                     [--verify] [--quiet] [--in-format F] [--out-format F] [--points FIRST:COUNT]
-
-Transforms the points of the file IN into the new file OUT, streamed in chunks of 524288 points
-(a reader, the device and a writer work on three chunks at once: memory stays near 100 MiB
-whatever the file's size), and keeps every other attribute.
-
-TRANSFORM: the transform options of vqm apply (--translate, --rotate, --quat, --scale, --matrix,
---then, --invert; see vqm apply --help).
-
-Formats, by extension or by --in-format/--out-format (ply, ply-ascii, ply-binary,
-ply-binary-be, xyz, f32, f64, las, pcd, pcd-ascii, pcd-binary, pcd-binary-compressed):
-  .ply        ascii, binary_little_endian or binary_big_endian; x y z float or double; nx ny nz
-              transformed as normals (by R M^-T, renormalised, in double); every other vertex
-              property (lists too), the other elements (faces) and the comments kept as they
-              are. Written in IN's encoding unless --out-format says another.
-  .xyz .txt .pts  text, "x y z" and any further columns (kept verbatim); '#' and blank lines
-              are skipped
-  .f32 .f64   packed float32 / float64 x y z
-  .las        LAS 1.0 to 1.4, point formats 0 to 10: X Y Z decoded in double, transformed,
-              encoded with IN's scale (and offset, unless a coordinate would overflow int32:
-              then a new offset, said in the summary); every other byte of every record, every
-              VLR and EVLR kept; bounds and counts set. A coordinate system record is kept as it
-              is (the summary says the points may no longer match it). LAZ is refused.
-  .pcd        PCD v0.7 and v.5, DATA ascii, binary or binary_compressed (written in IN's
-              unless --out-format says another): every field and header line (VIEWPOINT,
-              WIDTH x HEIGHT) kept; normal_x normal_y normal_z transformed as normals.
-              binary_compressed is held in memory whole (one LZF block, stored by field).
-LAS and PCD are written from their own format only. A conversion that would drop data (a PLY
-with faces or colours to .f32) is refused.
-
-Options:
-  --precision auto|float|double  auto: double when IN or OUT stores doubles, else float.
-      float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).
-      double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each
-      chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU
-      transforms the float offsets r - o, T(o) is added back in double, and the bound gains
-      16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within
-      300 m of their centre under a rotation (||M||_F = sqrt 3).
-  --verify    recompute every point (above 10 million points a uniform sample of about 10
-              million: every k-th) in double on the CPU; the summary gives the largest error and
-              vqm exits 1 when one exceeds the bound of the mode
-  --quiet     no progress bar (drawn on standard error when it is a terminal) and no summary
-  --points FIRST:COUNT  transform points FIRST .. FIRST+COUNT-1 only and write only them (a
-              shard; a PLY shard keeps only its vertex element; not for LAS or PCD)
-  --device D  as for vqm apply (auto, cpu, gpu, INDEX, NAME)
-
-Safety: OUT is written to a temporary file beside it and renamed into place only when
-complete; on an error, SIGINT or SIGTERM nothing is left. OUT naming IN is refused.
-NaN coordinates pass through and are counted in the summary.
-
-Exit status: 0 success; 1 bad data (truncated file, counts that disagree with the data, a bad
-number or type), an I/O error (unwritable directory, full disk), an interruption, or --verify
-beyond the bound; 2 bad usage (options, OUT = IN, a conversion that loses data).
-)";
+    static const std::string text =
+        std::string(kTransformIntro) + formatOptions(kTransformOptions, 14) + std::string(kTransformOutro);
+    return text;
 }
 
 }  // namespace vqm::cli

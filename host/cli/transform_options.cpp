@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "number_text.hpp"
+#include "option_table.hpp"
 
 namespace vqm::cli {
 namespace {
@@ -287,24 +288,41 @@ Result<VQMd> resolve(const TransformChain& chain) {
     return *inv;
 }
 
+namespace {
+
+constexpr OptionSpec chainRow(std::string_view name, std::string_view value, std::string_view help) {
+    return option(name, value, "", help);
+}
+
+// The chain's options as --help lists them (TransformOptionParser parses them: the chain is
+// position-dependent, see transform_options.hpp); --scale has a row per form.
+constexpr OptionSpec kChainOptions[] = {
+    chainRow("--translate", "X,Y,Z", "translation v"),
+    chainRow("--rotate", "AX,AY,AZ,DEG",
+             "rotation by DEG degrees about the axis (AX,AY,AZ), which need not be\n"
+             "unit but must not be zero"),
+    chainRow("--quat", "W,X,Y,Z", "rotation by a quaternion, W first; normalised (zero is an error)"),
+    chainRow("--scale", "S", "uniform scale"),
+    chainRow("--scale", "SX,SY,SZ", "per-axis scale; zero or negative values are allowed"),
+    chainRow("--matrix", "A00 ... A33",
+             "an affine 4x4 matrix, 16 numbers row by row (the last row 0 0 0 1),\n"
+             "as 16 arguments or one \"A00,A01,...,A33\"; decomposed into [v, q, M].\n"
+             "It stands alone in its transform."),
+    chainRow("--then", "", "starts the next transform: A --then B applies A first, then B"),
+    chainRow("--invert", "", "inverts the whole chain (fails if its scale/shear M is singular)"),
+};
+
+}  // namespace
+
 std::string_view transformOptionsHelp() {
-    return R"(Transform options (one transform, or a chain of them joined by --then):
-  --translate X,Y,Z      translation v
-  --rotate AX,AY,AZ,DEG  rotation by DEG degrees about the axis (AX,AY,AZ), which need not be
-                         unit but must not be zero
-  --quat W,X,Y,Z         rotation by a quaternion, W first; normalised (zero is an error)
-  --scale S              uniform scale
-  --scale SX,SY,SZ       per-axis scale; zero or negative values are allowed
-  --matrix A00 ... A33   an affine 4x4 matrix, 16 numbers row by row (the last row 0 0 0 1),
-                         as 16 arguments or one "A00,A01,...,A33"; decomposed into [v, q, M].
-                         It stands alone in its transform.
-  --then                 starts the next transform: A --then B applies A first, then B
-  --invert               inverts the whole chain (fails if its scale/shear M is singular)
-Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then rotate, then
-translate, whatever their order on the command line; each part may be given once per
-transform. Every option also takes the form --option=VALUE. Numbers are separated by commas.
-With no transform options the transform is the identity.
-)";
+    static const std::string text =
+        "Transform options (one transform, or a chain of them joined by --then):\n" +
+        formatOptions(kChainOptions, 25) +
+        "Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then rotate, then\n"
+        "translate, whatever their order on the command line; each part may be given once per\n"
+        "transform. Every option also takes the form --option=VALUE. Numbers are separated by commas.\n"
+        "With no transform options the transform is the identity.\n";
+    return text;
 }
 
 }  // namespace vqm::cli
