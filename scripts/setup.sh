@@ -16,7 +16,7 @@ packages=(
   libbenchmark-dev                # benchmarks
   libeigen3-dev                   # a peer in the benchmarks
   libfast-float-dev               # number parsing in the readers
-  libcli11-dev nlohmann-json3-dev libtinygltf-dev
+  nlohmann-json3-dev libtinygltf-dev
   liblzf-dev                      # LZF of PCD's binary_compressed
   clang-14 libclang-rt-14-dev      # scripts/fuzz.sh: libFuzzer with ASan and UBSan
   python3

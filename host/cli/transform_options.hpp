@@ -15,7 +15,7 @@
 // and --matrix stands alone in its transform. `A --then B` applies A first, then B: the chain is
 // B * A = vqm::compose(B, A).
 //
-// Why hand-written and not CLI11 (libcli11-dev is installed): the meaning of an option depends on
+// Why hand-written and not CLI11: the meaning of an option depends on
 // its position (which --then group it falls in) and one option (--matrix) takes 16 values.
 // CLI11 collects each option's values into one vector without their positions relative to other
 // options, so the groups would have to be rebuilt from a raw argument scan anyway.
