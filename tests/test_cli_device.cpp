@@ -20,6 +20,10 @@
 #include "commands.hpp"
 #include "device_option.hpp"
 #include "engines.hpp"
+#if VQM_CLI_GPU
+#include "gpu_engine.hpp"
+#include "vqm/gpu/transform_points.hpp"
+#endif
 #include "vqm_cli_test_support.hpp"
 #include "vqm_test_support.hpp"
 
@@ -517,6 +521,59 @@ TEST_F(cli_device_gpu, FloatOnLavapipeMatchesTheReference) {
     EXPECT_NEAR(p[0].y, 4.0, 1e-6);
     EXPECT_NEAR(p[0].z, 4.0, 1e-6);
     EXPECT_EQ(p[1], Vec3<double>(1, 2, 3));
+}
+
+// --form quaternion really runs the quaternion shader: the CLI's float output equals, bit for
+// bit, vqm::gpu::TransformPointsJob in the quaternion form run in process on the same device,
+// passes --verify, and differs from the affine form (the default) somewhere in the last bits.
+TEST_F(cli_device_gpu, FormQuaternionRunsTheQuaternionShader) {
+    const KnownPoints k = knownPoints(4000, 0.0, 50.0, 32);
+    const Args chain = {"--rotate", "1,2,3,37", "--scale", "1.5,0.5,2", "--translate", "0.25,-3,7"};
+    const auto run = [&](const char* form) {
+        return runTool(withArgs(withArgs({"apply"}, chain), {"--device", "gpu", "--precision",
+                                                             "float", "--form", form, "--verify",
+                                                             "--summary"}),
+                       k.text);
+    };
+    const ToolRun q = run("quaternion"), a = run("affine");
+    for (const ToolRun* r : {&q, &a}) {
+        ASSERT_EQ(r->code, ExitCode::success) << r->err;
+        EXPECT_EQ(lines(r->err), 1u) << r->err;  // the summary, no validation message
+        EXPECT_TRUE(has(r->err, "(pass)")) << r->err;
+    }
+    EXPECT_NE(q.out, a.out) << "the two forms gave the same bits: was --form ignored?";
+
+    // The same points through the job in process, quaternion form.
+    auto options = parseApplyOptions(withArgs(chain, {"--precision", "float"}));
+    ASSERT_TRUE(options);
+    auto resolved = resolveForApply(options->chain, options->precision);
+    ASSERT_TRUE(resolved);
+    auto plan = chooseDevice(DeviceChoice{DeviceChoice::By::gpu}, probeDevices());
+    ASSERT_TRUE(plan) << plan.error().message;
+    auto context = openVulkanContext(plan->index, nullptr);
+    ASSERT_TRUE(context) << context.error().message;
+    std::vector<float> in;  // read as vqm apply reads float input: straight to float
+    for (const char* p = k.text.c_str(); *p != '\0';) {
+        char* e = nullptr;
+        const float f = std::strtof(p, &e);
+        if (e == p) break;
+        in.push_back(f);
+        p = e;
+    }
+    std::vector<float> out(in.size());
+    gpu::TransformPointsJob job;
+    job.transform = resolved->transformFloat;
+    job.input = packed(std::span<const float>(in));
+    job.output = packed(std::span<float>(out));
+    job.form = gpu::TransformForm::quaternion;
+    ASSERT_TRUE(job.run(*context));
+    const auto cli = parsePoints(q.out);
+    ASSERT_EQ(cli.size() * 3, out.size());
+    std::size_t same = 0;
+    for (std::size_t i = 0; i < cli.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            same += static_cast<float>(cli[i][c]) == out[3 * i + static_cast<std::size_t>(c)];
+    EXPECT_EQ(same, out.size()) << "the CLI's --form quaternion differs from the quaternion job";
 }
 
 TEST_F(cli_device_gpu, DoubleOnLavapipeUsesTheLocalOrigin) {

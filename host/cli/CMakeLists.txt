@@ -14,7 +14,7 @@ target_include_directories(vqm_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm_warnings)
 
 add_library(vqm_cli_commands STATIC command_table.cpp output.cpp apply.cpp point_text.cpp
-  reference_engine.cpp devices.cpp native_engine.cpp transform.cpp bench_command.cpp pose.cpp
+  reference_engine.cpp engines.cpp devices.cpp native_engine.cpp transform.cpp bench_command.cpp pose.cpp
   skin.cpp)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io vqm::gltf Threads::Threads PRIVATE vqm_warnings

@@ -226,6 +226,7 @@ constexpr OptionRow<ApplyOptions> kApplyOptions[] = {
          o.verify = true;
          return {};
      }},
+    {formOptionSpec(), [](ApplyOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
     {deviceOptionSpec({}, true),
      [](ApplyOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
     {helpOptionSpec()},
@@ -346,32 +347,17 @@ ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& f
         return ExitCode::failure;
     }
     // The device: chosen once, opened once (one Vulkan context for every batch).
-    const DeviceInventory inventory =
-        options->device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
-    auto plan = chooseDevice(options->device, inventory);
-    if (!plan) {
-        reportError(fds.err, plan.error().message);
-        return plan.error().code == Errc::invalid_argument ? ExitCode::usage : ExitCode::failure;
+    auto opened = chooseAndOpenEngine(options->device, options->engine, fds.err);
+    if (auto* failed = std::get_if<OpenFailure>(&opened)) {
+        reportError(fds.err, failed->message);
+        return failed->code;
     }
-    std::shared_ptr<ValidationSink> sink;
-    if (validationRequested() && plan->target == DevicePlan::Target::vulkan) {
-        sink = std::make_shared<ValidationSink>();
-        sink->errFd = fds.err;
-    }
-    ExitCode code = ExitCode::success;
-    {
-        auto engine = openEngine(*plan, sink);
-        if (!engine) {
-            reportError(fds.err, engine.error().message);
-            return ExitCode::failure;
-        }
-        code = runApply(*options, *chain, **engine, fds,
-                        options->device.by == DeviceChoice::By::automatic ? plan->why : "");
-    }
-    // Messages while the context was destroyed count too.
-    if (sink && sink->count.load() != 0 && code == ExitCode::success) {
-        reportError(fds.err, "the Vulkan validation layer reported " +
-                                 std::to_string(sink->count.load()) + " message(s)");
+    OpenedEngine& device = std::get<OpenedEngine>(opened);
+    ExitCode code = runApply(*options, *chain, *device.engine, fds,
+                             options->device.by == DeviceChoice::By::automatic ? device.plan.why : "");
+    device.engine.reset();  // messages while the context is destroyed count too
+    if (auto failure = device.validationFailure(); failure && code == ExitCode::success) {
+        reportError(fds.err, *failure);
         code = ExitCode::failure;
     }
     return code;

@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "device_option.hpp"
+#include "engine_options.hpp"
 #include "transform_options.hpp"
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
@@ -24,6 +25,7 @@ struct ApplyOptions {
     bool summary = false;
     bool verify = false;
     DeviceChoice device;  // --device, auto by default
+    EngineOptions engine;  // --form
     bool help = false;
     // Not on the command line: tests set small values to cross every boundary.
     std::size_t batchPoints = 65536;

@@ -1,4 +1,4 @@
-// Probing the machine for --device, opening the chosen engine, and `vqm devices`.
+// Probing the machine for --device, and `vqm devices`.
 #include <unistd.h>
 
 #include <cerrno>
@@ -80,15 +80,6 @@ std::string deviceDetails(const gpu::DeviceInfo& d) {
 
 }  // namespace
 
-bool vulkanBuilt() {
-    return VQM_CLI_GPU != 0;
-}
-
-bool validationRequested() {
-    const char* v = std::getenv("VQM_VALIDATION");
-    return v != nullptr && *v != '\0' && std::strcmp(v, "0") != 0;
-}
-
 DeviceInventory probeDevices() {
     DeviceInventory inv;
 #if VQM_CLI_GPU
@@ -103,47 +94,6 @@ DeviceInventory probeDevices() {
     inv.vulkanBuilt = false;
 #endif
     return inv;
-}
-
-#if VQM_CLI_GPU
-Result<gpu::Context> openVulkanContext(std::uint32_t index,
-                                       const std::shared_ptr<ValidationSink>& sink,
-                                       gpu::ContextOptions o) {
-    o.device = gpu::DeviceSelector::byIndex(index);
-    if (sink) {
-        o.validation = true;
-        // The same checks as the in-process GPU tests: synchronization hazards count too.
-        o.synchronizationValidation = true;
-        o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
-            sink->count.fetch_add(1);
-            reportError(sink->errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
-                                         printable(m.text, 400));
-        };
-    }
-    auto context = gpu::Context::create(o);
-    if (!context) {
-        // One line: the context's messages may list the devices on several.
-        std::string message = context.error().message;
-        for (char& c : message)
-            if (c == '\n') c = ' ';
-        return makeError(context.error().code,
-                         "cannot open Vulkan device " + std::to_string(index) + ": " + message);
-    }
-    return context;
-}
-#endif
-
-Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
-                                                const std::shared_ptr<ValidationSink>& sink) {
-    if (plan.target == DevicePlan::Target::cpu) return makeNativeEngine();
-#if VQM_CLI_GPU
-    auto context = openVulkanContext(plan.index, sink);
-    if (!context) return context.error();
-    return makeGpuEngine(std::move(*context), sink);
-#else
-    (void)sink;
-    return makeError(Errc::unsupported, "this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
-#endif
 }
 
 std::string_view devicesHelp() {

@@ -6,7 +6,9 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <variant>
 
 #include "commands.hpp"
 #include "device_option.hpp"
@@ -36,11 +38,32 @@ struct ValidationSink {
 };
 
 // Opens the engine of `plan`: the native engine, or a Vulkan context on plan.index (created
-// once, here) and the engine on it. With `sink`, the context has the Khronos validation layer
-// on and reports to it. Fails (Errc::device, Errc::unsupported) when the device cannot be
-// opened or this build has no Vulkan.
+// once, here, with options.chunkBytes) and the engine on it (with options' form and points per
+// invocation). With `sink`, the context has the Khronos validation layer on and reports to it.
+// Fails (Errc::device, Errc::unsupported) when the device cannot be opened or this build has no
+// Vulkan.
 Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
-                                                const std::shared_ptr<ValidationSink>& sink);
+                                                const std::shared_ptr<ValidationSink>& sink,
+                                                const EngineOptions& options = {});
+
+// What vqm apply and vqm transform open: the device --device chooses (probing Vulkan unless
+// cpu), a validation sink on err when VQM_VALIDATION asks for one, and the engine on it.
+struct OpenedEngine {
+    DevicePlan plan;
+    std::shared_ptr<ValidationSink> sink;
+    std::unique_ptr<PointEngine> engine;
+
+    // "the Vulkan validation layer reported N message(s)" once the sink has counted any.
+    std::optional<std::string> validationFailure() const;
+};
+// On an error: its message and the exit code (usage for a --device that names no device).
+struct OpenFailure {
+    std::string message;
+    ExitCode code = ExitCode::failure;
+};
+std::variant<OpenedEngine, OpenFailure> chooseAndOpenEngine(const DeviceChoice& choice,
+                                                             const EngineOptions& options,
+                                                             int errFd);
 
 // `vqm devices [--device D]`: lists the Vulkan devices and what auto (or D) chooses, and why.
 ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds);

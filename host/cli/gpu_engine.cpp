@@ -7,6 +7,8 @@
 
 #include "vqm/gpu/transform_points.hpp"
 
+#include "commands.hpp"
+
 namespace vqm::cli {
 namespace {
 
@@ -21,9 +23,11 @@ bool isLavapipe(const gpu::DeviceInfo& d) {
 
 class GpuEngine final : public PointEngine {
   public:
-    GpuEngine(gpu::Context context, std::shared_ptr<ValidationSink> sink)
+    GpuEngine(gpu::Context context, std::shared_ptr<ValidationSink> sink,
+              const EngineOptions& options)
         : context_(std::move(context)),
           sink_(std::move(sink)),
+          options_(options),
           name_(gpuDeviceLabel(context_.deviceInfo())) {}
 
     std::string_view name() const override { return name_; }
@@ -88,7 +92,9 @@ class GpuEngine final : public PointEngine {
         job.transform = transform;
         job.input = packed(in);
         job.output = packed(out);
-        job.form = gpu::TransformForm::affine;
+        job.form = options_.form == EngineOptions::Form::quaternion ? gpu::TransformForm::quaternion
+                                                                     : gpu::TransformForm::affine;
+        job.pointsPerInvocation = options_.pointsPerInvocation;
         if (auto s = job.run(context_); !s) return s;
         const gpu::RunStats& st = context_.lastRunStats();
         if (st.timed) {
@@ -103,6 +109,7 @@ class GpuEngine final : public PointEngine {
 
     gpu::Context context_;
     std::shared_ptr<ValidationSink> sink_;
+    EngineOptions options_;
     std::string name_;
     std::vector<float> offsets_;
     Vec3<double> origin_{0.0};
@@ -113,10 +120,37 @@ class GpuEngine final : public PointEngine {
 }  // namespace
 
 std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
-                                           std::shared_ptr<ValidationSink> sink) {
-    auto engine = std::make_unique<GpuEngine>(std::move(context), std::move(sink));
+                                           std::shared_ptr<ValidationSink> sink,
+                                           const EngineOptions& options) {
+    auto engine = std::make_unique<GpuEngine>(std::move(context), std::move(sink), options);
     engine->warmUp();
     return engine;
+}
+
+Result<gpu::Context> openVulkanContext(std::uint32_t index,
+                                       const std::shared_ptr<ValidationSink>& sink,
+                                       gpu::ContextOptions o) {
+    o.device = gpu::DeviceSelector::byIndex(index);
+    if (sink) {
+        o.validation = true;
+        // The same checks as the in-process GPU tests: synchronization hazards count too.
+        o.synchronizationValidation = true;
+        o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
+            sink->count.fetch_add(1);
+            reportError(sink->errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
+                                         printable(m.text, 400));
+        };
+    }
+    auto context = gpu::Context::create(o);
+    if (!context) {
+        // One line: the context's messages may list the devices on several.
+        std::string message = context.error().message;
+        for (char& c : message)
+            if (c == '\n') c = ' ';
+        return makeError(context.error().code,
+                         "cannot open Vulkan device " + std::to_string(index) + ": " + message);
+    }
+    return context;
 }
 
 std::string gpuDeviceLabel(const gpu::DeviceInfo& info) {

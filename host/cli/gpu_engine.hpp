@@ -10,8 +10,9 @@
 
 namespace vqm::cli {
 
-// vqm::gpu::TransformPointsJob (float, affine form) on `context`, which the engine keeps for
-// every batch of the command.
+// vqm::gpu::TransformPointsJob (float; options.form, affine by default, and
+// options.pointsPerInvocation) on `context`, which the engine keeps for every batch of the
+// command.
 //
 // Double precision uses the local-origin trick: for each batch, o = the centre of the bounding
 // box of its finite points (in double); the GPU transforms the float offsets r - o by the linear
@@ -23,7 +24,8 @@ namespace vqm::cli {
 // With `sink`, a validation message seen so far fails the batch. The engine runs one point
 // first, so that pipeline creation is not timed as part of the first batch.
 std::unique_ptr<PointEngine> makeGpuEngine(gpu::Context context,
-                                           std::shared_ptr<ValidationSink> sink = {});
+                                           std::shared_ptr<ValidationSink> sink = {},
+                                           const EngineOptions& options = {});
 
 // A context on the Vulkan device `index` (as DevicePlan::index), with the Khronos validation
 // layer on and reporting to `sink` when given (as openEngine does). The error is one line.

@@ -510,6 +510,8 @@ constexpr OptionRow<TransformFileOptions> kTransformOptions[] = {
     {option("--points", "FIRST:COUNT", "", "transform points FIRST .. FIRST+COUNT-1 only and write only them (a\n"
               "shard; a PLY shard keeps only its vertex element; not for LAS or PCD)"),
      setPoints},
+    {formOptionSpec(),
+     [](TransformFileOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
     {deviceOptionSpec("as for vqm apply (auto, cpu, gpu, INDEX, NAME)"),
      [](TransformFileOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
     {option("--in-format", "F", "", "").withRepeat(Repeat::allowed).asHidden(),
@@ -657,20 +659,14 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
     }
 
     // The device, as vqm apply chooses it.
-    const DeviceInventory inventory =
-        o.device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
-    auto plan = chooseDevice(o.device, inventory);
-    if (!plan)
-        return failWith(plan.error(), plan.error().code == Errc::invalid_argument
-                                          ? ExitCode::usage
-                                          : ExitCode::failure);
-    std::shared_ptr<ValidationSink> sink;
-    if (validationRequested() && plan->target == DevicePlan::Target::vulkan) {
-        sink = std::make_shared<ValidationSink>();
-        sink->errFd = fds.err;
+    auto opened = chooseAndOpenEngine(o.device, o.engine, fds.err);
+    if (auto* failed = std::get_if<OpenFailure>(&opened)) {
+        reportError(fds.err, failed->message);
+        return failed->code;
     }
-    auto engine = openEngine(*plan, sink);
-    if (!engine) return failWith(engine.error());
+    OpenedEngine& device = std::get<OpenedEngine>(opened);
+    auto* engine = &device.engine;
+    const DevicePlan* plan = &device.plan;
 
     SignalGuard signals;
     TempOutput temp;
@@ -721,9 +717,8 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
     }();
     progress.clear();
     if (!status) return failWith(status.error());
-    if (sink && sink->count.load() != 0) {
-        reportError(fds.err, "the Vulkan validation layer reported " +
-                                 std::to_string(sink->count.load()) + " message(s)");
+    if (auto failure = device.validationFailure()) {
+        reportError(fds.err, *failure);
         return ExitCode::failure;
     }
 

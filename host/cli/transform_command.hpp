@@ -30,6 +30,7 @@ struct TransformFileOptions {
     std::string in, out;
     TransformChain chain;
     DeviceChoice device;
+    EngineOptions engine;  // --form
     PrecisionMode precision = PrecisionMode::automatic;
     bool verify = false;
     bool quiet = false;
