@@ -21,7 +21,9 @@ target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io vqm::gltf 
   nlohmann_json::nlohmann_json)
 target_compile_definitions(vqm_cli_commands PRIVATE VQM_VERSION="${PROJECT_VERSION}")
 if(TARGET vqm_gpu)
-  target_sources(vqm_cli_commands PRIVATE gpu_engine.cpp)
+  # vqm bench's device copy roofline comes from bench/ (no raw Vulkan buffers in the CLI).
+  target_sources(vqm_cli_commands PRIVATE gpu_engine.cpp ${PROJECT_SOURCE_DIR}/bench/device_copy.cpp)
+  target_include_directories(vqm_cli_commands PRIVATE ${PROJECT_SOURCE_DIR}/bench)
   target_link_libraries(vqm_cli_commands PUBLIC vqm::gpu)
   target_compile_definitions(vqm_cli_commands PUBLIC VQM_CLI_GPU=1)
 else()

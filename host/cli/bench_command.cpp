@@ -35,8 +35,7 @@
 
 #if VQM_CLI_GPU
 #include "gpu_engine.hpp"
-#include "vqm/gpu/buffer.hpp"
-#include "vqm/gpu/compute.hpp"
+#include "device_copy.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/local_to_model.hpp"
 #include "vqm/gpu/skinning.hpp"
@@ -374,49 +373,12 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
 // timestamps (wall time of the submission where the queue has none).
 Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::size_t size,
                           std::size_t repetitions) {
-    const VkDeviceSize bytes = std::max<VkDeviceSize>(size * 4 * sizeof(float), 1 << 16);
-    const VkBufferUsageFlags usage =
-        VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-    auto src = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
-    if (!src) return src.error();
-    auto dst = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
-    if (!dst) return dst.error();
-    auto sub = gpu::Submission::create(ctx);
-    if (!sub) return sub.error();
-    auto queries = gpu::TimestampQueries::create(ctx, 2);
-    if (!queries) return queries.error();
-    Row row = makeRow(device, "copy", "-", "-", queries->supported() ? "kernel" : "e2e",
+    const std::uint64_t bytes = std::max<std::uint64_t>(size * 4 * sizeof(float), 1 << 16);
+    auto times = bench::timeDeviceCopy(ctx, bytes, kWarmups, repetitions);
+    if (!times) return times.error();
+    Row row = makeRow(device, "copy", "-", "-", times->kernel ? "kernel" : "e2e",
                       std::size_t(bytes), "bytes", 2.0 * double(bytes));
-    bool filled = false;
-    auto s = repeat(repetitions, [&](bool record) -> Status {
-        const auto t0 = Clock::now();
-        auto cb = sub->begin();
-        if (!cb) return cb.error();
-        if (!filled) {
-            vkCmdFillBuffer(*cb, src->handle(), 0, VK_WHOLE_SIZE, 0x3f800000u);
-            gpu::memoryBarrier(*cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                               VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-            filled = true;
-        }
-        if (queries->supported()) {
-            queries->reset(*cb, 0, 2);
-            queries->write(*cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0);
-        }
-        const VkBufferCopy region{0, 0, bytes};
-        vkCmdCopyBuffer(*cb, src->handle(), dst->handle(), 1, &region);
-        if (queries->supported()) queries->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-        if (auto r = sub->submit(); !r) return r;
-        if (auto r = sub->wait(); !r) return r;
-        double t = secondsSince(t0);
-        if (queries->supported()) {
-            auto e = queries->elapsedSeconds(0, 1);
-            if (!e) return e.error();
-            t = *e;
-        }
-        if (record) row.times.push_back(t);
-        return {};
-    });
-    if (!s) return s.error();
+    row.times = std::move(times->seconds);
     return row;
 }
 

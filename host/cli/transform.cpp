@@ -23,7 +23,7 @@
 #include "engines.hpp"
 #include "option_table.hpp"
 #include "transform_command.hpp"
-#include "vqm/io/las.hpp"
+#include "vqm/io/las_transform.hpp"
 
 namespace vqm::cli {
 namespace {
@@ -620,33 +620,12 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         precision = Precision::float64;
     auto chain = resolveForApply(o.chain, precision);
     if (!chain) return failWith(chain.error());
-    // LAS: an offset under which the transformed header box fits int32 (the input's where it
-    // does), and what the summary says of the offset and a coordinate system record.
+    // LAS: an offset under which the transformed box fits int32, and the summary's notes.
     std::vector<std::string> notes;
     if (outLayout->format == io::FileFormat::las) {
-        const auto& b = inLayout.las->bounds;
-        std::array<double, 3> lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-        for (int c = 0; c < 8; ++c) {
-            const Vec3<double> p =
-                chain->transform *
-                Vec3<double>(b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]);
-            for (int k = 0; k < 3; ++k) {
-                lo[k] = std::min(lo[k], p[k]);
-                hi[k] = std::max(hi[k], p[k]);
-            }
-        }
-        if (auto s = io::fitLasOffset(*outLayout, lo, hi); !s)
-            return failWith(makeError(s.error().code, o.out + ": " + s.error().message));
-        const io::LasInfo& li = *outLayout->las;
-        if (li.offsetChanged)
-            notes.push_back("LAS offset changed to " + figure("%.17g", li.offset[0]) + ", " +
-                            figure("%.17g", li.offset[1]) + ", " + figure("%.17g", li.offset[2]) +
-                            " (the transformed coordinates overflow int32 at the input's; "
-                            "scale kept)");
-        if (li.coordinateSystem && chain->transform.toMatrix() != Mat4<double>(1.0))
-            notes.push_back("the coordinate system record (" + li.coordinateSystemWhat +
-                            ") is kept as it was: the transformed coordinates may no longer "
-                            "match it");
+        auto las = io::fitLasOutput(*outLayout, *inLayout.las, chain->transform);
+        if (!las) return failWith(makeError(las.error().code, o.out + ": " + las.error().message));
+        notes = std::move(*las);
     }
     std::optional<Mat3<double>> normalMatrix;
     if (inLayout.normals) {
