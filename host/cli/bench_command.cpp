@@ -22,6 +22,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "device_option.hpp"
@@ -625,6 +626,129 @@ Result<BenchOptions> parseBenchOptions(std::span<const std::string_view> args) {
     return o;
 }
 
+namespace {
+
+// The devices --device names: "cpu" is the native path; Vulkan devices by index.
+struct BenchTargets {
+    bool cpu = false;
+    std::vector<std::uint32_t> vulkan;
+};
+
+std::variant<BenchTargets, OpenFailure> benchTargets(const std::string& device) {
+    BenchTargets t;
+    const DeviceInventory inv = probeDevices();
+    if (device == "all") {
+        t.cpu = true;
+        for (const auto& d : inv.devices)
+            if (d.refusal.empty()) t.vulkan.push_back(d.index);
+        return t;
+    }
+    auto plan = chooseDevice(parseDeviceChoice(device).value(), inv);
+    if (!plan)
+        return OpenFailure{"bench: " + plan.error().message,
+                           plan.error().code == Errc::invalid_argument ? ExitCode::usage
+                                                                       : ExitCode::failure};
+    if (plan->target == DevicePlan::Target::cpu)
+        t.cpu = true;
+    else
+        t.vulkan.push_back(plan->index);
+    return t;
+}
+
+// Every Vulkan device of `targets` in turn, each on its own context (validated when asked);
+// the validation messages they drew are added to `validationMessages`.
+Status benchVulkanDevices(const BenchTargets& targets, const BenchOptions& options,
+                          std::vector<HierarchyCase>& hierarchies, SkinningCase& skinning,
+                          int errFd, std::vector<DeviceReport>& reports,
+                          unsigned& validationMessages) {
+#if VQM_CLI_GPU
+    for (std::uint32_t index : targets.vulkan) {
+        std::shared_ptr<ValidationSink> sink;
+        if (validationRequested()) {
+            sink = std::make_shared<ValidationSink>();
+            sink->errFd = errFd;
+        }
+        {
+            gpu::ContextOptions o;
+            o.pipelineCache = false;
+            auto ctx = openVulkanContext(index, sink, o);
+            if (!ctx) return makeError(ctx.error().code, "bench: " + ctx.error().message);
+            DeviceReport r;
+            if (auto s = benchVulkan(r, *ctx, options.size, options.repetitions, hierarchies,
+                                     skinning);
+                !s)
+                return makeError(s.error().code, "bench: " + ctx->deviceInfo().name + ": " +
+                                                     s.error().message);
+            reports.push_back(std::move(r));
+        }
+        if (sink) validationMessages += sink->count.load();
+    }
+    return {};
+#else
+    (void)options, (void)hierarchies, (void)skinning, (void)errFd, (void)reports,
+        (void)validationMessages;
+    if (targets.vulkan.empty()) return {};
+    return makeError(Errc::unsupported,
+                     "bench: this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+#endif
+}
+
+// Everything of the run as --json writes it.
+nlohmann::json benchJson(const BenchOptions& options, const Machine& machine,
+                         const Row& hostMemcpy, const std::vector<DeviceReport>& reports) {
+    nlohmann::json j;
+    const double memcpyRate = hostMemcpy.bytes / hostMemcpy.median();
+    j["machine"] = {{"cpu", machine.cpu},
+                    {"cores", machine.cores},
+                    {"memory_gib", machine.memoryGiB},
+                    {"kernel", machine.kernel},
+                    {"load_average", machine.load},
+                    {"date", machine.date},
+                    {"description", machine.describe()}};
+    j["options"] = {{"device", options.device},
+                    {"size", options.size},
+                    {"repetitions", options.repetitions},
+                    {"warmups", kWarmups}};
+    j["host_memcpy"] = rowJson(hostMemcpy, 0.0, memcpyRate);
+    j["host_memcpy"]["threads"] = native::defaultPool().threadCount();
+    j["devices"] = nlohmann::json::array();
+    j["rows"] = nlohmann::json::array();
+    for (const auto& d : reports) {
+        j["devices"].push_back({{"name", d.name},
+                                {"kind", d.kind},
+                                {"driver", d.driver},
+                                {"details", d.details},
+                                {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
+        for (const auto& r : d.rows)
+            j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond, memcpyRate));
+    }
+    return j;
+}
+
+// The measurements of every target, the CPU first. Errors carry their "bench: ..." message.
+Status runBench(const BenchOptions& options, const BenchTargets& targets, int errFd,
+                Row& hostMemcpy, std::vector<DeviceReport>& reports,
+                unsigned& validationMessages) {
+    std::vector<HierarchyCase> hierarchies = hierarchyCases(options.size);
+    auto skinning = SkinningCase::make(options.size);
+    if (!skinning)
+        return makeError(skinning.error().code,
+                         "bench: skinning input: " + skinning.error().message);
+    auto memcpy = memcpyRow("host", options.size, options.repetitions);
+    if (!memcpy) return makeError(memcpy.error().code, "bench: memcpy: " + memcpy.error().message);
+    hostMemcpy = std::move(*memcpy);
+    if (targets.cpu) {
+        DeviceReport r;
+        if (auto s = benchCpu(r, options.size, options.repetitions, hierarchies, &*skinning); !s)
+            return makeError(s.error().code, "bench: cpu: " + s.error().message);
+        reports.push_back(std::move(r));
+    }
+    return benchVulkanDevices(targets, options, hierarchies, *skinning, errFd, reports,
+                              validationMessages);
+}
+
+}  // namespace
+
 ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& fds) {
     auto options = parseBenchOptions(args);
     if (!options) {
@@ -633,118 +757,28 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
     }
     if (options->help)
         return writeAll(fds.out, benchHelp()) ? ExitCode::success : ExitCode::failure;
-
-    // Which devices: "cpu" is the native path; Vulkan devices by index.
-    bool cpu = false;
-    std::vector<std::uint32_t> vulkan;
-    const DeviceInventory inv = probeDevices();
-    if (options->device == "all") {
-        cpu = true;
-        for (const auto& d : inv.devices)
-            if (d.refusal.empty()) vulkan.push_back(d.index);
-    } else {
-        auto choice = parseDeviceChoice(options->device).value();
-        auto plan = chooseDevice(choice, inv);
-        if (!plan) {
-            reportError(fds.err, "bench: " + plan.error().message);
-            return plan.error().code == Errc::invalid_argument ? ExitCode::usage
-                                                               : ExitCode::failure;
-        }
-        if (plan->target == DevicePlan::Target::cpu)
-            cpu = true;
-        else
-            vulkan.push_back(plan->index);
+    auto targets = benchTargets(options->device);
+    if (auto* failed = std::get_if<OpenFailure>(&targets)) {
+        reportError(fds.err, failed->message);
+        return failed->code;
     }
-
     const Machine machine = Machine::probe();
-    std::vector<HierarchyCase> hierarchies = hierarchyCases(options->size);
-    auto skinning = SkinningCase::make(options->size);
-    if (!skinning) {
-        reportError(fds.err, "bench: skinning input: " + skinning.error().message);
-        return ExitCode::failure;
-    }
-    auto hostMemcpy = memcpyRow("host", options->size, options->repetitions);
-    if (!hostMemcpy) {
-        reportError(fds.err, "bench: memcpy: " + hostMemcpy.error().message);
-        return ExitCode::failure;
-    }
+    Row hostMemcpy;
     std::vector<DeviceReport> reports;
     unsigned validationMessages = 0;
-    if (cpu) {
-        DeviceReport r;
-        if (auto s = benchCpu(r, options->size, options->repetitions, hierarchies, &*skinning);
-            !s) {
-            reportError(fds.err, "bench: cpu: " + s.error().message);
-            return ExitCode::failure;
-        }
-        reports.push_back(std::move(r));
-    }
-#if VQM_CLI_GPU
-    for (std::uint32_t index : vulkan) {
-        std::shared_ptr<ValidationSink> sink;
-        if (validationRequested()) {
-            sink = std::make_shared<ValidationSink>();
-            sink->errFd = fds.err;
-        }
-        {
-            gpu::ContextOptions o;
-            o.pipelineCache = false;
-            auto ctx = openVulkanContext(index, sink, o);
-            if (!ctx) {
-                reportError(fds.err, "bench: " + ctx.error().message);
-                return ExitCode::failure;
-            }
-            DeviceReport r;
-            if (auto s = benchVulkan(r, *ctx, options->size, options->repetitions, hierarchies,
-                                     *skinning);
-                !s) {
-                reportError(fds.err, "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
-                return ExitCode::failure;
-            }
-            reports.push_back(std::move(r));
-        }
-        if (sink) validationMessages += sink->count.load();
-    }
-#else
-    if (!vulkan.empty()) {
-        reportError(fds.err, "bench: this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+    if (auto s = runBench(*options, std::get<BenchTargets>(targets), fds.err, hostMemcpy, reports,
+                          validationMessages);
+        !s) {
+        reportError(fds.err, s.error().message);
         return ExitCode::failure;
     }
-#endif
-
-    if (!writeAll(fds.out, formatTable(reports, *hostMemcpy, machine, options->repetitions))) {
+    if (!writeAll(fds.out, formatTable(reports, hostMemcpy, machine, options->repetitions))) {
         reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
         return ExitCode::failure;
     }
     if (!options->json.empty()) {
-        nlohmann::json j;
-        const double memcpyRate = hostMemcpy->bytes / hostMemcpy->median();
-        j["machine"] = {{"cpu", machine.cpu},
-                        {"cores", machine.cores},
-                        {"memory_gib", machine.memoryGiB},
-                        {"kernel", machine.kernel},
-                        {"load_average", machine.load},
-                        {"date", machine.date},
-                        {"description", machine.describe()}};
-        j["options"] = {{"device", options->device},
-                        {"size", options->size},
-                        {"repetitions", options->repetitions},
-                        {"warmups", kWarmups}};
-        j["host_memcpy"] = rowJson(*hostMemcpy, 0.0, memcpyRate);
-        j["host_memcpy"]["threads"] = native::defaultPool().threadCount();
-        j["devices"] = nlohmann::json::array();
-        j["rows"] = nlohmann::json::array();
-        for (const auto& d : reports) {
-            j["devices"].push_back({{"name", d.name},
-                                    {"kind", d.kind},
-                                    {"driver", d.driver},
-                                    {"details", d.details},
-                                    {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
-            for (const auto& r : d.rows)
-                j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond, memcpyRate));
-        }
         std::ofstream f(options->json);
-        f << j.dump(2) << "\n";
+        f << benchJson(*options, machine, hostMemcpy, reports).dump(2) << "\n";
         f.close();
         if (!f) {
             reportError(fds.err, "bench: cannot write " + printable(options->json, 200));

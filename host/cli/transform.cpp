@@ -558,85 +558,201 @@ Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::stri
     return o;
 }
 
-ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
-    const auto start = Clock::now();
-    auto failWith = [&](const Error& e, ExitCode code = ExitCode::failure) {
-        reportError(fds.err, e.message);
-        return code;
-    };
-    // Formats first: a bad name is found before anything is opened.
-    auto inSpec = o.inFormat ? Result<io::FileSpec>(*o.inFormat) : io::specFromPath(o.in);
-    if (!inSpec) return failWith(inSpec.error());
-    auto outSpec = o.outFormat ? Result<io::FileSpec>(*o.outFormat) : io::specFromPath(o.out);
-    if (!outSpec) return failWith(outSpec.error());
-    if (o.in == o.out)
-        return failWith(usage(o.out + ": OUT is the input file; write to a new file"),
-                        ExitCode::usage);
+namespace {
 
-    const int inFd = ::open(o.in.c_str(), O_RDONLY | O_CLOEXEC);
-    if (inFd < 0) return failWith(makeError(Errc::io, o.in + ": " + std::strerror(errno)));
-    struct FdCloser {
-        int fd;
-        ~FdCloser() { ::close(fd); }
-    } inCloser{inFd};
+// A step that failed: its error line and the exit code.
+struct Failed {
+    Error error;
+    ExitCode code = ExitCode::failure;
+};
+
+struct FdCloser {
+    int fd = -1;
+    ~FdCloser() {
+        if (fd >= 0) ::close(fd);
+    }
+};
+
+// IN opened and its reader made; OUT's format known.
+struct Input {
+    io::FileSpec outSpec;
+    FdCloser fd;
+    std::unique_ptr<io::PointReader> reader;
+};
+
+// Formats first (a bad name is found before anything is opened), OUT naming IN refused, then IN.
+std::optional<Failed> openInput(const TransformFileOptions& o, Input& in) {
+    auto inSpec = o.inFormat ? Result<io::FileSpec>(*o.inFormat) : io::specFromPath(o.in);
+    if (!inSpec) return Failed{inSpec.error()};
+    auto outSpec = o.outFormat ? Result<io::FileSpec>(*o.outFormat) : io::specFromPath(o.out);
+    if (!outSpec) return Failed{outSpec.error()};
+    in.outSpec = *outSpec;
+    if (o.in == o.out)
+        return Failed{usage(o.out + ": OUT is the input file; write to a new file"),
+                      ExitCode::usage};
+    in.fd.fd = ::open(o.in.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in.fd.fd < 0) return Failed{makeError(Errc::io, o.in + ": " + std::strerror(errno))};
     struct stat inSt {
     }, outSt{};
-    if (::fstat(inFd, &inSt) == 0 && ::stat(o.out.c_str(), &outSt) == 0 &&
+    if (::fstat(in.fd.fd, &inSt) == 0 && ::stat(o.out.c_str(), &outSt) == 0 &&
         inSt.st_dev == outSt.st_dev && inSt.st_ino == outSt.st_ino)
-        return failWith(usage(o.out + ": OUT is the input file (the same file by another name); "
-                                      "write to a new file"),
-                        ExitCode::usage);
-    if (S_ISDIR(inSt.st_mode)) return failWith(makeError(Errc::io, o.in + ": is a directory"));
+        return Failed{usage(o.out + ": OUT is the input file (the same file by another name); "
+                                    "write to a new file"),
+                      ExitCode::usage};
+    if (S_ISDIR(inSt.st_mode)) return Failed{makeError(Errc::io, o.in + ": is a directory")};
+    auto reader = io::openPointReader(in.fd.fd, o.in, *inSpec);
+    if (!reader) return Failed{reader.error()};
+    in.reader = std::move(*reader);
+    return std::nullopt;
+}
 
-    auto reader = io::openPointReader(inFd, o.in, *inSpec);
-    if (!reader) return failWith(reader.error());
-    const io::PointLayout& inLayout = (*reader)->layout();
-
-    // The range of points to transform.
-    const bool shard = o.first.has_value();
+// What the run will do, decided before the device is opened.
+struct OutputPlan {
+    bool shard = false;  // --points
     std::uint64_t toRead = std::numeric_limits<std::uint64_t>::max();
+    io::PointLayout layout;
+    Precision precision = Precision::float32;
+    ResolvedChain chain;
+    std::vector<std::string> notes;  // for the summary (LAS)
+    std::optional<Mat3<double>> normalMatrix;
+};
+
+// The range of points to transform, and OUT's layout for it.
+std::optional<Failed> planRange(const TransformFileOptions& o, const io::PointLayout& inLayout,
+                                const io::FileSpec& outSpec, OutputPlan& plan) {
+    plan.shard = o.first.has_value();
     std::optional<std::uint64_t> outCount = inLayout.count;
-    if (shard) {
-        toRead = *o.count;
+    if (plan.shard) {
+        plan.toRead = *o.count;
         if (inLayout.count) {
             const std::uint64_t first = std::min(*o.first, *inLayout.count);
-            toRead = std::min(*o.count, *inLayout.count - first);
+            plan.toRead = std::min(*o.count, *inLayout.count - first);
         }
-        outCount = inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt;
+        outCount = inLayout.count ? std::optional<std::uint64_t>(plan.toRead) : std::nullopt;
     } else if (inLayout.count) {
-        toRead = *inLayout.count;
+        plan.toRead = *inLayout.count;
     }
-    auto outLayout = io::outputLayout(inLayout, *outSpec, outCount, shard);
+    auto outLayout = io::outputLayout(inLayout, outSpec, outCount, plan.shard);
     if (!outLayout)
-        return failWith(makeError(Errc::unsupported, o.out + ": " + outLayout.error().message),
-                        ExitCode::usage);
+        return Failed{makeError(Errc::unsupported, o.out + ": " + outLayout.error().message),
+                      ExitCode::usage};
+    plan.layout = std::move(*outLayout);
+    return std::nullopt;
+}
 
-    // Precision: double where the input or the output stores doubles, unless asked.
-    Precision precision = Precision::float32;
+// The precision, the chain, LAS's offset and notes, the normals' matrix.
+std::optional<Failed> planTransform(const TransformFileOptions& o,
+                                    const io::PointLayout& inLayout, OutputPlan& plan) {
+    // Double where the input or the output stores doubles, unless asked.
     if (o.precision == PrecisionMode::float64 ||
         (o.precision == PrecisionMode::automatic &&
          (inLayout.coordType == io::ScalarType::float64 ||
-          outLayout->coordType == io::ScalarType::float64)))
-        precision = Precision::float64;
-    auto chain = resolveForApply(o.chain, precision);
-    if (!chain) return failWith(chain.error());
+          plan.layout.coordType == io::ScalarType::float64)))
+        plan.precision = Precision::float64;
+    auto chain = resolveForApply(o.chain, plan.precision);
+    if (!chain) return Failed{chain.error()};
+    plan.chain = *chain;
     // LAS: an offset under which the transformed box fits int32, and the summary's notes.
-    std::vector<std::string> notes;
-    if (outLayout->format == io::FileFormat::las) {
-        auto las = io::fitLasOutput(*outLayout, *inLayout.las, chain->transform);
-        if (!las) return failWith(makeError(las.error().code, o.out + ": " + las.error().message));
-        notes = std::move(*las);
+    if (plan.layout.format == io::FileFormat::las) {
+        auto las = io::fitLasOutput(plan.layout, *inLayout.las, plan.chain.transform);
+        if (!las) return Failed{makeError(las.error().code, o.out + ": " + las.error().message)};
+        plan.notes = std::move(*las);
     }
-    std::optional<Mat3<double>> normalMatrix;
     if (inLayout.normals) {
-        auto nm = vqm::normalMatrix(chain->transform);
+        auto nm = vqm::normalMatrix(plan.chain.transform);
         if (!nm)
-            return failWith(
-                makeError(Errc::singular_matrix,
-                          o.in + ": its normals cannot be transformed: " + nm.error().message));
-        normalMatrix = *nm;
+            return Failed{makeError(Errc::singular_matrix, o.in + ": its normals cannot be "
+                                                                  "transformed: " +
+                                                                  nm.error().message)};
+        plan.normalMatrix = *nm;
     }
+    return std::nullopt;
+}
 
+// Everything from the writer's header to the renamed OUT: the elements before the points, the
+// points through the pipeline, the elements after them, the writer's last buffer.
+Status writeOutput(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
+                   PointEngine& engine, const OutputPlan& plan, TempOutput& temp,
+                   Progress& progress, RunResult& result) {
+    const io::PointLayout& inLayout = reader.layout();
+    auto t0 = Clock::now();
+    if (auto s = writer.begin(); !s) return s;
+    result.times.write += secondsSince(t0);
+    // PLY's other elements and LAS's bytes after the points are copied around the points.
+    const bool records = !inLayout.elements.empty();
+    if (records)
+        for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
+            if (auto s = copyElement(reader, plan.shard ? nullptr : &writer, e); !s) return s;
+    if (plan.shard && *o.first != 0)
+        if (auto s = reader.skip(*o.first); !s) return s;
+    if (plan.toRead != 0)
+        if (auto s = runPipeline(o, reader, writer, engine, plan.chain, plan.precision,
+                                 plan.normalMatrix, plan.toRead, progress, result);
+            !s)
+            return s;
+    if (!plan.shard) {
+        if (records)
+            for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
+                if (auto s = copyElement(reader, &writer, e); !s) return s;
+        t0 = Clock::now();
+        if (auto s = reader.finish(); !s) return s;
+        result.times.read += secondsSince(t0);
+    }
+    // The writer's last buffer is flushed here, and the header patched: write time too.
+    t0 = Clock::now();
+    if (auto s = writer.finish(result.points); !s) return s;
+    result.times.write += secondsSince(t0);
+    if (gSignal != 0) return interrupted();
+    return temp.commit(o.out);
+}
+
+// The summary line (without "vqm: ").
+std::string transformSummary(const TransformFileOptions& o, const OutputPlan& plan,
+                             const RunResult& result, double seconds, std::string_view engine,
+                             const std::string& why) {
+    const Verification& v = result.verification;
+    std::string line =
+        "transform: " + std::to_string(result.points) + " points (" +
+        std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
+        figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
+        " million points/s, " + std::string(engine) + ", " +
+        (plan.precision == Precision::float32 ? "float" : "double") + " precision (read " +
+        figure("%.3g s", result.times.read) + ", transform " +
+        figure("%.3g s", result.times.transform) + ", write " +
+        figure("%.3g s", result.times.write) + ")";
+    if (o.verify) {
+        line += ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
+                figure("%.3g", v.worstRatio) + " of the bound, " +
+                (v.beyond == 0 ? "pass" : "FAIL") + ") over " +
+                (result.stride == 1 ? "every point"
+                                    : "a uniform sample of " + std::to_string(v.points) +
+                                          " points (1 in " + std::to_string(result.stride) + ")");
+    }
+    if (o.device.by == DeviceChoice::By::automatic) line += "; " + why;
+    for (const auto& n : plan.notes) line += "; " + n;
+    return line;
+}
+
+std::string verifyFailure(const Verification& v) {
+    return "--verify: " + std::to_string(v.beyond) + " coordinates beyond the bound (largest error " +
+           figure("%.3g", v.maxAbs) + ", " + figure("%.3g", v.worstRatio) +
+           " times the bound; first at point " + std::to_string(v.firstBeyond) + ")";
+}
+
+}  // namespace
+
+ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
+    const auto start = Clock::now();
+    const auto fail = [&](const Failed& f) {
+        reportError(fds.err, f.error.message);
+        return f.code;
+    };
+    Input in;
+    OutputPlan plan;
+    if (auto f = openInput(o, in)) return fail(*f);
+    const io::PointLayout& inLayout = in.reader->layout();
+    if (auto f = planRange(o, inLayout, in.outSpec, plan)) return fail(*f);
+    if (auto f = planTransform(o, inLayout, plan)) return fail(*f);
     // The device, as vqm apply chooses it.
     auto opened = chooseAndOpenEngine(o.device, o.engine, fds.err);
     if (auto* failed = std::get_if<OpenFailure>(&opened)) {
@@ -644,94 +760,35 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         return failed->code;
     }
     OpenedEngine& device = std::get<OpenedEngine>(opened);
-    auto* engine = &device.engine;
-    const DevicePlan* plan = &device.plan;
 
     SignalGuard signals;
     TempOutput temp;
-    if (auto s = temp.create(o.out); !s) return failWith(s.error());
-    auto writer = io::openPointWriter(temp.fd(), o.out, *outLayout, inLayout);
-    if (!writer) return failWith(writer.error());
-
+    if (auto s = temp.create(o.out); !s) return fail({s.error()});
+    auto writer = io::openPointWriter(temp.fd(), o.out, plan.layout, inLayout);
+    if (!writer) return fail({writer.error()});
     // .f32 to .f32 in float: the coordinates stay floats from the read to the write.
-    if (precision == Precision::float32 && outLayout->format == io::FileFormat::f32)
-        (void)(*reader)->readFloat();
+    if (plan.precision == Precision::float32 && plan.layout.format == io::FileFormat::f32)
+        (void)in.reader->readFloat();
     RunResult result;
-    if (o.verify && inLayout.count && toRead > o.verifyAllUpTo)
-        result.stride = (toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
+    if (o.verify && inLayout.count && plan.toRead > o.verifyAllUpTo)
+        result.stride = (plan.toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
     Progress progress(fds.err, !o.quiet,
-                      inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt);
-
-    const auto status = [&]() -> Status {
-        auto t0 = Clock::now();
-        if (auto s = (*writer)->begin(); !s) return s;
-        result.times.write += secondsSince(t0);
-        // PLY's other elements and LAS's bytes after the points are copied around the points.
-        const bool records = !inLayout.elements.empty();
-        if (records)
-            for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
-                if (auto s = copyElement(**reader, shard ? nullptr : writer->get(), e); !s)
-                    return s;
-        if (shard && *o.first != 0)
-            if (auto s = (*reader)->skip(*o.first); !s) return s;
-        if (toRead != 0)
-            if (auto s = runPipeline(o, **reader, **writer, **engine, *chain, precision,
-                                     normalMatrix, toRead, progress, result);
-                !s)
-                return s;
-        if (!shard) {
-            if (records)
-                for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
-                    if (auto s = copyElement(**reader, writer->get(), e); !s) return s;
-            t0 = Clock::now();
-            if (auto s = (*reader)->finish(); !s) return s;
-            result.times.read += secondsSince(t0);
-        }
-        // The writer's last buffer is flushed here, and the header patched: write time too.
-        t0 = Clock::now();
-        if (auto s = (*writer)->finish(result.points); !s) return s;
-        result.times.write += secondsSince(t0);
-        if (gSignal != 0) return interrupted();
-        return temp.commit(o.out);
-    }();
+                      inLayout.count ? std::optional<std::uint64_t>(plan.toRead) : std::nullopt);
+    const Status status = writeOutput(o, *in.reader, **writer, *device.engine, plan, temp,
+                                      progress, result);
     progress.clear();
-    if (!status) return failWith(status.error());
+    if (!status) return fail({status.error()});
     if (auto failure = device.validationFailure()) {
         reportError(fds.err, *failure);
         return ExitCode::failure;
     }
-
-    const Verification& v = result.verification;
     if (!o.quiet) {
         const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-        std::string line =
-            "transform: " + std::to_string(result.points) + " points (" +
-            std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
-            figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
-            " million points/s, " + std::string((*engine)->name()) + ", " +
-            (precision == Precision::float32 ? "float" : "double") + " precision (read " +
-            figure("%.3g s", result.times.read) + ", transform " +
-            figure("%.3g s", result.times.transform) + ", write " +
-            figure("%.3g s", result.times.write) + ")";
-        if (o.verify) {
-            line +=
-                ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
-                figure("%.3g", v.worstRatio) + " of the bound, " +
-                (v.beyond == 0 ? "pass" : "FAIL") + ") over " +
-                (result.stride == 1 ? "every point"
-                                    : "a uniform sample of " + std::to_string(v.points) +
-                                          " points (1 in " + std::to_string(result.stride) + ")");
-        }
-        if (o.device.by == DeviceChoice::By::automatic) line += "; " + plan->why;
-        for (const auto& n : notes) line += "; " + n;
-        reportError(fds.err, line);
+        reportError(fds.err, transformSummary(o, plan, result, seconds, device.engine->name(),
+                                              device.plan.why));
     }
-    if (v.beyond != 0) {
-        reportError(fds.err, "--verify: " + std::to_string(v.beyond) +
-                                 " coordinates beyond the bound (largest error " +
-                                 figure("%.3g", v.maxAbs) + ", " + figure("%.3g", v.worstRatio) +
-                                 " times the bound; first at point " +
-                                 std::to_string(v.firstBeyond) + ")");
+    if (result.verification.beyond != 0) {
+        reportError(fds.err, verifyFailure(result.verification));
         return ExitCode::failure;
     }
     return ExitCode::success;
