@@ -298,72 +298,61 @@ Result<GltfDevice> openGltfDevice(const DevicePlan& plan, const StreamFds& fds) 
 #endif
 }
 
-ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    ExitCode code = ExitCode::success;
-    auto start = startGltfCommand(args, false, fds, code);
-    if (!start) return code;
-    const GltfOptions* options = &start->options;
-    const gltf::Model* model = &start->model;
-    const std::int32_t* animation = &start->animation;
-    const DevicePlan* plan = &start->plan;
-    if (auto s = gltf::checkSkin(*model, options->skin); !s) {
-        reportError(fds.err, options->model + ": " + s.error().message);
-        return ExitCode::failure;
-    }
-    const gltf::TimeMode mode = start->mode;
-    const gltf::PoseRequest request{*animation, options->time};
-    std::vector<VQMd> models;
-    std::string deviceName = "cpu reference (double)";
-    if (plan->target == DevicePlan::Target::cpu) {
-        auto pose = gltf::poseNodes(*model, request, mode);
-        if (!pose) {
-            reportError(fds.err, options->model + ": " + pose.error().message);
-            return ExitCode::failure;
-        }
-        models = std::move(pose->models);
-    } else {
-        auto device = openGltfDevice(*plan, fds);
-        if (!device) {
-            reportError(fds.err, device.error().message);
-            return ExitCode::failure;
-        }
-#if VQM_CLI_GPU
-        deviceName = device->name + " (float)";
-        std::vector<VQM> locals(model->nodes.size()), out(model->nodes.size());
-        if (auto s = gltf::poseNodesGpu(*device->context, *model, std::span(&request, 1), mode,
-                                        locals, out);
-            !s) {
-            reportError(fds.err, options->model + ": " + s.error().message);
-            return ExitCode::failure;
-        }
-        for (const VQM& t : out) models.push_back(t.cast<double>());
-        device->context.reset();  // messages while it is destroyed count too
-#endif
-        if (auto s = device->validationStatus(); !s) {
-            reportError(fds.err, s.error().message);
-            return ExitCode::failure;
-        }
-    }
+namespace {
 
-    const gltf::Skin& skin = model->skins[static_cast<std::size_t>(options->skin)];
+// Every node's model-space transform at the request, on the CPU (double) or the device
+// (float); `deviceName` says which. Errors are one line, the model's path first where it is the
+// model's fault.
+Result<std::vector<VQMd>> poseModels(const GltfCommandStart& start, const StreamFds& fds,
+                                     std::string& deviceName) {
+    const gltf::PoseRequest request{start.animation, start.options.time};
+    deviceName = "cpu reference (double)";
+    const std::string& path = start.options.model;
+    if (start.plan.target == DevicePlan::Target::cpu) {
+        auto pose = gltf::poseNodes(start.model, request, start.mode);
+        if (!pose) return makeError(pose.error().code, path + ": " + pose.error().message);
+        return std::move(pose->models);
+    }
+    auto device = openGltfDevice(start.plan, fds);
+    if (!device) return device.error();
+    std::vector<VQMd> models;
+#if VQM_CLI_GPU
+    deviceName = device->name + " (float)";
+    std::vector<VQM> locals(start.model.nodes.size()), out(start.model.nodes.size());
+    if (auto s = gltf::poseNodesGpu(*device->context, start.model, std::span(&request, 1),
+                                    start.mode, locals, out);
+        !s)
+        return makeError(s.error().code, path + ": " + s.error().message);
+    for (const VQM& t : out) models.push_back(t.cast<double>());
+    device->context.reset();  // messages while it is destroyed count too
+#endif
+    if (auto s = device->validationStatus(); !s) return s.error();
+    return models;
+}
+
+// The JSON vqm pose prints.
+nlohmann::json poseJson(const GltfCommandStart& start, const std::vector<VQMd>& models,
+                        const std::string& deviceName) {
+    const GltfOptions& options = start.options;
+    const gltf::Model& model = start.model;
+    const gltf::Skin& skin = model.skins[static_cast<std::size_t>(options.skin)];
     nlohmann::json out;
-    out["model"] = options->model;
-    out["skin"] = {{"index", options->skin}, {"name", skin.name}, {"joints", skin.joints.size()}};
-    if (*animation >= 0) {
-        const gltf::Animation& a = model->animations[static_cast<std::size_t>(*animation)];
-        out["animation"] = {{"index", *animation},
+    out["model"] = options.model;
+    out["skin"] = {{"index", options.skin}, {"name", skin.name}, {"joints", skin.joints.size()}};
+    if (start.animation >= 0) {
+        const gltf::Animation& a = model.animations[static_cast<std::size_t>(start.animation)];
+        out["animation"] = {{"index", start.animation},
                             {"name", a.name},
                             {"start", a.start},
                             {"end", a.end},
-                            {"time", options->time},
-                            {"sampledTime", gltf::clipTime(a, options->time, mode)},
-                            {"mode", options->loop ? "loop" : "clamp"}};
+                            {"time", options.time},
+                            {"sampledTime", gltf::clipTime(a, options.time, start.mode)},
+                            {"mode", options.loop ? "loop" : "clamp"}};
     } else {
         out["animation"] = nullptr;
     }
     out["device"] = deviceName;
-    if (auto why = plan->why; options->device.by == DeviceChoice::By::automatic)
-        out["deviceChoice"] = why;
+    if (options.device.by == DeviceChoice::By::automatic) out["deviceChoice"] = start.plan.why;
     out["joints"] = nlohmann::json::array();
     for (std::size_t j = 0; j < skin.joints.size(); ++j) {
         const std::size_t node = static_cast<std::size_t>(skin.joints[j]);
@@ -372,15 +361,35 @@ ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fd
         for (int r = 0; r < 3; ++r) M.push_back({g.M()[0][r], g.M()[1][r], g.M()[2][r]});
         out["joints"].push_back(
             {{"joint", j},
-             {"name", model->nodes[node].name},
+             {"name", model.nodes[node].name},
              {"node", node},
              {"v", {g.v().x, g.v().y, g.v().z}},
              {"q", {g.q().w, g.q().x, g.q().y, g.q().z}},
              {"M", M},
              {"matrix", rowMajor(g.toMatrix())},
-             {"jointMatrix", rowMajor(gltf::jointMatrix(*model, options->skin, j, g))}});
+             {"jointMatrix", rowMajor(gltf::jointMatrix(model, options.skin, j, g))}});
     }
-    for (const std::string& w : model->warnings) reportError(fds.err, "warning: " + w);
+    return out;
+}
+
+}  // namespace
+
+ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    ExitCode code = ExitCode::success;
+    auto start = startGltfCommand(args, false, fds, code);
+    if (!start) return code;
+    if (auto s = gltf::checkSkin(start->model, start->options.skin); !s) {
+        reportError(fds.err, start->options.model + ": " + s.error().message);
+        return ExitCode::failure;
+    }
+    std::string deviceName;
+    auto models = poseModels(*start, fds, deviceName);
+    if (!models) {
+        reportError(fds.err, models.error().message);
+        return ExitCode::failure;
+    }
+    const nlohmann::json out = poseJson(*start, *models, deviceName);
+    for (const std::string& w : start->model.warnings) reportError(fds.err, "warning: " + w);
     return writeText(fds, out.dump(2) + "\n");
 }
 

@@ -228,100 +228,115 @@ Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model,
 
 }  // namespace
 
-ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    ExitCode code = ExitCode::success;
-    auto start = startGltfCommand(args, true, fds, code);
-    if (!start) return code;
-    const GltfOptions* options = &start->options;
-    const gltf::Model* model = &start->model;
-    const std::int32_t* animation = &start->animation;
-    const bool obj = options->obj;
-    if (model->primitives.empty()) {
-        reportError(fds.err, options->model + ": the model has no skinned mesh primitive");
-        return ExitCode::failure;
-    }
-    for (const std::string& w : model->warnings) reportError(fds.err, "warning: " + w);
-    const gltf::TimeMode mode = start->mode;
-    auto device = openGltfDevice(start->plan, fds);
-    if (!device) {
-        reportError(fds.err, device.error().message);
-        return ExitCode::failure;
-    }
+namespace {
 
-    if (options->instances == 0) {
-        const gltf::PoseRequest request{*animation, options->time};
-        SkinnedMesh mesh;
-        bool allNormals = true;
-        for (const auto& p : model->primitives) allNormals &= !p.normals.empty();
-        auto done =
-            poseAndSkin(*device, *model, std::span(&request, 1), mode, allNormals,
-                        [&](std::size_t k, const std::vector<glm::vec3>& pos,
-                            const std::vector<glm::vec3>& nrm) {
-                            const auto base = static_cast<std::uint32_t>(mesh.positions.size());
-                            mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
-                            mesh.normals.insert(mesh.normals.end(), nrm.begin(), nrm.end());
-                            for (std::uint32_t i : model->primitives[k].indices)
-                                mesh.triangles.push_back(base + i);
-                        });
-        if (!done) {
-            reportError(fds.err, options->model + ": " + done.error().message);
-            return ExitCode::failure;
-        }
-        std::string comment = "vqm skin " + options->model + ", ";
-        if (*animation < 0) {
-            comment += "rest pose";
-        } else {
-            const auto& a = model->animations[static_cast<std::size_t>(*animation)];
-            comment += "animation " + std::to_string(*animation) +
-                       (a.name.empty() ? "" : " '" + a.name + "'") + " at " +
-                       std::to_string(gltf::clipTime(a, options->time, mode)) + " s";
-        }
-        comment += ", " + device->name;
-        for (char& c : comment)
-            if (c == '\n' || c == '\r') c = ' ';
-        if (auto s = writeFileAtomically(options->out, meshText(mesh, obj, comment)); !s) {
-            reportError(fds.err, s.error().message);
-            return ExitCode::failure;
-        }
-        return ExitCode::success;
+// The comment line at the top of the PLY or OBJ: what was skinned, at which time, where.
+std::string meshComment(const GltfCommandStart& start, const std::string& deviceName) {
+    const GltfOptions& options = start.options;
+    std::string comment = "vqm skin " + options.model + ", ";
+    if (start.animation < 0) {
+        comment += "rest pose";
+    } else {
+        const auto& a = start.model.animations[static_cast<std::size_t>(start.animation)];
+        comment += "animation " + std::to_string(start.animation) +
+                   (a.name.empty() ? "" : " '" + a.name + "'") + " at " +
+                   std::to_string(gltf::clipTime(a, options.time, start.mode)) + " s";
     }
+    comment += ", " + deviceName;
+    for (char& c : comment)
+        if (c == '\n' || c == '\r') c = ' ';
+    return comment;
+}
 
-    // Many instances at 0, DT, 2 DT, ...: one pose submission, one skinning submission per
-    // primitive; results stay in memory (nothing is written).
-    std::vector<gltf::PoseRequest> requests(options->instances);
-    for (std::size_t i = 0; i < requests.size(); ++i)
-        requests[i] = {*animation, static_cast<double>(i) * options->timeStep};
-    std::size_t vertices = 0;
-    for (const auto& p : model->primitives) vertices += p.vertexCount;
-    const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
-                           const std::vector<glm::vec3>&) {};
-    // One instance first, so that pipelines and shader compilation are not timed.
-    if (auto warm = poseAndSkin(*device, *model, std::span(requests.data(), 1), mode, true, ignore);
-        !warm) {
-        reportError(fds.err, options->model + ": " + warm.error().message);
-        return ExitCode::failure;
-    }
-    auto done = poseAndSkin(*device, *model, requests, mode, true, ignore);
+// The first form: one instance skinned into OUT.
+ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const StreamFds& fds) {
+    const GltfOptions& options = start.options;
+    const gltf::Model& model = start.model;
+    const gltf::PoseRequest request{start.animation, options.time};
+    SkinnedMesh mesh;
+    bool allNormals = true;
+    for (const auto& p : model.primitives) allNormals &= !p.normals.empty();
+    auto done = poseAndSkin(device, model, std::span(&request, 1), start.mode, allNormals,
+                            [&](std::size_t k, const std::vector<glm::vec3>& pos,
+                                const std::vector<glm::vec3>& nrm) {
+                                const auto base = static_cast<std::uint32_t>(mesh.positions.size());
+                                mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
+                                mesh.normals.insert(mesh.normals.end(), nrm.begin(), nrm.end());
+                                for (std::uint32_t i : model.primitives[k].indices)
+                                    mesh.triangles.push_back(base + i);
+                            });
     if (!done) {
-        reportError(fds.err, options->model + ": " + done.error().message);
+        reportError(fds.err, options.model + ": " + done.error().message);
         return ExitCode::failure;
     }
-    const double total = static_cast<double>(vertices) * static_cast<double>(requests.size());
-    const double jointsPosed = static_cast<double>(model->nodes.size() * requests.size());
+    const std::string text = meshText(mesh, options.obj, meshComment(start, device.name));
+    if (auto s = writeFileAtomically(options.out, text); !s) {
+        reportError(fds.err, s.error().message);
+        return ExitCode::failure;
+    }
+    return ExitCode::success;
+}
+
+// The --instances report line.
+std::string instancesReport(const gltf::Model& model, std::size_t instances,
+                            const std::string& deviceName, const Timing& t) {
+    std::size_t vertices = 0;
+    for (const auto& p : model.primitives) vertices += p.vertexCount;
+    const double total = static_cast<double>(vertices) * static_cast<double>(instances);
+    const double jointsPosed = static_cast<double>(model.nodes.size() * instances);
     char line[640];
     int n = std::snprintf(
         line, sizeof line,
         "vqm skin: %zu instances x %zu vertices (%zu primitive%s) = %.0f vertices on %s: posing "
         "%zu nodes x %zu instances %.4f s (%.3g joints/s); skinning %.4f s, %.3g vertices/s",
-        requests.size(), vertices, model->primitives.size(),
-        model->primitives.size() == 1 ? "" : "s", total, device->name.c_str(), model->nodes.size(),
-        requests.size(), done->pose, done->pose > 0 ? jointsPosed / done->pose : 0.0, done->skin,
-        done->skin > 0 ? total / done->skin : 0.0);
-    if (done->skinDevice > 0 && n > 0 && static_cast<std::size_t>(n) < sizeof line)
+        instances, vertices, model.primitives.size(), model.primitives.size() == 1 ? "" : "s",
+        total, deviceName.c_str(), model.nodes.size(), instances, t.pose,
+        t.pose > 0 ? jointsPosed / t.pose : 0.0, t.skin, t.skin > 0 ? total / t.skin : 0.0);
+    if (t.skinDevice > 0 && n > 0 && static_cast<std::size_t>(n) < sizeof line)
         n += std::snprintf(line + n, sizeof line - static_cast<std::size_t>(n),
-                           " (device time %.4f s, %.3g vertices/s)", done->skinDevice,
-                           total / done->skinDevice);
-    return writeText(fds, std::string(line) + "\n");
+                           " (device time %.4f s, %.3g vertices/s)", t.skinDevice,
+                           total / t.skinDevice);
+    return std::string(line) + "\n";
+}
+
+// The second form: K instances at 0, DT, 2 DT, ...: one pose submission, one skinning
+// submission per primitive; results stay in memory (nothing is written).
+ExitCode skinInstances(const GltfCommandStart& start, GltfDevice& device, const StreamFds& fds) {
+    const GltfOptions& options = start.options;
+    std::vector<gltf::PoseRequest> requests(options.instances);
+    for (std::size_t i = 0; i < requests.size(); ++i)
+        requests[i] = {start.animation, static_cast<double>(i) * options.timeStep};
+    const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
+                           const std::vector<glm::vec3>&) {};
+    // One instance first, so that pipelines and shader compilation are not timed.
+    auto warm = poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode, true,
+                            ignore);
+    auto done = warm ? poseAndSkin(device, start.model, requests, start.mode, true, ignore) : warm;
+    if (!done) {
+        reportError(fds.err, options.model + ": " + done.error().message);
+        return ExitCode::failure;
+    }
+    return writeText(fds, instancesReport(start.model, requests.size(), device.name, *done));
+}
+
+}  // namespace
+
+ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    ExitCode code = ExitCode::success;
+    auto start = startGltfCommand(args, true, fds, code);
+    if (!start) return code;
+    if (start->model.primitives.empty()) {
+        reportError(fds.err, start->options.model + ": the model has no skinned mesh primitive");
+        return ExitCode::failure;
+    }
+    for (const std::string& w : start->model.warnings) reportError(fds.err, "warning: " + w);
+    auto device = openGltfDevice(start->plan, fds);
+    if (!device) {
+        reportError(fds.err, device.error().message);
+        return ExitCode::failure;
+    }
+    return start->options.instances == 0 ? skinToFile(*start, *device, fds)
+                                          : skinInstances(*start, *device, fds);
 }
 
 }  // namespace vqm::cli

@@ -17,6 +17,7 @@
 #include <deque>
 #include <limits>
 #include <mutex>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -234,17 +235,71 @@ struct RunResult {
     StageTimes times;
 };
 
-// The transform of one batch on the calling thread: coordinates by the engine, normals in
-// double by R M^-T (renormalised), then --verify.
+// Normals in double by R M^-T, renormalised.
+void transformNormals(std::vector<double>& nn, const Mat3<double>& normalMatrix) {
+    for (std::size_t i = 0; i < nn.size(); i += 3) {
+        Vec3<double> v = normalMatrix * Vec3<double>(nn[i], nn[i + 1], nn[i + 2]);
+        const double len = glm::length(v);
+        if (len > 0.0 && std::isfinite(len)) v /= len;
+        nn[i] = v.x;
+        nn[i + 1] = v.y;
+        nn[i + 2] = v.z;
+    }
+}
+
+// --verify on one batch: every point whose index in the output is a multiple of the stride,
+// against the chain in double. `coord(j)` is the j-th transformed coordinate.
+template <class Coord>
+void verifySlot(const Slot& s, const Coord& coord, PointEngine& engine, const ResolvedChain& chain,
+                Precision precision, std::uint64_t stride, Verification& v) {
+    const std::size_t n = s.batch.size();
+    const std::uint64_t firstSampled = (s.first + stride - 1) / stride * stride;
+    for (std::uint64_t g = firstSampled; g < s.first + n; g += stride) {
+        const std::size_t i = static_cast<std::size_t>(g - s.first);
+        const Vec3<double> in(s.original[3 * i], s.original[3 * i + 1], s.original[3 * i + 2]);
+        const Vec3<double> ref = chain.transform * in;
+        const double bound = engine.errorBound(chain, precision, in);
+        ++v.points;
+        for (int k = 0; k < 3; ++k) {
+            if (!std::isfinite(ref[k])) continue;
+            const double got = coord(3 * i + static_cast<std::size_t>(k));
+            const double d = std::isfinite(got) ? std::abs(got - ref[k])
+                                                : std::numeric_limits<double>::infinity();
+            v.maxAbs = std::max(v.maxAbs, d);
+            v.worstRatio = std::max(v.worstRatio, bound > 0 ? d / bound : (d > 0 ? HUGE_VAL : 0.0));
+            if (!(d <= bound)) {
+                if (v.beyond == 0) v.firstBeyond = g;
+                ++v.beyond;
+            }
+        }
+    }
+}
+
+// The coordinates of one batch through the engine: the .f32 floats as they are, doubles in
+// float precision through a float copy, or doubles.
+Status transformCoordinates(Slot& s, PointEngine& engine, const ResolvedChain& chain,
+                            Precision precision) {
+    auto& xyz = s.batch.xyz;
+    if (xyz.empty()) return engine.transformBatch(chain, std::span<float>(s.batch.xyzFloat));
+    if (precision != Precision::float32) return engine.transformBatch(chain, std::span<double>(xyz));
+    s.f.resize(xyz.size());
+    for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
+    if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
+    for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = static_cast<double>(s.f[i]);
+    return {};
+}
+
+// The transform of one batch on the calling thread: the NaN count, coordinates by the engine,
+// normals in double by R M^-T (renormalised), then --verify.
 Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, Precision precision,
                      const std::optional<Mat3<double>>& normalMatrix, bool verify,
                      std::uint64_t stride, RunResult& r) {
-    auto& xyz = s.batch.xyz;
-    auto& xyzFloat = s.batch.xyzFloat;
     const std::size_t n = s.batch.size();
-    if (n == 0) return {};            // the end of a file whose size is a multiple of the chunk
-    const bool floats = xyz.empty();  // the .f32 fast path: the batch holds floats only
-    auto coord = [&](std::size_t j) { return floats ? static_cast<double>(xyzFloat[j]) : xyz[j]; };
+    if (n == 0) return {};  // the end of a file whose size is a multiple of the chunk
+    const bool floats = s.batch.xyz.empty();  // the .f32 fast path: the batch holds floats only
+    auto coord = [&](std::size_t j) {
+        return floats ? static_cast<double>(s.batch.xyzFloat[j]) : s.batch.xyz[j];
+    };
     for (std::size_t i = 0; i < n; ++i)
         if (std::isnan(coord(3 * i)) || std::isnan(coord(3 * i + 1)) ||
             std::isnan(coord(3 * i + 2)))
@@ -253,52 +308,9 @@ Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, P
         s.original.resize(3 * n);
         for (std::size_t j = 0; j < 3 * n; ++j) s.original[j] = coord(j);
     }
-    if (floats) {
-        if (auto st = engine.transformBatch(chain, std::span<float>(xyzFloat)); !st) return st;
-    } else if (precision == Precision::float32) {
-        s.f.resize(xyz.size());
-        for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
-        if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
-        for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = static_cast<double>(s.f[i]);
-    } else {
-        if (auto st = engine.transformBatch(chain, std::span<double>(xyz)); !st) return st;
-    }
-    if (normalMatrix && !s.batch.normals.empty()) {
-        auto& nn = s.batch.normals;
-        for (std::size_t i = 0; i < nn.size(); i += 3) {
-            Vec3<double> v = *normalMatrix * Vec3<double>(nn[i], nn[i + 1], nn[i + 2]);
-            const double len = glm::length(v);
-            if (len > 0.0 && std::isfinite(len)) v /= len;
-            nn[i] = v.x;
-            nn[i + 1] = v.y;
-            nn[i + 2] = v.z;
-        }
-    }
-    if (verify) {
-        Verification& v = r.verification;
-        // The sample: every point whose index in the output is a multiple of the stride.
-        const std::uint64_t firstSampled = (s.first + stride - 1) / stride * stride;
-        for (std::uint64_t g = firstSampled; g < s.first + n; g += stride) {
-            const std::size_t i = static_cast<std::size_t>(g - s.first);
-            const Vec3<double> in(s.original[3 * i], s.original[3 * i + 1], s.original[3 * i + 2]);
-            const Vec3<double> ref = chain.transform * in;
-            const double bound = engine.errorBound(chain, precision, in);
-            ++v.points;
-            for (int k = 0; k < 3; ++k) {
-                if (!std::isfinite(ref[k])) continue;
-                const double got = coord(3 * i + k);
-                const double d = std::isfinite(got) ? std::abs(got - ref[k])
-                                                    : std::numeric_limits<double>::infinity();
-                v.maxAbs = std::max(v.maxAbs, d);
-                v.worstRatio =
-                    std::max(v.worstRatio, bound > 0 ? d / bound : (d > 0 ? HUGE_VAL : 0.0));
-                if (!(d <= bound)) {
-                    if (v.beyond == 0) v.firstBeyond = g;
-                    ++v.beyond;
-                }
-            }
-        }
-    }
+    if (auto st = transformCoordinates(s, engine, chain, precision); !st) return st;
+    if (normalMatrix && !s.batch.normals.empty()) transformNormals(s.batch.normals, *normalMatrix);
+    if (verify) verifySlot(s, coord, engine, chain, precision, stride, r.verification);
     return {};
 }
 
@@ -316,63 +328,78 @@ Status copyElement(io::PointReader& reader, io::PointWriter* writer, std::size_t
     }
 }
 
-// The three-stage pipeline over the vertices.
-Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
-                   PointEngine& engine, const ResolvedChain& chain, Precision precision,
-                   const std::optional<Mat3<double>>& normalMatrix, std::uint64_t toRead,
-                   Progress& progress, RunResult& r) {
-    const std::size_t batch = std::max<std::size_t>(o.batchPoints, 1);
-    const bool textFloat = precision == Precision::float32;
-    std::vector<Slot> slots(3);
+// The queues and the failure shared by the three stages of the pipeline. fail() records the
+// first error and wakes every stage.
+struct PipelineState {
+    std::vector<Slot> slots = std::vector<Slot>(3);
     SlotQueue freeQ, readQ, writeQ;
-    for (auto& s : slots) freeQ.push(&s);
     Failure failure;
-    auto fail = [&](Error e) {
+    void fail(Error e) {
         failure.set(std::move(e));
         freeQ.close();
         readQ.close();
         writeQ.close();
-    };
+    }
+};
 
-    double readSeconds = 0.0, writeSeconds = 0.0;  // each written by its own thread only
-    std::thread readerThread([&] {
-        std::uint64_t next = 0;
-        while (true) {
-            Slot* s = freeQ.pop();
-            if (s == nullptr) return;
-            if (gSignal != 0) return fail(interrupted());
-            const std::size_t want =
-                static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
-            const auto t0 = Clock::now();
-            const auto st = reader.read(s->batch, want);
-            readSeconds += secondsSince(t0);
-            if (!st) return fail(st.error());
-            s->first = next;
-            next += s->batch.size();
-            s->last = s->batch.end || next == toRead;
-            readQ.push(s);
-            if (s->last) return;
-        }
-    });
-    std::thread writerThread([&] {
-        while (true) {
-            Slot* s = writeQ.pop();
-            if (s == nullptr) return;
-            if (gSignal != 0) return fail(interrupted());
-            const auto t0 = Clock::now();
-            const auto st = writer.write(s->batch, textFloat);
-            writeSeconds += secondsSince(t0);
-            if (!st) return fail(st.error());
-            const bool last = s->last;
-            freeQ.push(s);
-            if (last) return;
-        }
-    });
+// The reader stage: fills free slots with up to `batch` points until `toRead` are read or the
+// input ends. Its busy time goes to `seconds`.
+void readStage(PipelineState& p, io::PointReader& reader, std::size_t batch,
+               std::uint64_t toRead, double& seconds) {
+    std::uint64_t next = 0;
     while (true) {
-        Slot* s = readQ.pop();
-        if (s == nullptr || failure.failed()) break;
+        Slot* s = p.freeQ.pop();
+        if (s == nullptr) return;
+        if (gSignal != 0) return p.fail(interrupted());
+        const std::size_t want =
+            static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
+        const auto t0 = Clock::now();
+        const auto st = reader.read(s->batch, want);
+        seconds += secondsSince(t0);
+        if (!st) return p.fail(st.error());
+        s->first = next;
+        next += s->batch.size();
+        s->last = s->batch.end || next == toRead;
+        p.readQ.push(s);
+        if (s->last) return;
+    }
+}
+
+// The writer stage: drains transformed slots back to the free queue.
+void writeStage(PipelineState& p, io::PointWriter& writer, bool textFloat, double& seconds) {
+    while (true) {
+        Slot* s = p.writeQ.pop();
+        if (s == nullptr) return;
+        if (gSignal != 0) return p.fail(interrupted());
+        const auto t0 = Clock::now();
+        const auto st = writer.write(s->batch, textFloat);
+        seconds += secondsSince(t0);
+        if (!st) return p.fail(st.error());
+        const bool last = s->last;
+        p.freeQ.push(s);
+        if (last) return;
+    }
+}
+
+// The three-stage pipeline over the vertices: the reader and the writer on their own threads,
+// the engine on the calling thread.
+Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
+                   PointEngine& engine, const ResolvedChain& chain, Precision precision,
+                   const std::optional<Mat3<double>>& normalMatrix, std::uint64_t toRead,
+                   Progress& progress, RunResult& r) {
+    PipelineState p;
+    for (auto& s : p.slots) p.freeQ.push(&s);
+    double readSeconds = 0.0, writeSeconds = 0.0;  // each written by its own thread only
+    std::thread readerThread(readStage, std::ref(p), std::ref(reader),
+                             std::max<std::size_t>(o.batchPoints, 1), toRead,
+                             std::ref(readSeconds));
+    std::thread writerThread(writeStage, std::ref(p), std::ref(writer),
+                             precision == Precision::float32, std::ref(writeSeconds));
+    while (true) {
+        Slot* s = p.readQ.pop();
+        if (s == nullptr || p.failure.failed()) break;
         if (gSignal != 0) {
-            fail(interrupted());
+            p.fail(interrupted());
             break;
         }
         const auto t0 = Clock::now();
@@ -380,21 +407,21 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             transformSlot(*s, engine, chain, precision, normalMatrix, o.verify, r.stride, r);
         r.times.transform += secondsSince(t0);
         if (!st) {
-            fail(
+            p.fail(
                 makeError(st.error().code, std::string(engine.name()) + ": " + st.error().message));
             break;
         }
         r.points += s->batch.size();
         progress.update(r.points);
         const bool last = s->last;
-        writeQ.push(s);
+        p.writeQ.push(s);
         if (last) break;
     }
     readerThread.join();
     writerThread.join();
     r.times.read += readSeconds;
     r.times.write += writeSeconds;
-    if (auto e = failure.get()) return *e;
+    if (auto e = p.failure.get()) return *e;
     if (gSignal != 0) return interrupted();
     return {};
 }
