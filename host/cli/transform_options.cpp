@@ -137,6 +137,98 @@ Status TransformOptionParser::claim(bool& has, std::string_view option, std::str
     return {};
 }
 
+Status TransformOptionParser::consumeFlag(std::string_view name, bool hasValue) {
+    if (hasValue) return usage(std::string(name) + " takes no value");
+    if (name == "--invert") {
+        if (invertSeen_) return usage("--invert given twice (it inverts the whole chain once)");
+        invertSeen_ = true;
+        return {};
+    }
+    if (group_.empty())
+        return usage(chain_.steps.empty() && !thenPending_
+                         ? std::string("--then needs a transform before it")
+                         : std::string("--then follows an empty transform"));
+    auto step = closeGroup();
+    if (!step) return step.error();
+    chain_.steps.push_back(*step);
+    group_ = Group{};
+    thenPending_ = true;
+    return {};
+}
+
+Status TransformOptionParser::addTranslate(std::string_view value) {
+    auto n = parseNumberList(value, 3, "--translate");
+    if (!n) return n.error();
+    if (auto s = claim(group_.hasTranslate, "--translate", "a translation"); !s) return s;
+    group_.translate = Vec3<double>((*n)[0], (*n)[1], (*n)[2]);
+    return {};
+}
+
+Status TransformOptionParser::addRotation(std::string_view name, std::string_view value) {
+    auto n = parseNumberList(value, 4, name);
+    if (!n) return n.error();
+    const std::vector<double>& a = *n;
+    Quat<double> q;
+    if (name == "--rotate") {
+        // vqm::quatAxisAngle takes glm::length(axis), which overflows for a huge axis (and
+        // then returns a non-unit quaternion) and underflows for a tiny one; scaling the
+        // axis by its largest component first keeps both exact directions usable.
+        const double big = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+        const Vec3<double> axis =
+            big > 0.0 ? Vec3<double>(a[0], a[1], a[2]) / big : Vec3<double>(0.0);
+        auto r = quatAxisAngle(axis, degreesToRadians(a[3]));
+        if (!r) return usage("--rotate: " + r.error().message);
+        q = *r;
+    } else {
+        // make() normalises q and refuses a zero one.
+        auto t = VQMd::make(Vec3<double>(0.0), quatWXYZ(a[0], a[1], a[2], a[3]), Mat3<double>(1.0));
+        if (!t) return usage("--quat: " + t.error().message);
+        q = t->q();
+    }
+    if (group_.hasRotation)
+        return usage(std::string(name) + ": transform " + std::to_string(chain_.steps.size() + 1) +
+                     " already has a rotation from " + group_.rotationOption +
+                     "; start another transform with --then");
+    if (auto s = claim(group_.hasRotation, name, "a rotation"); !s) return s;
+    group_.rotation = q;
+    group_.rotationOption = std::string(name);
+    return {};
+}
+
+Status TransformOptionParser::addScale(std::string_view value) {
+    std::vector<double> n;
+    if (auto s = appendNumbers(value, n, "--scale"); !s) return s;
+    if (n.size() != 1 && n.size() != 3)
+        return usage("--scale: expected one number (uniform) or three (SX,SY,SZ), got " +
+                     countWord(n.size()) + " in " + quoted(value));
+    if (auto s = claim(group_.hasScale, "--scale", "a scale"); !s) return s;
+    group_.scale = n.size() == 1 ? Vec3<double>(n[0]) : Vec3<double>(n[0], n[1], n[2]);
+    return {};
+}
+
+// --matrix: 16 numbers, in one argument or spread over the following ones (next moves past
+// them).
+Status TransformOptionParser::addMatrix(std::string_view value,
+                                        std::span<const std::string_view> args,
+                                        std::size_t& next) {
+    std::vector<double> n;
+    if (auto s = appendNumbers(value, n, "--matrix"); !s) return s;
+    while (n.size() < 16 && next < args.size() && !looksLikeOption(args[next])) {
+        if (auto s = appendNumbers(args[next++], n, "--matrix"); !s) return s;
+    }
+    if (n.size() != 16)
+        return usage("--matrix: expected 16 numbers (a 4x4 row by row), got " +
+                     countWord(n.size()));
+    Mat4<double> m;
+    for (int row = 0; row < 4; ++row)
+        for (int col = 0; col < 4; ++col) m[col][row] = n[static_cast<std::size_t>(row * 4 + col)];
+    auto t = fromMatrix(m);
+    if (!t) return usage("--matrix: " + t.error().message);
+    if (auto s = claim(group_.hasMatrix, "--matrix", "a matrix"); !s) return s;
+    group_.matrix = *t;
+    return {};
+}
+
 Result<Matched> TransformOptionParser::consume(std::span<const std::string_view> args,
                                                std::size_t& i) {
     const OptionText opt = splitOption(args[i]);
@@ -145,99 +237,25 @@ Result<Matched> TransformOptionParser::consume(std::span<const std::string_view>
                             name == "--scale" || name == "--matrix";
     const bool isFlag = name == "--then" || name == "--invert";
     if (!takesValue && !isFlag) return Matched::no;
-
     if (isFlag) {
-        if (opt.hasValue) return usage(std::string(name) + " takes no value");
         ++i;
-        if (name == "--invert") {
-            if (invertSeen_) return usage("--invert given twice (it inverts the whole chain once)");
-            invertSeen_ = true;
-            return Matched::yes;
-        }
-        if (group_.empty())
-            return usage(chain_.steps.empty() && !thenPending_
-                             ? std::string("--then needs a transform before it")
-                             : std::string("--then follows an empty transform"));
-        auto step = closeGroup();
-        if (!step) return step.error();
-        chain_.steps.push_back(*step);
-        group_ = Group{};
-        thenPending_ = true;
+        if (auto s = consumeFlag(name, opt.hasValue); !s) return s.error();
         return Matched::yes;
     }
-
     // The value: after '=' or in the next argument.
     std::size_t next = i + 1;
-    std::string_view value;
-    if (opt.hasValue) {
-        value = opt.value;
-    } else {
+    std::string_view value = opt.value;
+    if (!opt.hasValue) {
         if (next >= args.size()) return usage(std::string(name) + " needs a value");
         value = args[next++];
         if (looksLikeOption(value))
             return usage(std::string(name) + " needs a value, got the option " + quoted(value));
     }
-
-    if (name == "--translate") {
-        auto n = parseNumberList(value, 3, name);
-        if (!n) return n.error();
-        if (auto s = claim(group_.hasTranslate, name, "a translation"); !s) return s.error();
-        group_.translate = Vec3<double>((*n)[0], (*n)[1], (*n)[2]);
-    } else if (name == "--rotate" || name == "--quat") {
-        auto n = parseNumberList(value, 4, name);
-        if (!n) return n.error();
-        const std::vector<double>& a = *n;
-        Quat<double> q;
-        if (name == "--rotate") {
-            // vqm::quatAxisAngle takes glm::length(axis), which overflows for a huge axis (and
-            // then returns a non-unit quaternion) and underflows for a tiny one; scaling the
-            // axis by its largest component first keeps both exact directions usable.
-            const double big = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
-            const Vec3<double> axis =
-                big > 0.0 ? Vec3<double>(a[0], a[1], a[2]) / big : Vec3<double>(0.0);
-            auto r = quatAxisAngle(axis, degreesToRadians(a[3]));
-            if (!r) return usage("--rotate: " + r.error().message);
-            q = *r;
-        } else {
-            // make() normalises q and refuses a zero one.
-            auto t =
-                VQMd::make(Vec3<double>(0.0), quatWXYZ(a[0], a[1], a[2], a[3]), Mat3<double>(1.0));
-            if (!t) return usage("--quat: " + t.error().message);
-            q = t->q();
-        }
-        if (group_.hasRotation)
-            return usage(std::string(name) + ": transform " +
-                         std::to_string(chain_.steps.size() + 1) + " already has a rotation from " +
-                         group_.rotationOption + "; start another transform with --then");
-        if (auto s = claim(group_.hasRotation, name, "a rotation"); !s) return s.error();
-        group_.rotation = q;
-        group_.rotationOption = std::string(name);
-    } else if (name == "--scale") {
-        std::vector<double> n;
-        if (auto s = appendNumbers(value, n, name); !s) return s.error();
-        if (n.size() != 1 && n.size() != 3)
-            return usage("--scale: expected one number (uniform) or three (SX,SY,SZ), got " +
-                         countWord(n.size()) + " in " + quoted(value));
-        if (auto s = claim(group_.hasScale, name, "a scale"); !s) return s.error();
-        group_.scale = n.size() == 1 ? Vec3<double>(n[0]) : Vec3<double>(n[0], n[1], n[2]);
-    } else {  // --matrix: 16 numbers, in one argument or spread over the following ones.
-        std::vector<double> n;
-        if (auto s = appendNumbers(value, n, name); !s) return s.error();
-        while (n.size() < 16 && next < args.size() && !looksLikeOption(args[next])) {
-            if (auto s = appendNumbers(args[next++], n, name); !s) return s.error();
-        }
-        if (n.size() != 16)
-            return usage("--matrix: expected 16 numbers (a 4x4 row by row), got " +
-                         countWord(n.size()));
-        Mat4<double> m;
-        for (int row = 0; row < 4; ++row)
-            for (int col = 0; col < 4; ++col)
-                m[col][row] = n[static_cast<std::size_t>(row * 4 + col)];
-        auto t = fromMatrix(m);
-        if (!t) return usage("--matrix: " + t.error().message);
-        if (auto s = claim(group_.hasMatrix, name, "a matrix"); !s) return s.error();
-        group_.matrix = *t;
-    }
+    const Status s = name == "--translate" ? addTranslate(value)
+                     : name == "--scale"   ? addScale(value)
+                     : name == "--matrix"  ? addMatrix(value, args, next)
+                                           : addRotation(name, value);
+    if (!s) return s.error();
     i = next;
     return Matched::yes;
 }

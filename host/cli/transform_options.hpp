@@ -89,6 +89,13 @@ class TransformOptionParser {
     };
     Result<VQMd> closeGroup() const;
     Status claim(bool& has, std::string_view option, std::string_view kind);
+    // The steps of consume(): --then/--invert, and each part of a transform from its value.
+    Status consumeFlag(std::string_view name, bool hasValue);
+    Status addTranslate(std::string_view value);
+    Status addRotation(std::string_view name, std::string_view value);
+    Status addScale(std::string_view value);
+    Status addMatrix(std::string_view value, std::span<const std::string_view> args,
+                     std::size_t& next);
 
     TransformChain chain_;
     Group group_;
