@@ -37,8 +37,8 @@ Result<double> copyOnce(gpu::Submission& sub, gpu::TimestampQueries& queries,
 
 }  // namespace
 
-Result<DeviceCopyTimes> timeDeviceCopy(gpu::Context& ctx, std::uint64_t bytes,
-                                       std::size_t warmups, std::size_t repetitions) {
+Result<DeviceCopyTimes> timeDeviceCopy(gpu::Context& ctx, std::uint64_t bytes, std::size_t warmups,
+                                       std::size_t repetitions) {
     const VkBufferUsageFlags usage =
         VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
     auto src = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);

@@ -741,20 +741,13 @@ TEST(cli_run, BatchAndBlockSizesDoNotChangeTheOutput) {
 }
 
 // A stand-in for a device engine: it sees every batch, and can fail.
-class RecordingEngine final : public PointEngine {
+class RecordingEngine final : public TypedPointEngine<RecordingEngine> {
   public:
     std::size_t failAtBatch = static_cast<std::size_t>(-1);
     std::vector<std::size_t> batches;
 
     std::string_view name() const override { return "test engine"; }
-    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
-        return run(chain.transformFloat, xyz);
-    }
-    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
-        return run(chain.transform, xyz);
-    }
 
-  private:
     template <typename T>
     Status run(const BasicVQM<T>& t, std::span<T> xyz) {
         if (batches.size() == failAtBatch) return makeError(Errc::device, "device lost");

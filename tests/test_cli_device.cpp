@@ -276,18 +276,11 @@ TEST(cli_device_choice, GpuIndexAndName) {
 // ---------------------------------------------------------------------------------------------
 // --verify, with an engine that is wrong on purpose.
 
-class OffByEngine final : public PointEngine {
+class OffByEngine final : public TypedPointEngine<OffByEngine> {
   public:
     double delta = 0.0;
     std::string_view name() const override { return "off-by engine"; }
-    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
-        return run(chain.transformFloat, xyz);
-    }
-    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
-        return run(chain.transform, xyz);
-    }
 
-  private:
     template <typename T>
     Status run(const BasicVQM<T>& t, std::span<T> xyz) {
         for (std::size_t i = 0; i < xyz.size(); i += 3) {
@@ -548,7 +541,9 @@ TEST_F(cli_device_gpu, FormQuaternionRunsTheQuaternionShader) {
     ASSERT_TRUE(options);
     auto resolved = resolveForApply(options->chain, options->precision);
     ASSERT_TRUE(resolved);
-    auto plan = chooseDevice(DeviceChoice{DeviceChoice::By::gpu}, probeDevices());
+    DeviceChoice gpuChoice;
+    gpuChoice.by = DeviceChoice::By::gpu;
+    auto plan = chooseDevice(gpuChoice, probeDevices());
     ASSERT_TRUE(plan) << plan.error().message;
     auto context = openVulkanContext(plan->index, nullptr);
     ASSERT_TRUE(context) << context.error().message;

@@ -114,10 +114,8 @@ const char* const kCommands[] = {"apply", "transform", "devices", "bench", "pose
 
 std::vector<Case> helpCases() {
     std::vector<Case> cases = {
-        {"help_top", {"--help"}, {}, {}},
-        {"help_top_short", {"-h"}, {}, {}},
-        {"help_word", {"help"}, {}, {}},
-        {"help_unknown_topic", {"help", "nosuch"}, {}, {}},
+        {"help_top", {"--help"}, {}, {}},   {"help_top_short", {"-h"}, {}, {}},
+        {"help_word", {"help"}, {}, {}},    {"help_unknown_topic", {"help", "nosuch"}, {}, {}},
         {"version", {"--version"}, {}, {}},
     };
     for (const char* c : kCommands) {
@@ -130,99 +128,94 @@ std::vector<Case> helpCases() {
 
 const std::string kPoints = "1 2 3\n-4.5 0.25 1e3\n# a comment\n\n7 8 9\r\n0 0 0\n";
 
+// vqm transform IN @OUT@/OUT --device cpu ARGS... --quiet, whose OUT is compared too.
+Case fileCase(std::string name, std::string in, std::string out, std::vector<std::string> args) {
+    std::vector<std::string> all = {"transform", std::move(in), "@OUT@/" + out, "--device", "cpu"};
+    all.insert(all.end(), args.begin(), args.end());
+    all.push_back("--quiet");
+    return {std::move(name), std::move(all), {}, {std::move(out)}};
+}
+
 std::vector<Case> runCases() {
     return {
-        {"apply_double", {"apply", "--device", "cpu", "--scale", "2", "--translate", "1,2,3"},
-         kPoints, {}},
+        {"apply_double",
+         {"apply", "--device", "cpu", "--scale", "2", "--translate", "1,2,3"},
+         kPoints,
+         {}},
         {"apply_float",
          {"apply", "--device=cpu", "--precision", "float", "--scale=0.5,2,4", "--translate",
           "-1,0.5,3"},
-         kPoints, {}},
+         kPoints,
+         {}},
         {"apply_chain_invert",
          {"apply", "--device", "cpu", "--quat", "0,0,0,1", "--then", "--scale", "2", "--invert"},
-         kPoints, {}},
+         kPoints,
+         {}},
         {"apply_matrix",
-         {"apply", "--device", "cpu", "--matrix", "2", "0", "0", "1", "0", "2", "0", "2", "0",
-          "0", "2", "3", "0", "0", "0", "1"},
-         kPoints, {}},
+         {"apply", "--device", "cpu", "--matrix", "2", "0", "0", "1", "0", "2",
+          "0",     "2",        "0",   "0",        "2", "3", "0", "0", "0", "1"},
+         kPoints,
+         {}},
         {"apply_summary_verify",
-         {"apply", "--device", "cpu", "--scale", "2", "--verify", "--summary"}, kPoints, {}},
+         {"apply", "--device", "cpu", "--scale", "2", "--verify", "--summary"},
+         kPoints,
+         {}},
         {"apply_identity", {"apply", "--device", "cpu"}, kPoints, {}},
         {"apply_form_quaternion_cpu",
-         {"apply", "--device", "cpu", "--form", "quaternion", "--scale", "2", "--translate", "1,2,3"},
-         kPoints, {}},
+         {"apply", "--device", "cpu", "--form", "quaternion", "--scale", "2", "--translate",
+          "1,2,3"},
+         kPoints,
+         {}},
         {"apply_bad_line", {"apply", "--device", "cpu"}, "1 2 3\n4 5\n6 7 8\n", {}},
         {"apply_help_first", {"apply", "--help", "--frob"}, {}, {}},
-        {"transform_ply_shard",
-         {"transform", "@DATA@/bun_zipper.ply", "@OUT@/shard.ply", "--device", "cpu", "--scale",
-          "2", "--translate", "1,2,3", "--points", "10:20", "--quiet"},
-         {}, {"shard.ply"}},
-        {"transform_ply_to_xyz",
-         {"transform", "@DATA@/bun_zipper.ply", "@OUT@/bunny.xyz", "--device", "cpu", "--scale",
-          "4", "--points", "0:25", "--quiet"},
-         {}, {"bunny.xyz"}},
-        {"transform_xyz_to_f32",
-         {"transform", "@OUT@/plain.xyz", "@OUT@/plain.f32", "--device", "cpu", "--translate",
-          "1,1,1", "--quiet"},
-         {}, {"plain.f32"}},
-        {"transform_xyz_to_f64",
-         {"transform", "@OUT@/plain.xyz", "@OUT@/plain.f64", "--device", "cpu", "--quat",
-          "0,0,0,1", "--quiet"},
-         {}, {"plain.f64"}},
-        {"transform_f32_to_xyz",
-         {"transform", "@OUT@/raw.f32", "@OUT@/raw32.xyz", "--device", "cpu", "--scale", "2",
-          "--quiet"},
-         {}, {"raw32.xyz"}},
-        {"transform_f64_to_ply",
-         {"transform", "@OUT@/raw.f64", "@OUT@/raw64.ply", "--device", "cpu", "--scale",
-          "0.25", "--translate", "-1,0,1", "--quiet"},
-         {}, {"raw64.ply"}},
-        {"transform_f32_in_format",
-         {"transform", "@OUT@/raw.f32", "@OUT@/raw.f32.out", "--in-format", "f32",
-          "--out-format=f32", "--device", "cpu", "--translate", "0.5,0.5,0.5", "--quiet"},
-         {}, {"raw.f32.out"}},
-        {"transform_ply_big_endian",
-         {"transform", "@DATA@/bun_zipper.ply", "@OUT@/be.ply", "--device", "cpu", "--scale",
-          "0.5", "--points", "5:10", "--out-format", "ply-binary-be", "--quiet"},
-         {}, {"be.ply"}},
-        {"transform_xyz_text",
-         {"transform", "@OUT@/input.xyz", "@OUT@/text.xyz", "--device", "cpu",
-          "--scale", "2", "--quiet"},
-         {}, {"text.xyz"}},
+        fileCase("transform_ply_shard", "@DATA@/bun_zipper.ply", "shard.ply",
+                 {"--scale", "2", "--translate", "1,2,3", "--points", "10:20"}),
+        fileCase("transform_ply_to_xyz", "@DATA@/bun_zipper.ply", "bunny.xyz",
+                 {"--scale", "4", "--points", "0:25"}),
+        fileCase("transform_xyz_to_f32", "@OUT@/plain.xyz", "plain.f32", {"--translate", "1,1,1"}),
+        fileCase("transform_xyz_to_f64", "@OUT@/plain.xyz", "plain.f64", {"--quat", "0,0,0,1"}),
+        fileCase("transform_f32_to_xyz", "@OUT@/raw.f32", "raw32.xyz", {"--scale", "2"}),
+        fileCase("transform_f64_to_ply", "@OUT@/raw.f64", "raw64.ply",
+                 {"--scale", "0.25", "--translate", "-1,0,1"}),
+        fileCase("transform_f32_in_format", "@OUT@/raw.f32", "raw.f32.out",
+                 {"--in-format", "f32", "--out-format=f32", "--translate", "0.5,0.5,0.5"}),
+        fileCase("transform_ply_big_endian", "@DATA@/bun_zipper.ply", "be.ply",
+                 {"--scale", "0.5", "--points", "5:10", "--out-format", "ply-binary-be"}),
+        fileCase("transform_xyz_text", "@OUT@/input.xyz", "text.xyz", {"--scale", "2"}),
         {"transform_las",
          {"transform", "@DATA@/simple.las", "@OUT@/moved.las", "--device", "cpu", "--translate",
           "100000000,0,0"},
-         {}, {"moved.las"}},
-        {"transform_las_quiet",
-         {"transform", "@DATA@/simple.las", "@OUT@/same.las", "--device", "cpu", "--scale", "2",
-          "--quiet"},
-         {}, {"same.las"}},
-        {"transform_pcd",
-         {"transform", "@DATA@/bunny.pcd", "@OUT@/bunny.pcd", "--device", "cpu", "--scale", "2",
-          "--translate", "0,1,0", "--quiet"},
-         {}, {"bunny.pcd"}},
-        {"transform_pcd_binary",
-         {"transform", "@DATA@/bunny.pcd", "@OUT@/bunny_bin.pcd", "--device", "cpu",
-          "--out-format", "pcd-binary", "--quat", "0,1,0,0", "--quiet"},
-         {}, {"bunny_bin.pcd"}},
+         {},
+         {"moved.las"}},
+        fileCase("transform_las_quiet", "@DATA@/simple.las", "same.las", {"--scale", "2"}),
+        fileCase("transform_pcd", "@DATA@/bunny.pcd", "bunny.pcd",
+                 {"--scale", "2", "--translate", "0,1,0"}),
+        fileCase("transform_pcd_binary", "@DATA@/bunny.pcd", "bunny_bin.pcd",
+                 {"--out-format", "pcd-binary", "--quat", "0,1,0,0"}),
         {"transform_summary",
          {"transform", "@DATA@/bunny.pcd", "@OUT@/summary.pcd", "--device", "cpu", "--verify",
           "--scale", "2"},
-         {}, {}},
-        {"pose_json", {"pose", "@DATA@/RiggedSimple.glb", "--device", "cpu", "--time", "0.5"}, {},
+         {},
+         {}},
+        {"pose_json",
+         {"pose", "@DATA@/RiggedSimple.glb", "--device", "cpu", "--time", "0.5"},
+         {},
          {}},
         {"pose_json_loop",
          {"pose", "@DATA@/CesiumMan.glb", "--device=cpu", "--time", "3.5", "--loop", "--loop"},
-         {}, {}},
+         {},
+         {}},
         {"pose_rest", {"pose", "@DATA@/Fox.glb", "--device", "cpu", "--animation", "rest"}, {}, {}},
         {"skin_ply",
          {"skin", "@DATA@/RiggedSimple.glb", "@OUT@/skinned.ply", "--device", "cpu", "--time",
           "0.25"},
-         {}, {"skinned.ply"}},
+         {},
+         {"skinned.ply"}},
         {"skin_obj",
          {"skin", "@DATA@/RiggedFigure.glb", "@OUT@/skinned.obj", "--device", "cpu", "--time",
           "0.5"},
-         {}, {"skinned.obj"}},
+         {},
+         {"skinned.obj"}},
     };
 }
 
@@ -256,8 +249,7 @@ std::vector<Case> usageCases() {
         {"apply_matrix_short", {"apply", "--matrix", "1", "2", "3"}},
         {"apply_matrix_with_scale",
          {"apply", "--scale", "2", "--matrix", "1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1"}},
-        {"apply_matrix_not_affine",
-         {"apply", "--matrix", "1,0,0,0,0,1,0,0,0,0,1,0,0,0,1,1"}},
+        {"apply_matrix_not_affine", {"apply", "--matrix", "1,0,0,0,0,1,0,0,0,0,1,0,0,0,1,1"}},
         {"apply_invert_twice", {"apply", "--invert", "--invert"}},
         {"apply_invert_singular", {"apply", "--device", "cpu", "--scale", "0", "--invert"}},
         {"apply_float_overflow",
@@ -270,11 +262,13 @@ std::vector<Case> usageCases() {
         {"apply_device_empty", {"apply", "--device="}},
         {"apply_device_twice", {"apply", "--device", "cpu", "--device", "gpu"}},
         {"transform_one_file", {"transform", "onlyone"}},
+        {"transform_one_file_open_chain", {"transform", "a", "--scale", "2", "--then"}},
+        {"transform_open_chain", {"transform", "a", "b", "--scale", "2", "--then"}},
+        {"apply_open_chain_then_unknown", {"apply", "--scale", "2", "--then", "--frob"}},
         {"transform_no_files", {"transform"}},
         {"transform_unknown_option", {"transform", "a", "b", "--frob"}},
         {"transform_points_bad", {"transform", "a", "b", "--points", "3"}},
-        {"transform_points_twice",
-         {"transform", "a", "b", "--points", "0:1", "--points=1:2"}},
+        {"transform_points_twice", {"transform", "a", "b", "--points", "0:1", "--points=1:2"}},
         {"transform_in_format_bad", {"transform", "a", "b", "--in-format", "foo"}},
         {"transform_out_format_twice",
          {"transform", "a", "b", "--out-format", "xyz", "--out-format", "ply"}},
@@ -343,8 +337,10 @@ class Golden : public ::testing::TestWithParam<Case> {
         vqm::test::writeBytes(outDir() + "/plain.xyz", "1 2 3\n-0.5 0.25 8\n1e10 -3 4.5\n");
         const float f[] = {1.0f, -2.5f, 3.25f, 0.1f, 1e-3f, -7e5f};
         const double d[] = {1.0, -2.5, 3.25, 0.1, 1e-3, -7e5, 1e300, -1e-300, 42.0};
-        vqm::test::writeBytes(outDir() + "/raw.f32", std::string(reinterpret_cast<const char*>(f), sizeof f));
-        vqm::test::writeBytes(outDir() + "/raw.f64", std::string(reinterpret_cast<const char*>(d), sizeof d));
+        vqm::test::writeBytes(outDir() + "/raw.f32",
+                              std::string(reinterpret_cast<const char*>(f), sizeof f));
+        vqm::test::writeBytes(outDir() + "/raw.f64",
+                              std::string(reinterpret_cast<const char*>(d), sizeof d));
     }
 };
 
@@ -386,16 +382,17 @@ TEST_P(GoldenReference, MatchesTheGoldenFiles) {
     ASSERT_TRUE(chain) << chain.error().message;
     auto engine = makeCpuReferenceEngine();
     vqm::test::TempFile in(kPoints + "123456.789 -0.001 42\n1e-8 3.25 -7\n"), out, err;
-    const ExitCode code = runApply(*options, *chain, *engine, StreamFds{in.fd(), out.fd(), err.fd()});
+    const ExitCode code =
+        runApply(*options, *chain, *engine, StreamFds{in.fd(), out.fd(), err.fd()});
     expectGolden(c.name + ".txt", render({code, out.contents(), err.contents()}));
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Cli, GoldenReference,
     ::testing::Values(
-        ReferenceCase{"reference_double",
-                      {"--rotate", "0,0,1,30", "--then", "--scale", "1.5,2,3", "--translate",
-                       "0.1,0.2,0.3"}},
+        ReferenceCase{
+            "reference_double",
+            {"--rotate", "0,0,1,30", "--then", "--scale", "1.5,2,3", "--translate", "0.1,0.2,0.3"}},
         ReferenceCase{"reference_float",
                       {"--precision", "float", "--rotate", "1,1,0,45", "--translate", "1,2,3"}},
         ReferenceCase{"reference_help_example",

@@ -80,8 +80,8 @@ struct StreamTotals {
 // Reads, transforms (and verifies) and writes batch after batch until the end of the input.
 // On an error: one line on err, the output flushed up to the last whole batch, failure.
 template <typename T>
-ExitCode streamBatches(const ApplyOptions& options, const ResolvedChain& chain,
-                       PointEngine& engine, const StreamFds& fds, StreamTotals& totals) {
+ExitCode streamBatches(const ApplyOptions& options, const ResolvedChain& chain, PointEngine& engine,
+                       const StreamFds& fds, StreamTotals& totals) {
     const std::size_t batch = options.batchPoints == 0 ? 1 : options.batchPoints;
     const RawBuffer<T> xyz(3 * batch);
     std::vector<double> verifyIn(options.verify ? 3 * batch : 0), verifyRef(verifyIn.size());
@@ -190,14 +190,9 @@ ExitCode stream(const ApplyOptions& options, const ResolvedChain& chain, PointEn
 // The options of vqm apply besides the transform chain (TransformOptionParser, offered each
 // argument first). Help: the rows at column 28, then the shared --device and chain paragraphs.
 Status setPrecision(ApplyOptions& o, std::string_view value) {
-    if (value == "float") {
-        o.precision = Precision::float32;
-    } else if (value == "double") {
-        o.precision = Precision::float64;
-    } else {
-        return usage("--precision: '" + printable(value) + "' is not float or double");
-    }
-    return {};
+    static constexpr std::pair<std::string_view, Precision> kWords[] = {
+        {"float", Precision::float32}, {"double", Precision::float64}};
+    return setChoice(o.precision, "--precision", value, kWords, "float or double");
 }
 
 constexpr OptionRow<ApplyOptions> kApplyOptions[] = {
@@ -206,27 +201,24 @@ constexpr OptionRow<ApplyOptions> kApplyOptions[] = {
             "composed in double, then rounded once to float")
          .withMissingValue("--precision needs a value: float or double"),
      setPrecision},
-    {option("--summary", "", "", "one line on standard error: points, precision, the device (and,\n"
-              "under auto, what it chose and why), seconds, million points per\n"
-              "second of the transform itself and overall (from the first read\n"
-              "to the last write; opening the device is not counted), and with\n"
-              "--verify the largest difference"),
-     [](ApplyOptions& o, std::string_view) -> Status {
-         o.summary = true;
-         return {};
-     }},
-    {option("--verify", "", "", "also transform every point in double with the CPU reference and\n"
-              "compare: the summary gives the largest absolute and relative\n"
-              "difference, and vqm exits 1 if any coordinate differs by more than\n"
-              "16 eps (|v|_inf + ||M||_F |r|_2), eps = 2^-23 in float precision and\n"
-              "2^-52 in double (r the input point, [v, q, M] the chain); on a\n"
-              "Vulkan device in double precision 16 * 2^-23 ||M||_F |r - o|_2 is\n"
-              "added (o the batch's local origin, see below)"),
-     [](ApplyOptions& o, std::string_view) -> Status {
-         o.verify = true;
-         return {};
-     }},
-    {formOptionSpec(), [](ApplyOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
+    {option("--summary", "", "",
+            "one line on standard error: points, precision, the device (and,\n"
+            "under auto, what it chose and why), seconds, million points per\n"
+            "second of the transform itself and overall (from the first read\n"
+            "to the last write; opening the device is not counted), and with\n"
+            "--verify the largest difference"),
+     setFlag<ApplyOptions, &ApplyOptions::summary>},
+    {option("--verify", "", "",
+            "also transform every point in double with the CPU reference and\n"
+            "compare: the summary gives the largest absolute and relative\n"
+            "difference, and vqm exits 1 if any coordinate differs by more than\n"
+            "16 eps (|v|_inf + ||M||_F |r|_2), eps = 2^-23 in float precision and\n"
+            "2^-52 in double (r the input point, [v, q, M] the chain); on a\n"
+            "Vulkan device in double precision 16 * 2^-23 ||M||_F |r - o|_2 is\n"
+            "added (o the batch's local origin, see below)"),
+     setFlag<ApplyOptions, &ApplyOptions::verify>},
+    {formOptionSpec(),
+     [](ApplyOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
     {deviceOptionSpec({}, true),
      [](ApplyOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
     {helpOptionSpec()},
@@ -287,20 +279,9 @@ CommandSyntax applySyntax() {
 
 Result<ApplyOptions> parseApplyOptions(std::span<const std::string_view> args) {
     ApplyOptions options;
-    TransformOptionParser transforms;
-    CommandSyntax syntax = applySyntax();
-    syntax.chain = [&](std::span<const std::string_view> a, std::size_t& i) {
-        return transforms.consume(a, i);
-    };
-    auto parsed = parseOptions(syntax, kApplyOptions, args, options);
+    auto parsed = parseOptionsWithChain(applySyntax(), kApplyOptions, args, options, options.chain);
     if (!parsed) return parsed.error();
-    if (parsed->help) {
-        options.help = true;
-        return options;
-    }
-    auto chain = transforms.finish();
-    if (!chain) return chain.error();
-    options.chain = std::move(*chain);
+    options.help = parsed->help;
     return options;
 }
 
@@ -347,16 +328,13 @@ ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& f
         return ExitCode::failure;
     }
     // The device: chosen once, opened once (one Vulkan context for every batch).
-    auto opened = chooseAndOpenEngine(options->device, options->engine, fds.err);
-    if (auto* failed = std::get_if<OpenFailure>(&opened)) {
-        reportError(fds.err, failed->message);
-        return failed->code;
-    }
-    OpenedEngine& device = std::get<OpenedEngine>(opened);
-    ExitCode code = runApply(*options, *chain, *device.engine, fds,
-                             options->device.by == DeviceChoice::By::automatic ? device.plan.why : "");
-    device.engine.reset();  // messages while the context is destroyed count too
-    if (auto failure = device.validationFailure(); failure && code == ExitCode::success) {
+    ExitCode code = ExitCode::success;
+    auto device = openCommandEngine(options->device, options->engine, fds.err, code);
+    if (!device) return code;
+    code = runApply(*options, *chain, *device->engine, fds,
+                    options->device.by == DeviceChoice::By::automatic ? device->plan.why : "");
+    device->engine.reset();  // messages while the context is destroyed count too
+    if (auto failure = device->validationFailure(); failure && code == ExitCode::success) {
         reportError(fds.err, *failure);
         code = ExitCode::failure;
     }

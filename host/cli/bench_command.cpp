@@ -26,8 +26,8 @@
 #include <vector>
 
 #include "device_option.hpp"
-#include "option_table.hpp"
 #include "engines.hpp"
+#include "option_table.hpp"
 #include "vqm/hierarchy.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/native.hpp"
@@ -35,8 +35,8 @@
 #include "vqm/vqm.hpp"
 
 #if VQM_CLI_GPU
-#include "gpu_engine.hpp"
 #include "device_copy.hpp"
+#include "gpu_engine.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/local_to_model.hpp"
 #include "vqm/gpu/skinning.hpp"
@@ -542,7 +542,8 @@ Result<std::size_t> parseCount(std::string_view name, std::string_view value, st
     return n;
 }
 
-constexpr std::string_view kBenchIntro = R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
+constexpr std::string_view kBenchIntro =
+    R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
 
 Measures VQM throughput on the chosen devices: the native CPU path ("cpu") and, with --device
 all (the default), every usable Vulkan device too. For each device: its own copy bandwidth
@@ -645,9 +646,9 @@ std::variant<BenchTargets, OpenFailure> benchTargets(const std::string& device) 
     }
     auto plan = chooseDevice(parseDeviceChoice(device).value(), inv);
     if (!plan)
-        return OpenFailure{"bench: " + plan.error().message,
-                           plan.error().code == Errc::invalid_argument ? ExitCode::usage
-                                                                       : ExitCode::failure};
+        return OpenFailure{
+            "bench: " + plan.error().message,
+            plan.error().code == Errc::invalid_argument ? ExitCode::usage : ExitCode::failure};
     if (plan->target == DevicePlan::Target::cpu)
         t.cpu = true;
     else
@@ -674,11 +675,11 @@ Status benchVulkanDevices(const BenchTargets& targets, const BenchOptions& optio
             auto ctx = openVulkanContext(index, sink, o);
             if (!ctx) return makeError(ctx.error().code, "bench: " + ctx.error().message);
             DeviceReport r;
-            if (auto s = benchVulkan(r, *ctx, options.size, options.repetitions, hierarchies,
-                                     skinning);
+            if (auto s =
+                    benchVulkan(r, *ctx, options.size, options.repetitions, hierarchies, skinning);
                 !s)
-                return makeError(s.error().code, "bench: " + ctx->deviceInfo().name + ": " +
-                                                     s.error().message);
+                return makeError(s.error().code,
+                                 "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
             reports.push_back(std::move(r));
         }
         if (sink) validationMessages += sink->count.load();
@@ -694,8 +695,8 @@ Status benchVulkanDevices(const BenchTargets& targets, const BenchOptions& optio
 }
 
 // Everything of the run as --json writes it.
-nlohmann::json benchJson(const BenchOptions& options, const Machine& machine,
-                         const Row& hostMemcpy, const std::vector<DeviceReport>& reports) {
+nlohmann::json benchJson(const BenchOptions& options, const Machine& machine, const Row& hostMemcpy,
+                         const std::vector<DeviceReport>& reports) {
     nlohmann::json j;
     const double memcpyRate = hostMemcpy.bytes / hostMemcpy.median();
     j["machine"] = {{"cpu", machine.cpu},
@@ -727,8 +728,7 @@ nlohmann::json benchJson(const BenchOptions& options, const Machine& machine,
 
 // The measurements of every target, the CPU first. Errors carry their "bench: ..." message.
 Status runBench(const BenchOptions& options, const BenchTargets& targets, int errFd,
-                Row& hostMemcpy, std::vector<DeviceReport>& reports,
-                unsigned& validationMessages) {
+                Row& hostMemcpy, std::vector<DeviceReport>& reports, unsigned& validationMessages) {
     std::vector<HierarchyCase> hierarchies = hierarchyCases(options.size);
     auto skinning = SkinningCase::make(options.size);
     if (!skinning)

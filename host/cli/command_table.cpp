@@ -124,7 +124,8 @@ ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds) {
         }
         const std::string_view command = args[0];
         if (command == "-h" || command == "--help" || command == "help") {
-            const Command* topic = command == "help" && args.size() > 1 ? findCommand(args[1]) : nullptr;
+            const Command* topic =
+                command == "help" && args.size() > 1 ? findCommand(args[1]) : nullptr;
             return writeText(fds, topic != nullptr ? topic->help() : vqmHelp());
         }
         if (command == "--version") return writeText(fds, vqmVersionLine());

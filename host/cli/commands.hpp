@@ -24,7 +24,7 @@ struct ApplyOptions {
     Precision precision = Precision::float64;
     bool summary = false;
     bool verify = false;
-    DeviceChoice device;  // --device, auto by default
+    DeviceChoice device;   // --device, auto by default
     EngineOptions engine;  // --form
     bool help = false;
     // Not on the command line: tests set small values to cross every boundary.
@@ -68,6 +68,19 @@ class PointEngine {
                               const Vec3<double>& r) const;
     // Seconds the device itself spent (GPU timestamps) over all batches; negative when unknown.
     virtual double deviceSeconds() const { return -1.0; }
+};
+
+// A PointEngine whose two batch overloads are one template: Derived::run(transform, xyz), with
+// chain.transformFloat for a float batch and chain.transform for a double one.
+template <class Derived>
+class TypedPointEngine : public PointEngine {
+  public:
+    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
+        return static_cast<Derived&>(*this).run(chain.transformFloat, xyz);
+    }
+    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
+        return static_cast<Derived&>(*this).run(chain.transform, xyz);
+    }
 };
 
 // vqm::TransformPointsJob, in place, on the calling thread.

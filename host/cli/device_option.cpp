@@ -119,14 +119,14 @@ namespace {
 // The rows of the shared --device paragraph (help only: the option itself is deviceOptionSpec).
 constexpr OptionSpec kDeviceValues[] = {
     helpRow("--device auto",
-                   "(default) a real Vulkan GPU (discrete, integrated or virtual) when there\n"
-                   "is one; where the only Vulkan device is a software one (lavapipe) or\n"
-                   "there is none, the native CPU path, which is faster than lavapipe here"),
+            "(default) a real Vulkan GPU (discrete, integrated or virtual) when there\n"
+            "is one; where the only Vulkan device is a software one (lavapipe) or\n"
+            "there is none, the native CPU path, which is faster than lavapipe here"),
     helpRow("--device cpu",
-                   "the native CPU path: every core, vectorised (AVX2/AVX-512 when present)"),
+            "the native CPU path: every core, vectorised (AVX2/AVX-512 when present)"),
     helpRow("--device gpu",
-                   "the Vulkan path on the best Vulkan device (lavapipe where it is the\n"
-                   "only one)"),
+            "the Vulkan path on the best Vulkan device (lavapipe where it is the\n"
+            "only one)"),
     helpRow("--device INDEX", "the Vulkan device with that index (vqm devices lists them)"),
     helpRow("--device NAME", "the Vulkan device whose name contains NAME, ignoring case"),
 };
@@ -134,11 +134,13 @@ constexpr OptionSpec kDeviceValues[] = {
 }  // namespace
 
 std::string_view deviceOptionHelp() {
-    static const std::string text =
-        "Device option:\n" + formatOptions(kDeviceValues, 25) +
-        "An INDEX or NAME that matches no device (or a NAME that matches several) is bad usage (exit 2);\n"
-        "gpu on a machine without a usable Vulkan device is a failure (exit 1). VQM_VALIDATION=1 in the\n"
-        "environment enables the Khronos validation layer, and any validation message is an error.\n";
+    static const std::string text = "Device option:\n" + formatOptions(kDeviceValues, 25) +
+                                    "An INDEX or NAME that matches no device (or a NAME that "
+                                    "matches several) is bad usage (exit 2);\n"
+                                    "gpu on a machine without a usable Vulkan device is a failure "
+                                    "(exit 1). VQM_VALIDATION=1 in the\n"
+                                    "environment enables the Khronos validation layer, and any "
+                                    "validation message is an error.\n";
     return text;
 }
 

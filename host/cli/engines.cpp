@@ -22,14 +22,10 @@ bool validationRequested() {
 }
 
 Status setEngineForm(EngineOptions& options, std::string_view value) {
-    if (value == "affine") {
-        options.form = EngineOptions::Form::affine;
-    } else if (value == "quaternion") {
-        options.form = EngineOptions::Form::quaternion;
-    } else {
-        return usage("--form: '" + printable(value) + "' is not affine or quaternion");
-    }
-    return {};
+    using Form = EngineOptions::Form;
+    static constexpr std::pair<std::string_view, Form> kWords[] = {
+        {"affine", Form::affine}, {"quaternion", Form::quaternion}};
+    return setChoice(options.form, "--form", value, kWords, "affine or quaternion");
 }
 
 Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
@@ -56,8 +52,8 @@ std::optional<std::string> OpenedEngine::validationFailure() const {
 }
 
 std::variant<OpenedEngine, OpenFailure> chooseAndOpenEngine(const DeviceChoice& choice,
-                                                             const EngineOptions& options,
-                                                             int errFd) {
+                                                            const EngineOptions& options,
+                                                            int errFd) {
     const DeviceInventory inventory =
         choice.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
     auto plan = chooseDevice(choice, inventory);
@@ -75,6 +71,18 @@ std::variant<OpenedEngine, OpenFailure> chooseAndOpenEngine(const DeviceChoice& 
     if (!engine) return OpenFailure{engine.error().message, ExitCode::failure};
     opened.engine = std::move(*engine);
     return opened;
+}
+
+std::optional<OpenedEngine> openCommandEngine(const DeviceChoice& choice,
+                                              const EngineOptions& options, int errFd,
+                                              ExitCode& code) {
+    auto opened = chooseAndOpenEngine(choice, options, errFd);
+    if (auto* failed = std::get_if<OpenFailure>(&opened)) {
+        reportError(errFd, failed->message);
+        code = failed->code;
+        return std::nullopt;
+    }
+    return std::move(std::get<OpenedEngine>(opened));
 }
 
 }  // namespace vqm::cli

@@ -62,8 +62,13 @@ struct OpenFailure {
     ExitCode code = ExitCode::failure;
 };
 std::variant<OpenedEngine, OpenFailure> chooseAndOpenEngine(const DeviceChoice& choice,
-                                                             const EngineOptions& options,
-                                                             int errFd);
+                                                            const EngineOptions& options,
+                                                            int errFd);
+// The same for a command: on an error, writes its line to errFd, sets `code` and returns
+// nothing.
+std::optional<OpenedEngine> openCommandEngine(const DeviceChoice& choice,
+                                              const EngineOptions& options, int errFd,
+                                              ExitCode& code);
 
 // `vqm devices [--device D]`: lists the Vulkan devices and what auto (or D) chooses, and why.
 ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds);

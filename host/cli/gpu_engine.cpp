@@ -93,7 +93,7 @@ class GpuEngine final : public PointEngine {
         job.input = packed(in);
         job.output = packed(out);
         job.form = options_.form == EngineOptions::Form::quaternion ? gpu::TransformForm::quaternion
-                                                                     : gpu::TransformForm::affine;
+                                                                    : gpu::TransformForm::affine;
         job.pointsPerInvocation = options_.pointsPerInvocation;
         if (auto s = job.run(context_); !s) return s;
         const gpu::RunStats& st = context_.lastRunStats();

@@ -5,8 +5,7 @@ namespace {
 
 std::string fill(std::string_view format, std::string_view arg) {
     std::string s(format);
-    if (const std::size_t p = s.find("%s"); p != std::string::npos)
-        s.replace(p, 2, printable(arg));
+    if (const std::size_t p = s.find("%s"); p != std::string::npos) s.replace(p, 2, printable(arg));
     return s;
 }
 
@@ -28,9 +27,9 @@ Result<std::string_view> takeValue(const CommandSyntax& syntax, const OptionSpec
                                    std::size_t& i) {
     if (nv.hasValue) return nv.value;
     if (i + 1 >= args.size())
-        return usage(spec.missingValue.empty()
-                         ? std::string(syntax.errorPrefix) + std::string(spec.name) + " needs a value"
-                         : std::string(spec.missingValue));
+        return usage(spec.missingValue.empty() ? std::string(syntax.errorPrefix) +
+                                                     std::string(spec.name) + " needs a value"
+                                               : std::string(spec.missingValue));
     const std::string_view value = args[++i];
     if (!spec.optionAsValue && looksLikeOption(value))
         return usage(std::string(syntax.errorPrefix) + std::string(spec.name) +

@@ -17,6 +17,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "transform_options.hpp"
@@ -38,13 +39,16 @@ struct OptionSpec {
     // false: a value that looks like an option is refused ("--x needs a value, got the option
     // '--y'"); true: it is taken as the value (and the setter judges it).
     bool optionAsValue = true;
-    std::string_view missingValue;  // the message when the value is missing; empty: "NAME needs a value"
-    std::string_view label;         // the --help label when not "NAME VALUE"
-    int continuation = -1;          // --help: the indent of the help's further lines; -1: the column
-    bool hidden = false;            // parsed but not listed in the command's option rows
+    std::string_view
+        missingValue;        // the message when the value is missing; empty: "NAME needs a value"
+    std::string_view label;  // the --help label when not "NAME VALUE"
+    int continuation = -1;   // --help: the indent of the help's further lines; -1: the column
+    bool hidden = false;     // parsed but not listed in the command's option rows
 
     // The table's builders: option("--time", "SECONDS", "0", "help").repeat(...) and so on.
-    constexpr OptionSpec withRepeat(Repeat r) const { return copy([&](OptionSpec& o) { o.repeat = r; }); }
+    constexpr OptionSpec withRepeat(Repeat r) const {
+        return copy([&](OptionSpec& o) { o.repeat = r; });
+    }
     constexpr OptionSpec refusingOptionValues() const {
         return copy([](OptionSpec& o) { o.optionAsValue = false; });
     }
@@ -97,8 +101,8 @@ struct CommandSyntax {
     // -h/--help: stops the parse at once (the usual), or is noted and the parse goes on (vqm
     // bench, whose later errors still count).
     bool helpStops = true;
-    std::string_view errorPrefix;         // put before every message of the table's rows
-    bool splitDashDashOnly = false;       // "NAME=VALUE" only for arguments that start with --
+    std::string_view errorPrefix;    // put before every message of the table's rows
+    bool splitDashDashOnly = false;  // "NAME=VALUE" only for arguments that start with --
     // The transform chain (or any position-dependent consumer), offered each argument first.
     std::function<Result<Matched>(std::span<const std::string_view>, std::size_t&)> chain;
 };
@@ -133,6 +137,28 @@ struct OptionRow {
     Status (*set)(O& options, std::string_view value) = nullptr;
 };
 
+// The setter of a flag row: sets options.*Flag.
+template <class O, bool O::*Flag>
+Status setFlag(O& options, std::string_view) {
+    options.*Flag = true;
+    return {};
+}
+
+// The setter of a row whose value is one of a few words: out takes the word's value, or the
+// error is "OPTION: 'VALUE' is not ALTERNATIVES".
+template <class E, std::size_t N>
+Status setChoice(E& out, std::string_view option, std::string_view value,
+                 const std::pair<std::string_view, E> (&choices)[N],
+                 std::string_view alternatives) {
+    for (const auto& [word, e] : choices)
+        if (value == word) {
+            out = e;
+            return {};
+        }
+    return usage(std::string(option) + ": '" + printable(value) + "' is not " +
+                 std::string(alternatives));
+}
+
 // The help row every command lists last.
 constexpr OptionSpec helpOptionSpec() {
     return helpRow("-h, --help", "this help");
@@ -148,6 +174,29 @@ Result<ParsedCommandLine> parseOptions(CommandSyntax syntax, const OptionRow<O> 
     return parseCommandLine(syntax, args, [&](std::size_t row, std::string_view value) {
         return rows[row].set(options, value);
     });
+}
+
+// parseOptions() for a command that takes the transform chain (transform_options.hpp): the
+// chain's parser is offered each argument first, and `chain` is its result (left as it was
+// under -h/--help). `beforeChain` (when given) judges the parse before the chain is ended, so
+// that its error comes first.
+template <class O, std::size_t N>
+Result<ParsedCommandLine> parseOptionsWithChain(
+    CommandSyntax syntax, const OptionRow<O> (&rows)[N], std::span<const std::string_view> args,
+    O& options, TransformChain& chain,
+    const std::function<Status(const ParsedCommandLine&)>& beforeChain = {}) {
+    TransformOptionParser transforms;
+    syntax.chain = [&](std::span<const std::string_view> a, std::size_t& i) {
+        return transforms.consume(a, i);
+    };
+    auto parsed = parseOptions(syntax, rows, args, options);
+    if (!parsed || parsed->help) return parsed;
+    if (beforeChain)
+        if (auto s = beforeChain(*parsed); !s) return s.error();
+    auto finished = transforms.finish();
+    if (!finished) return finished.error();
+    chain = std::move(*finished);
+    return parsed;
 }
 
 // formatOptions() over a table of OptionRows.

@@ -35,7 +35,8 @@ bool endsWith(const std::string& s, const char* suffix) {
 
 namespace {
 
-constexpr std::string_view kPoseIntro = R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
+constexpr std::string_view kPoseIntro =
+    R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
                 [--skin INDEX] [--device D]
 
 Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
@@ -54,7 +55,8 @@ transform of the skinned mesh's own node is ignored, as the glTF specification r
 Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 bad usage.
 )";
 
-constexpr std::string_view kSkinIntro = R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
+constexpr std::string_view kSkinIntro =
+    R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
                 [--loop] [--device D]
        vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
 
@@ -85,12 +87,19 @@ Status setSeconds(double& out, std::string_view name, std::string_view v) {
     return {};
 }
 
-Result<std::uint64_t> parseCountValue(std::string_view name, std::string_view v) {
+// A count option (--skin, --instances): a whole number below 2^32 that `accept` takes, else
+// `refusal`.
+template <class T>
+Status setCount(T& out, std::string_view name, std::string_view v, bool (*accept)(std::uint64_t),
+                const char* refusal) {
     double d = 0;
     if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
         !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
         return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
-    return static_cast<std::uint64_t>(d);
+    const auto k = static_cast<std::uint64_t>(d);
+    if (!accept(k)) return usage(refusal);
+    out = static_cast<T>(k);
+    return {};
 }
 
 constexpr OptionSpec gltfRow(std::string_view name, std::string_view value,
@@ -106,9 +115,15 @@ Status setAnimation(GltfOptions& o, std::string_view v) {
 Status setTime(GltfOptions& o, std::string_view v) {
     return setSeconds(o.time, "--time", v);
 }
-Status setLoop(GltfOptions& o, std::string_view) {
-    o.loop = true;
-    return {};
+Status setSkinIndex(GltfOptions& o, std::string_view v) {
+    return setCount(
+        o.skin, "--skin", v, [](std::uint64_t k) { return k <= 0x7fffffff; },
+        "--skin: index too large");
+}
+Status setInstances(GltfOptions& o, std::string_view v) {
+    return setCount(
+        o.instances, "--instances", v, [](std::uint64_t k) { return k != 0; },
+        "--instances: at least 1");
 }
 Status setDevice(GltfOptions& o, std::string_view v) {
     return setDeviceChoice(o.device, v);
@@ -124,15 +139,9 @@ constexpr OptionRow<GltfOptions> kPoseOptions[] = {
              "the time to sample (default 0), clamped to the clip's first and last\n"
              "key unless --loop"),
      setTime},
-    {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"), setLoop},
-    {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"),
-     [](GltfOptions& o, std::string_view v) -> Status {
-         auto k = parseCountValue("--skin", v);
-         if (!k) return k.error();
-         if (*k > 0x7fffffff) return usage("--skin: index too large");
-         o.skin = static_cast<std::int32_t>(*k);
-         return {};
-     }},
+    {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"),
+     setFlag<GltfOptions, &GltfOptions::loop>},
+    {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"), setSkinIndex},
     {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
                       "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
                       "a real GPU when there is one"),
@@ -148,15 +157,10 @@ constexpr OptionRow<GltfOptions> kSkinOptions[] = {
     {gltfRow("--time", "SECONDS", "0",
              "the time to sample (default 0), clamped to the clip unless --loop"),
      setTime},
-    {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"), setLoop},
+    {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"),
+     setFlag<GltfOptions, &GltfOptions::loop>},
     {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
-     [](GltfOptions& o, std::string_view v) -> Status {
-         auto k = parseCountValue("--instances", v);
-         if (!k) return k.error();
-         if (*k == 0) return usage("--instances: at least 1");
-         o.instances = static_cast<std::size_t>(*k);
-         return {};
-     }},
+     setInstances},
     {gltfRow("--time-step", "DT", "0",
              "with --instances: instance i is sampled at i * DT seconds (default 0)"),
      [](GltfOptions& o, std::string_view v) -> Status {
@@ -394,14 +398,14 @@ ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fd
 }
 
 std::string_view poseHelp() {
-    static const std::string text = std::string(kPoseIntro) + formatOptions(kPoseOptions, 26) +
-                                    std::string(kPoseOutro);
+    static const std::string text =
+        std::string(kPoseIntro) + formatOptions(kPoseOptions, 26) + std::string(kPoseOutro);
     return text;
 }
 
 std::string_view skinHelp() {
-    static const std::string text = std::string(kSkinIntro) + formatOptions(kSkinOptions, 26) +
-                                    std::string(kSkinOutro);
+    static const std::string text =
+        std::string(kSkinIntro) + formatOptions(kSkinOptions, 26) + std::string(kSkinOutro);
     return text;
 }
 

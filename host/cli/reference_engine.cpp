@@ -5,34 +5,10 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "cpu_job_engine.hpp"
 #include "vqm/jobs.hpp"
 
 namespace vqm::cli {
-namespace {
-
-class CpuReferenceEngine final : public PointEngine {
-  public:
-    std::string_view name() const override { return "cpu reference"; }
-    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
-        return run(chain.transformFloat, xyz);
-    }
-    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
-        return run(chain.transform, xyz);
-    }
-
-  private:
-    template <typename T>
-    static Status run(const BasicVQM<T>& transform, std::span<T> xyz) {
-        TransformPointsJob<T> job;
-        job.transform = transform;
-        job.input = packed(std::span<const T>(xyz));
-        job.output = packed(xyz);  // in place: the job allows input and output to be one array
-        return job.run();
-    }
-};
-
-}  // namespace
-
 double PointEngine::errorBound(const ResolvedChain& chain, Precision precision,
                                const Vec3<double>& r) const {
     const double eps = precision == Precision::float32 ? std::numeric_limits<float>::epsilon()
@@ -41,7 +17,7 @@ double PointEngine::errorBound(const ResolvedChain& chain, Precision precision,
 }
 
 std::unique_ptr<PointEngine> makeCpuReferenceEngine() {
-    return std::make_unique<CpuReferenceEngine>();
+    return std::make_unique<CpuJobEngine<TransformPointsJob>>("cpu reference");
 }
 
 }  // namespace vqm::cli

@@ -256,15 +256,14 @@ ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const Str
     SkinnedMesh mesh;
     bool allNormals = true;
     for (const auto& p : model.primitives) allNormals &= !p.normals.empty();
-    auto done = poseAndSkin(device, model, std::span(&request, 1), start.mode, allNormals,
-                            [&](std::size_t k, const std::vector<glm::vec3>& pos,
-                                const std::vector<glm::vec3>& nrm) {
-                                const auto base = static_cast<std::uint32_t>(mesh.positions.size());
-                                mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
-                                mesh.normals.insert(mesh.normals.end(), nrm.begin(), nrm.end());
-                                for (std::uint32_t i : model.primitives[k].indices)
-                                    mesh.triangles.push_back(base + i);
-                            });
+    auto done = poseAndSkin(
+        device, model, std::span(&request, 1), start.mode, allNormals,
+        [&](std::size_t k, const std::vector<glm::vec3>& pos, const std::vector<glm::vec3>& nrm) {
+            const auto base = static_cast<std::uint32_t>(mesh.positions.size());
+            mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
+            mesh.normals.insert(mesh.normals.end(), nrm.begin(), nrm.end());
+            for (std::uint32_t i : model.primitives[k].indices) mesh.triangles.push_back(base + i);
+        });
     if (!done) {
         reportError(fds.err, options.model + ": " + done.error().message);
         return ExitCode::failure;
@@ -309,8 +308,8 @@ ExitCode skinInstances(const GltfCommandStart& start, GltfDevice& device, const 
     const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
                            const std::vector<glm::vec3>&) {};
     // One instance first, so that pipelines and shader compilation are not timed.
-    auto warm = poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode, true,
-                            ignore);
+    auto warm =
+        poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode, true, ignore);
     auto done = warm ? poseAndSkin(device, start.model, requests, start.mode, true, ignore) : warm;
     if (!done) {
         reportError(fds.err, options.model + ": " + done.error().message);
@@ -336,7 +335,7 @@ ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fd
         return ExitCode::failure;
     }
     return start->options.instances == 0 ? skinToFile(*start, *device, fds)
-                                          : skinInstances(*start, *device, fds);
+                                         : skinInstances(*start, *device, fds);
 }
 
 }  // namespace vqm::cli

@@ -15,9 +15,9 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <mutex>
-#include <functional>
 #include <thread>
 #include <vector>
 
@@ -281,7 +281,8 @@ Status transformCoordinates(Slot& s, PointEngine& engine, const ResolvedChain& c
                             Precision precision) {
     auto& xyz = s.batch.xyz;
     if (xyz.empty()) return engine.transformBatch(chain, std::span<float>(s.batch.xyzFloat));
-    if (precision != Precision::float32) return engine.transformBatch(chain, std::span<double>(xyz));
+    if (precision != Precision::float32)
+        return engine.transformBatch(chain, std::span<double>(xyz));
     s.f.resize(xyz.size());
     for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
     if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
@@ -344,8 +345,8 @@ struct PipelineState {
 
 // The reader stage: fills free slots with up to `batch` points until `toRead` are read or the
 // input ends. Its busy time goes to `seconds`.
-void readStage(PipelineState& p, io::PointReader& reader, std::size_t batch,
-               std::uint64_t toRead, double& seconds) {
+void readStage(PipelineState& p, io::PointReader& reader, std::size_t batch, std::uint64_t toRead,
+               double& seconds) {
     std::uint64_t next = 0;
     while (true) {
         Slot* s = p.freeQ.pop();
@@ -432,7 +433,8 @@ std::string figure(const char* fmt, double v) {
     return buf;
 }
 
-constexpr std::string_view kTransformIntro = R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
+constexpr std::string_view kTransformIntro =
+    R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
                      [--verify] [--quiet] [--in-format F] [--out-format F] [--points FIRST:COUNT]
 
 Transforms the points of the file IN into the new file OUT, streamed in chunks of 524288 points
@@ -477,16 +479,11 @@ beyond the bound; 2 bad usage (options, OUT = IN, a conversion that loses data).
 )";
 
 Status setPrecisionMode(TransformFileOptions& o, std::string_view v) {
-    if (v == "auto") {
-        o.precision = PrecisionMode::automatic;
-    } else if (v == "float") {
-        o.precision = PrecisionMode::float32;
-    } else if (v == "double") {
-        o.precision = PrecisionMode::float64;
-    } else {
-        return usage("--precision: '" + printable(v) + "' is not auto, float or double");
-    }
-    return {};
+    static constexpr std::pair<std::string_view, PrecisionMode> kWords[] = {
+        {"auto", PrecisionMode::automatic},
+        {"float", PrecisionMode::float32},
+        {"double", PrecisionMode::float64}};
+    return setChoice(o.precision, "--precision", v, kWords, "auto, float or double");
 }
 
 // --in-format and --out-format: a bad name is reported before a second one.
@@ -511,31 +508,28 @@ Status setPoints(TransformFileOptions& o, std::string_view v) {
 
 // The options of vqm transform besides the chain; --help lists them at column 14.
 constexpr OptionRow<TransformFileOptions> kTransformOptions[] = {
-    {option("--precision", "auto|float|double", "auto",
-            "auto: double when IN or OUT stores doubles, else float.\n"
-              "float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).\n"
-              "double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each\n"
-              "chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU\n"
-              "transforms the float offsets r - o, T(o) is added back in double, and the bound gains\n"
-              "16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within\n"
-              "300 m of their centre under a rotation (||M||_F = sqrt 3).")
+    {option(
+         "--precision", "auto|float|double", "auto",
+         "auto: double when IN or OUT stores doubles, else float.\n"
+         "float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).\n"
+         "double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each\n"
+         "chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU\n"
+         "transforms the float offsets r - o, T(o) is added back in double, and the bound gains\n"
+         "16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within\n"
+         "300 m of their centre under a rotation (||M||_F = sqrt 3).")
          .withContinuation(6),
      setPrecisionMode},
-    {option("--verify", "", "", "recompute every point (above 10 million points a uniform sample of about 10\n"
-              "million: every k-th) in double on the CPU; the summary gives the largest error and\n"
-              "vqm exits 1 when one exceeds the bound of the mode"),
-     [](TransformFileOptions& o, std::string_view) -> Status {
-         o.verify = true;
-         return {};
-     }},
+    {option("--verify", "", "",
+            "recompute every point (above 10 million points a uniform sample of about 10\n"
+            "million: every k-th) in double on the CPU; the summary gives the largest error and\n"
+            "vqm exits 1 when one exceeds the bound of the mode"),
+     setFlag<TransformFileOptions, &TransformFileOptions::verify>},
     {option("--quiet", "", "",
             "no progress bar (drawn on standard error when it is a terminal) and no summary"),
-     [](TransformFileOptions& o, std::string_view) -> Status {
-         o.quiet = true;
-         return {};
-     }},
-    {option("--points", "FIRST:COUNT", "", "transform points FIRST .. FIRST+COUNT-1 only and write only them (a\n"
-              "shard; a PLY shard keeps only its vertex element; not for LAS or PCD)"),
+     setFlag<TransformFileOptions, &TransformFileOptions::quiet>},
+    {option("--points", "FIRST:COUNT", "",
+            "transform points FIRST .. FIRST+COUNT-1 only and write only them (a\n"
+            "shard; a PLY shard keeps only its vertex element; not for LAS or PCD)"),
      setPoints},
     {formOptionSpec(),
      [](TransformFileOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
@@ -562,26 +556,19 @@ CommandSyntax transformSyntax() {
 
 Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::string_view> args) {
     TransformFileOptions o;
-    TransformOptionParser transforms;
-    CommandSyntax syntax = transformSyntax();
-    syntax.chain = [&](std::span<const std::string_view> a, std::size_t& i) {
-        return transforms.consume(a, i);
-    };
-    auto parsed = parseOptions(syntax, kTransformOptions, args, o);
-    if (!parsed) return parsed.error();
-    if (parsed->help) {
-        o.help = true;
-        return o;
-    }
-    if (parsed->positional.size() != 2)
+    const auto twoFiles = [](const ParsedCommandLine& parsed) -> Status {
+        if (parsed.positional.size() == 2) return {};
         return usage(
             "transform needs IN and OUT (usage: vqm transform IN OUT [TRANSFORM]; see vqm "
             "transform --help)");
+    };
+    auto parsed =
+        parseOptionsWithChain(transformSyntax(), kTransformOptions, args, o, o.chain, twoFiles);
+    if (!parsed) return parsed.error();
+    o.help = parsed->help;
+    if (o.help) return o;
     o.in = std::string(parsed->positional[0]);
     o.out = std::string(parsed->positional[1]);
-    auto chain = transforms.finish();
-    if (!chain) return chain.error();
-    o.chain = std::move(*chain);
     return o;
 }
 
@@ -668,8 +655,8 @@ std::optional<Failed> planRange(const TransformFileOptions& o, const io::PointLa
 }
 
 // The precision, the chain, LAS's offset and notes, the normals' matrix.
-std::optional<Failed> planTransform(const TransformFileOptions& o,
-                                    const io::PointLayout& inLayout, OutputPlan& plan) {
+std::optional<Failed> planTransform(const TransformFileOptions& o, const io::PointLayout& inLayout,
+                                    OutputPlan& plan) {
     // Double where the input or the output stores doubles, unless asked.
     if (o.precision == PrecisionMode::float64 ||
         (o.precision == PrecisionMode::automatic &&
@@ -688,9 +675,10 @@ std::optional<Failed> planTransform(const TransformFileOptions& o,
     if (inLayout.normals) {
         auto nm = vqm::normalMatrix(plan.chain.transform);
         if (!nm)
-            return Failed{makeError(Errc::singular_matrix, o.in + ": its normals cannot be "
-                                                                  "transformed: " +
-                                                                  nm.error().message)};
+            return Failed{makeError(Errc::singular_matrix, o.in +
+                                                               ": its normals cannot be "
+                                                               "transformed: " +
+                                                               nm.error().message)};
         plan.normalMatrix = *nm;
     }
     return std::nullopt;
@@ -738,15 +726,14 @@ std::string transformSummary(const TransformFileOptions& o, const OutputPlan& pl
                              const RunResult& result, double seconds, std::string_view engine,
                              const std::string& why) {
     const Verification& v = result.verification;
-    std::string line =
-        "transform: " + std::to_string(result.points) + " points (" +
-        std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
-        figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
-        " million points/s, " + std::string(engine) + ", " +
-        (plan.precision == Precision::float32 ? "float" : "double") + " precision (read " +
-        figure("%.3g s", result.times.read) + ", transform " +
-        figure("%.3g s", result.times.transform) + ", write " +
-        figure("%.3g s", result.times.write) + ")";
+    std::string line = "transform: " + std::to_string(result.points) + " points (" +
+                       std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
+                       figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
+                       " million points/s, " + std::string(engine) + ", " +
+                       (plan.precision == Precision::float32 ? "float" : "double") +
+                       " precision (read " + figure("%.3g s", result.times.read) + ", transform " +
+                       figure("%.3g s", result.times.transform) + ", write " +
+                       figure("%.3g s", result.times.write) + ")";
     if (o.verify) {
         line += ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
                 figure("%.3g", v.worstRatio) + " of the bound, " +
@@ -761,9 +748,10 @@ std::string transformSummary(const TransformFileOptions& o, const OutputPlan& pl
 }
 
 std::string verifyFailure(const Verification& v) {
-    return "--verify: " + std::to_string(v.beyond) + " coordinates beyond the bound (largest error " +
-           figure("%.3g", v.maxAbs) + ", " + figure("%.3g", v.worstRatio) +
-           " times the bound; first at point " + std::to_string(v.firstBeyond) + ")";
+    return "--verify: " + std::to_string(v.beyond) +
+           " coordinates beyond the bound (largest error " + figure("%.3g", v.maxAbs) + ", " +
+           figure("%.3g", v.worstRatio) + " times the bound; first at point " +
+           std::to_string(v.firstBeyond) + ")";
 }
 
 }  // namespace
@@ -781,12 +769,10 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
     if (auto f = planRange(o, inLayout, in.outSpec, plan)) return fail(*f);
     if (auto f = planTransform(o, inLayout, plan)) return fail(*f);
     // The device, as vqm apply chooses it.
-    auto opened = chooseAndOpenEngine(o.device, o.engine, fds.err);
-    if (auto* failed = std::get_if<OpenFailure>(&opened)) {
-        reportError(fds.err, failed->message);
-        return failed->code;
-    }
-    OpenedEngine& device = std::get<OpenedEngine>(opened);
+    ExitCode code = ExitCode::failure;
+    auto opened = openCommandEngine(o.device, o.engine, fds.err, code);
+    if (!opened) return code;
+    OpenedEngine& device = *opened;
 
     SignalGuard signals;
     TempOutput temp;
@@ -801,8 +787,8 @@ ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
         result.stride = (plan.toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
     Progress progress(fds.err, !o.quiet,
                       inLayout.count ? std::optional<std::uint64_t>(plan.toRead) : std::nullopt);
-    const Status status = writeOutput(o, *in.reader, **writer, *device.engine, plan, temp,
-                                      progress, result);
+    const Status status =
+        writeOutput(o, *in.reader, **writer, *device.engine, plan, temp, progress, result);
     progress.clear();
     if (!status) return fail({status.error()});
     if (auto failure = device.validationFailure()) {
@@ -832,8 +818,9 @@ ExitCode transformCommand(std::span<const std::string_view> args, const StreamFd
 }
 
 std::string_view transformHelp() {
-    static const std::string text =
-        std::string(kTransformIntro) + formatOptions(kTransformOptions, 14) + std::string(kTransformOutro);
+    static const std::string text = std::string(kTransformIntro) +
+                                    formatOptions(kTransformOptions, 14) +
+                                    std::string(kTransformOutro);
     return text;
 }
 

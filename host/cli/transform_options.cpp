@@ -209,8 +209,7 @@ Status TransformOptionParser::addScale(std::string_view value) {
 // --matrix: 16 numbers, in one argument or spread over the following ones (next moves past
 // them).
 Status TransformOptionParser::addMatrix(std::string_view value,
-                                        std::span<const std::string_view> args,
-                                        std::size_t& next) {
+                                        std::span<const std::string_view> args, std::size_t& next) {
     std::vector<double> n;
     if (auto s = appendNumbers(value, n, "--matrix"); !s) return s;
     while (n.size() < 16 && next < args.size() && !looksLikeOption(args[next])) {
@@ -308,7 +307,8 @@ Result<VQMd> resolve(const TransformChain& chain) {
 
 namespace {
 
-constexpr OptionSpec chainRow(std::string_view name, std::string_view value, std::string_view help) {
+constexpr OptionSpec chainRow(std::string_view name, std::string_view value,
+                              std::string_view help) {
     return option(name, value, "", help);
 }
 
@@ -319,7 +319,8 @@ constexpr OptionSpec kChainOptions[] = {
     chainRow("--rotate", "AX,AY,AZ,DEG",
              "rotation by DEG degrees about the axis (AX,AY,AZ), which need not be\n"
              "unit but must not be zero"),
-    chainRow("--quat", "W,X,Y,Z", "rotation by a quaternion, W first; normalised (zero is an error)"),
+    chainRow("--quat", "W,X,Y,Z",
+             "rotation by a quaternion, W first; normalised (zero is an error)"),
     chainRow("--scale", "S", "uniform scale"),
     chainRow("--scale", "SX,SY,SZ", "per-axis scale; zero or negative values are allowed"),
     chainRow("--matrix", "A00 ... A33",
@@ -336,9 +337,11 @@ std::string_view transformOptionsHelp() {
     static const std::string text =
         "Transform options (one transform, or a chain of them joined by --then):\n" +
         formatOptions(kChainOptions, 25) +
-        "Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then rotate, then\n"
+        "Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then "
+        "rotate, then\n"
         "translate, whatever their order on the command line; each part may be given once per\n"
-        "transform. Every option also takes the form --option=VALUE. Numbers are separated by commas.\n"
+        "transform. Every option also takes the form --option=VALUE. Numbers are separated by "
+        "commas.\n"
         "With no transform options the transform is the identity.\n";
     return text;
 }
