@@ -360,7 +360,7 @@ TEST_P(Golden, MatchesTheGoldenFiles) {
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(Cli, Golden, ::testing::ValuesIn(allCases()),
+INSTANTIATE_TEST_SUITE_P(cli_golden, Golden, ::testing::ValuesIn(allCases()),
                          [](const ::testing::TestParamInfo<Case>& p) { return p.param.name; });
 
 // The CPU reference engine (scalar, the same on every machine), in process: inexact transforms
@@ -388,7 +388,7 @@ TEST_P(GoldenReference, MatchesTheGoldenFiles) {
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Cli, GoldenReference,
+    cli_golden, GoldenReference,
     ::testing::Values(
         ReferenceCase{
             "reference_double",
