@@ -22,10 +22,12 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "device_option.hpp"
 #include "engines.hpp"
+#include "option_table.hpp"
 #include "vqm/hierarchy.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/native.hpp"
@@ -33,9 +35,8 @@
 #include "vqm/vqm.hpp"
 
 #if VQM_CLI_GPU
+#include "device_copy.hpp"
 #include "gpu_engine.hpp"
-#include "vqm/gpu/buffer.hpp"
-#include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/local_to_model.hpp"
 #include "vqm/gpu/skinning.hpp"
@@ -376,49 +377,12 @@ Status benchCpu(DeviceReport& report, std::size_t size, std::size_t repetitions,
 // timestamps (wall time of the submission where the queue has none).
 Result<Row> deviceCopyRow(gpu::Context& ctx, const std::string& device, std::size_t size,
                           std::size_t repetitions) {
-    const VkDeviceSize bytes = std::max<VkDeviceSize>(size * 4 * sizeof(float), 1 << 16);
-    const VkBufferUsageFlags usage =
-        VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-    auto src = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
-    if (!src) return src.error();
-    auto dst = gpu::Buffer::create(ctx, bytes, usage, gpu::MemoryUse::device);
-    if (!dst) return dst.error();
-    auto sub = gpu::Submission::create(ctx);
-    if (!sub) return sub.error();
-    auto queries = gpu::TimestampQueries::create(ctx, 2);
-    if (!queries) return queries.error();
-    Row row = makeRow(device, "copy", "-", "-", queries->supported() ? "kernel" : "e2e",
+    const std::uint64_t bytes = std::max<std::uint64_t>(size * 4 * sizeof(float), 1 << 16);
+    auto times = bench::timeDeviceCopy(ctx, bytes, kWarmups, repetitions);
+    if (!times) return times.error();
+    Row row = makeRow(device, "copy", "-", "-", times->kernel ? "kernel" : "e2e",
                       std::size_t(bytes), "bytes", 2.0 * double(bytes));
-    bool filled = false;
-    auto s = repeat(repetitions, [&](bool record) -> Status {
-        const auto t0 = Clock::now();
-        auto cb = sub->begin();
-        if (!cb) return cb.error();
-        if (!filled) {
-            vkCmdFillBuffer(*cb, src->handle(), 0, VK_WHOLE_SIZE, 0x3f800000u);
-            gpu::memoryBarrier(*cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
-                               VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
-            filled = true;
-        }
-        if (queries->supported()) {
-            queries->reset(*cb, 0, 2);
-            queries->write(*cb, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, 0);
-        }
-        const VkBufferCopy region{0, 0, bytes};
-        vkCmdCopyBuffer(*cb, src->handle(), dst->handle(), 1, &region);
-        if (queries->supported()) queries->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-        if (auto r = sub->submit(); !r) return r;
-        if (auto r = sub->wait(); !r) return r;
-        double t = secondsSince(t0);
-        if (queries->supported()) {
-            auto e = queries->elapsedSeconds(0, 1);
-            if (!e) return e.error();
-            t = *e;
-        }
-        if (record) row.times.push_back(t);
-        return {};
-    });
-    if (!s) return s.error();
+    row.times = std::move(times->seconds);
     return row;
 }
 
@@ -496,7 +460,7 @@ Status benchVulkan(DeviceReport& report, gpu::Context& ctx, std::size_t size,
     }
     {
         // Skinning with the host's palette: the kernel, and end to end (the mesh uploaded, the
-        // vertices skinned and read back) as a caller of gpu::SkinningJob sees it.
+        // vertices skinned and read back) as a caller of gpu::run(ctx, SkinningJob) sees it.
         const double bytes = double(size) * SkinningCase::bytesPerVertex();
         const Row row = makeRow(dev, "skinning", "lbs4", "-", "", size, "vertices", bytes);
         SkinningJob<float> job;
@@ -583,10 +547,8 @@ Result<std::size_t> parseCount(std::string_view name, std::string_view value, st
     return n;
 }
 
-}  // namespace
-
-std::string_view benchHelp() {
-    return R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
+constexpr std::string_view kBenchIntro =
+    R"(Usage: vqm bench [--device all|cpu|gpu|INDEX|NAME] [--size N] [--json FILE] [--repetitions K]
 
 Measures VQM throughput on the chosen devices: the native CPU path ("cpu") and, with --device
 all (the default), every usable Vulkan device too. For each device: its own copy bandwidth
@@ -602,70 +564,195 @@ kernel, load average, date) and each device's driver come first. Two warm-up run
 median and the spread (min, max), items a second, GB/s, and the fraction of the device's
 roofline and of the host's memcpy (on all threads).
 
-  --device D         all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)
-  --size N           points per transform run, joints per hierarchy run, vertices per
-                     skinning run (default 1048576)
-  --repetitions K    timed repetitions after the warm-up (default 5)
-  --json FILE        also write everything (machine, devices, rows, raw times) as JSON
-  -h, --help         this help
 )";
+
+constexpr OptionSpec benchRow(std::string_view name, std::string_view value,
+                              std::string_view defaultValue, std::string_view help) {
+    return option(name, value, defaultValue, help).withRepeat(Repeat::refusedBeforeValue);
 }
 
+// vqm bench's options; --help lists them at column 21.
+constexpr OptionRow<BenchOptions> kBenchOptions[] = {
+    {benchRow("--device", "D", "all",
+              "all (default), cpu, gpu, a Vulkan device's INDEX or NAME (vqm devices)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         if (v != "all") {
+             auto c = parseDeviceChoice(v);
+             if (!c) return makeError(Errc::invalid_argument, "bench: " + c.error().message);
+         }
+         o.device = std::string(v);
+         return {};
+     }},
+    {benchRow("--size", "N", "1048576",
+              "points per transform run, joints per hierarchy run, vertices per\n"
+              "skinning run (default 1048576)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         auto n = parseCount("--size", v, std::size_t(1) << 30);
+         if (!n) return n.error();
+         o.size = *n;
+         return {};
+     }},
+    {benchRow("--repetitions", "K", "5", "timed repetitions after the warm-up (default 5)"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         auto n = parseCount("--repetitions", v, 100000);
+         if (!n) return n.error();
+         o.repetitions = *n;
+         return {};
+     }},
+    {benchRow("--json", "FILE", "",
+              "also write everything (machine, devices, rows, raw times) as JSON"),
+     [](BenchOptions& o, std::string_view v) -> Status {
+         if (v.empty()) return makeError(Errc::invalid_argument, "bench: --json needs a file name");
+         o.json = std::string(v);
+         return {};
+     }},
+    {helpOptionSpec()},
+};
+
+}  // namespace
+
+std::string_view benchHelp() {
+    static const std::string text = std::string(kBenchIntro) + formatOptions(kBenchOptions, 21);
+    return text;
+}
+
+// -h/--help anywhere is noted and the parse goes on: a bad option after it is still an error.
 Result<BenchOptions> parseBenchOptions(std::span<const std::string_view> args) {
     BenchOptions o;
-    bool seen[4] = {false, false, false, false};
-    for (std::size_t i = 0; i < args.size(); ++i) {
-        std::string_view arg = args[i];
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            continue;
-        }
-        std::string_view name = arg, value;
-        bool hasValue = false;
-        if (const auto eq = arg.find('=');
-            arg.rfind("--", 0) == 0 && eq != std::string_view::npos) {
-            name = arg.substr(0, eq);
-            value = arg.substr(eq + 1);
-            hasValue = true;
-        }
-        const std::string_view names[4] = {"--device", "--size", "--repetitions", "--json"};
-        const auto k = std::find(std::begin(names), std::end(names), name) - std::begin(names);
-        if (k == 4)
-            return makeError(
-                Errc::invalid_argument,
-                "bench: unexpected argument '" + printable(arg) + "' (see vqm bench --help)");
-        if (seen[k])
-            return makeError(Errc::invalid_argument,
-                             "bench: " + std::string(name) + " given twice");
-        seen[k] = true;
-        if (!hasValue) {
-            if (i + 1 >= args.size())
-                return makeError(Errc::invalid_argument,
-                                 "bench: " + std::string(name) + " needs a value");
-            value = args[++i];
-        }
-        if (k == 0) {
-            if (value != "all") {
-                auto c = parseDeviceChoice(value);
-                if (!c) return makeError(Errc::invalid_argument, "bench: " + c.error().message);
-            }
-            o.device = std::string(value);
-        } else if (k == 1) {
-            auto n = parseCount(name, value, std::size_t(1) << 30);
-            if (!n) return n.error();
-            o.size = *n;
-        } else if (k == 2) {
-            auto n = parseCount(name, value, 100000);
-            if (!n) return n.error();
-            o.repetitions = *n;
-        } else {
-            if (value.empty())
-                return makeError(Errc::invalid_argument, "bench: --json needs a file name");
-            o.json = std::string(value);
-        }
-    }
+    CommandSyntax syntax;
+    syntax.command = "bench";
+    syntax.unknownOption = syntax.refusePositional =
+        "bench: unexpected argument '%s' (see vqm bench --help)";
+    syntax.helpStops = false;
+    syntax.errorPrefix = "bench: ";
+    syntax.splitDashDashOnly = true;
+    auto parsed = parseOptions(syntax, kBenchOptions, args, o);
+    if (!parsed) return parsed.error();
+    o.help = parsed->help;
     return o;
 }
+
+namespace {
+
+// The devices --device names: "cpu" is the native path; Vulkan devices by index.
+struct BenchTargets {
+    bool cpu = false;
+    std::vector<std::uint32_t> vulkan;
+};
+
+std::variant<BenchTargets, OpenFailure> benchTargets(const std::string& device) {
+    BenchTargets t;
+    const DeviceInventory inv = probeDevices();
+    if (device == "all") {
+        t.cpu = true;
+        for (const auto& d : inv.devices)
+            if (d.refusal.empty()) t.vulkan.push_back(d.index);
+        return t;
+    }
+    auto plan = chooseDevice(parseDeviceChoice(device).value(), inv);
+    if (!plan)
+        return OpenFailure{
+            "bench: " + plan.error().message,
+            plan.error().code == Errc::invalid_argument ? ExitCode::usage : ExitCode::failure};
+    if (plan->target == DevicePlan::Target::cpu)
+        t.cpu = true;
+    else
+        t.vulkan.push_back(plan->index);
+    return t;
+}
+
+// Every Vulkan device of `targets` in turn, each on its own context (validated when asked);
+// the validation messages they drew are added to `validationMessages`.
+Status benchVulkanDevices(const BenchTargets& targets, const BenchOptions& options,
+                          std::vector<HierarchyCase>& hierarchies, SkinningCase& skinning,
+                          int errFd, std::vector<DeviceReport>& reports,
+                          unsigned& validationMessages) {
+#if VQM_CLI_GPU
+    for (std::uint32_t index : targets.vulkan) {
+        std::shared_ptr<ValidationSink> sink;
+        if (validationRequested()) {
+            sink = std::make_shared<ValidationSink>();
+            sink->errFd = errFd;
+        }
+        {
+            gpu::ContextOptions o;
+            o.pipelineCache = false;
+            auto ctx = openVulkanContext(index, sink, o);
+            if (!ctx) return makeError(ctx.error().code, "bench: " + ctx.error().message);
+            DeviceReport r;
+            if (auto s =
+                    benchVulkan(r, *ctx, options.size, options.repetitions, hierarchies, skinning);
+                !s)
+                return makeError(s.error().code,
+                                 "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
+            reports.push_back(std::move(r));
+        }
+        if (sink) validationMessages += sink->count.load();
+    }
+    return {};
+#else
+    (void)options, (void)hierarchies, (void)skinning, (void)errFd, (void)reports,
+        (void)validationMessages;
+    if (targets.vulkan.empty()) return {};
+    return makeError(Errc::unsupported,
+                     "bench: this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+#endif
+}
+
+// Everything of the run as --json writes it.
+nlohmann::json benchJson(const BenchOptions& options, const Machine& machine, const Row& hostMemcpy,
+                         const std::vector<DeviceReport>& reports) {
+    nlohmann::json j;
+    const double memcpyRate = hostMemcpy.bytes / hostMemcpy.median();
+    j["machine"] = {{"cpu", machine.cpu},
+                    {"cores", machine.cores},
+                    {"memory_gib", machine.memoryGiB},
+                    {"kernel", machine.kernel},
+                    {"load_average", machine.load},
+                    {"date", machine.date},
+                    {"description", machine.describe()}};
+    j["options"] = {{"device", options.device},
+                    {"size", options.size},
+                    {"repetitions", options.repetitions},
+                    {"warmups", kWarmups}};
+    j["host_memcpy"] = rowJson(hostMemcpy, 0.0, memcpyRate);
+    j["host_memcpy"]["threads"] = native::defaultPool().threadCount();
+    j["devices"] = nlohmann::json::array();
+    j["rows"] = nlohmann::json::array();
+    for (const auto& d : reports) {
+        j["devices"].push_back({{"name", d.name},
+                                {"kind", d.kind},
+                                {"driver", d.driver},
+                                {"details", d.details},
+                                {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
+        for (const auto& r : d.rows)
+            j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond, memcpyRate));
+    }
+    return j;
+}
+
+// The measurements of every target, the CPU first. Errors carry their "bench: ..." message.
+Status runBench(const BenchOptions& options, const BenchTargets& targets, int errFd,
+                Row& hostMemcpy, std::vector<DeviceReport>& reports, unsigned& validationMessages) {
+    std::vector<HierarchyCase> hierarchies = hierarchyCases(options.size);
+    auto skinning = SkinningCase::make(options.size);
+    if (!skinning)
+        return makeError(skinning.error().code,
+                         "bench: skinning input: " + skinning.error().message);
+    auto memcpy = memcpyRow("host", options.size, options.repetitions);
+    if (!memcpy) return makeError(memcpy.error().code, "bench: memcpy: " + memcpy.error().message);
+    hostMemcpy = std::move(*memcpy);
+    if (targets.cpu) {
+        DeviceReport r;
+        if (auto s = benchCpu(r, options.size, options.repetitions, hierarchies, &*skinning); !s)
+            return makeError(s.error().code, "bench: cpu: " + s.error().message);
+        reports.push_back(std::move(r));
+    }
+    return benchVulkanDevices(targets, options, hierarchies, *skinning, errFd, reports,
+                              validationMessages);
+}
+
+}  // namespace
 
 ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& fds) {
     auto options = parseBenchOptions(args);
@@ -675,118 +762,28 @@ ExitCode benchCommand(std::span<const std::string_view> args, const StreamFds& f
     }
     if (options->help)
         return writeAll(fds.out, benchHelp()) ? ExitCode::success : ExitCode::failure;
-
-    // Which devices: "cpu" is the native path; Vulkan devices by index.
-    bool cpu = false;
-    std::vector<std::uint32_t> vulkan;
-    const DeviceInventory inv = probeDevices();
-    if (options->device == "all") {
-        cpu = true;
-        for (const auto& d : inv.devices)
-            if (d.refusal.empty()) vulkan.push_back(d.index);
-    } else {
-        auto choice = parseDeviceChoice(options->device).value();
-        auto plan = chooseDevice(choice, inv);
-        if (!plan) {
-            reportError(fds.err, "bench: " + plan.error().message);
-            return plan.error().code == Errc::invalid_argument ? ExitCode::usage
-                                                               : ExitCode::failure;
-        }
-        if (plan->target == DevicePlan::Target::cpu)
-            cpu = true;
-        else
-            vulkan.push_back(plan->index);
+    auto targets = benchTargets(options->device);
+    if (auto* failed = std::get_if<OpenFailure>(&targets)) {
+        reportError(fds.err, failed->message);
+        return failed->code;
     }
-
     const Machine machine = Machine::probe();
-    std::vector<HierarchyCase> hierarchies = hierarchyCases(options->size);
-    auto skinning = SkinningCase::make(options->size);
-    if (!skinning) {
-        reportError(fds.err, "bench: skinning input: " + skinning.error().message);
-        return ExitCode::failure;
-    }
-    auto hostMemcpy = memcpyRow("host", options->size, options->repetitions);
-    if (!hostMemcpy) {
-        reportError(fds.err, "bench: memcpy: " + hostMemcpy.error().message);
-        return ExitCode::failure;
-    }
+    Row hostMemcpy;
     std::vector<DeviceReport> reports;
     unsigned validationMessages = 0;
-    if (cpu) {
-        DeviceReport r;
-        if (auto s = benchCpu(r, options->size, options->repetitions, hierarchies, &*skinning);
-            !s) {
-            reportError(fds.err, "bench: cpu: " + s.error().message);
-            return ExitCode::failure;
-        }
-        reports.push_back(std::move(r));
-    }
-#if VQM_CLI_GPU
-    for (std::uint32_t index : vulkan) {
-        std::shared_ptr<ValidationSink> sink;
-        if (validationRequested()) {
-            sink = std::make_shared<ValidationSink>();
-            sink->errFd = fds.err;
-        }
-        {
-            gpu::ContextOptions o;
-            o.pipelineCache = false;
-            auto ctx = openVulkanContext(index, sink, o);
-            if (!ctx) {
-                reportError(fds.err, "bench: " + ctx.error().message);
-                return ExitCode::failure;
-            }
-            DeviceReport r;
-            if (auto s = benchVulkan(r, *ctx, options->size, options->repetitions, hierarchies,
-                                     *skinning);
-                !s) {
-                reportError(fds.err, "bench: " + ctx->deviceInfo().name + ": " + s.error().message);
-                return ExitCode::failure;
-            }
-            reports.push_back(std::move(r));
-        }
-        if (sink) validationMessages += sink->count.load();
-    }
-#else
-    if (!vulkan.empty()) {
-        reportError(fds.err, "bench: this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
+    if (auto s = runBench(*options, std::get<BenchTargets>(targets), fds.err, hostMemcpy, reports,
+                          validationMessages);
+        !s) {
+        reportError(fds.err, s.error().message);
         return ExitCode::failure;
     }
-#endif
-
-    if (!writeAll(fds.out, formatTable(reports, *hostMemcpy, machine, options->repetitions))) {
+    if (!writeAll(fds.out, formatTable(reports, hostMemcpy, machine, options->repetitions))) {
         reportError(fds.err, std::string("standard output: write failed: ") + std::strerror(errno));
         return ExitCode::failure;
     }
     if (!options->json.empty()) {
-        nlohmann::json j;
-        const double memcpyRate = hostMemcpy->bytes / hostMemcpy->median();
-        j["machine"] = {{"cpu", machine.cpu},
-                        {"cores", machine.cores},
-                        {"memory_gib", machine.memoryGiB},
-                        {"kernel", machine.kernel},
-                        {"load_average", machine.load},
-                        {"date", machine.date},
-                        {"description", machine.describe()}};
-        j["options"] = {{"device", options->device},
-                        {"size", options->size},
-                        {"repetitions", options->repetitions},
-                        {"warmups", kWarmups}};
-        j["host_memcpy"] = rowJson(*hostMemcpy, 0.0, memcpyRate);
-        j["host_memcpy"]["threads"] = native::defaultPool().threadCount();
-        j["devices"] = nlohmann::json::array();
-        j["rows"] = nlohmann::json::array();
-        for (const auto& d : reports) {
-            j["devices"].push_back({{"name", d.name},
-                                    {"kind", d.kind},
-                                    {"driver", d.driver},
-                                    {"details", d.details},
-                                    {"roofline_bytes_per_s", d.rooflineBytesPerSecond}});
-            for (const auto& r : d.rows)
-                j["rows"].push_back(rowJson(r, d.rooflineBytesPerSecond, memcpyRate));
-        }
         std::ofstream f(options->json);
-        f << j.dump(2) << "\n";
+        f << benchJson(*options, machine, hostMemcpy, reports).dump(2) << "\n";
         f.close();
         if (!f) {
             reportError(fds.err, "bench: cannot write " + printable(options->json, 200));

@@ -1,5 +1,7 @@
-// The vqm commands, without main(): `vqm apply` streams x y z points from standard input to
-// standard output through a PointEngine; runVqm() dispatches argv to it.
+// The vqm tool without main(): runVqm() dispatches argv through the command table
+// (command_table.hpp: apply, transform, devices, bench, pose, skin), and what every command
+// shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
+// x y z points from standard input to standard output through a PointEngine.
 #pragma once
 
 #include <cstddef>
@@ -8,6 +10,7 @@
 #include <string_view>
 
 #include "device_option.hpp"
+#include "engine_options.hpp"
 #include "transform_options.hpp"
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
@@ -21,7 +24,8 @@ struct ApplyOptions {
     Precision precision = Precision::float64;
     bool summary = false;
     bool verify = false;
-    DeviceChoice device;  // --device, auto by default
+    DeviceChoice device;   // --device, auto by default
+    EngineOptions engine;  // --form
     bool help = false;
     // Not on the command line: tests set small values to cross every boundary.
     std::size_t batchPoints = 65536;
@@ -66,6 +70,19 @@ class PointEngine {
     virtual double deviceSeconds() const { return -1.0; }
 };
 
+// A PointEngine whose two batch overloads are one template: Derived::run(transform, xyz), with
+// chain.transformFloat for a float batch and chain.transform for a double one.
+template <class Derived>
+class TypedPointEngine : public PointEngine {
+  public:
+    Status transformBatch(const ResolvedChain& chain, std::span<float> xyz) override {
+        return static_cast<Derived&>(*this).run(chain.transformFloat, xyz);
+    }
+    Status transformBatch(const ResolvedChain& chain, std::span<double> xyz) override {
+        return static_cast<Derived&>(*this).run(chain.transform, xyz);
+    }
+};
+
 // vqm::TransformPointsJob, in place, on the calling thread.
 std::unique_ptr<PointEngine> makeCpuReferenceEngine();
 
@@ -89,11 +106,13 @@ ExitCode runApply(const ApplyOptions& options, const ResolvedChain& chain, Point
 // The whole command: parse, --help, resolve, run.
 ExitCode applyCommand(std::span<const std::string_view> args, const StreamFds& fds);
 
-// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm apply ...`,
-// `vqm devices ...`.
+// The whole tool: args are argv[1..]. `vqm --help`, `vqm --version`, `vqm help NAME` and
+// `vqm NAME ...` for every command of the table.
 ExitCode runVqm(std::span<const std::string_view> args, const StreamFds& fds);
 
 std::string_view applyHelp();
+// The example paragraph that ends vqm apply --help and vqm --help.
+std::string_view applyExample();
 std::string_view vqmHelp();
 std::string_view vqmVersion();
 

@@ -1,4 +1,4 @@
-// Probing the machine for --device, opening the chosen engine, and `vqm devices`.
+// Probing the machine for --device, and `vqm devices`.
 #include <unistd.h>
 
 #include <cerrno>
@@ -80,15 +80,6 @@ std::string deviceDetails(const gpu::DeviceInfo& d) {
 
 }  // namespace
 
-bool vulkanBuilt() {
-    return VQM_CLI_GPU != 0;
-}
-
-bool validationRequested() {
-    const char* v = std::getenv("VQM_VALIDATION");
-    return v != nullptr && *v != '\0' && std::strcmp(v, "0") != 0;
-}
-
 DeviceInventory probeDevices() {
     DeviceInventory inv;
 #if VQM_CLI_GPU
@@ -105,47 +96,6 @@ DeviceInventory probeDevices() {
     return inv;
 }
 
-#if VQM_CLI_GPU
-Result<gpu::Context> openVulkanContext(std::uint32_t index,
-                                       const std::shared_ptr<ValidationSink>& sink,
-                                       gpu::ContextOptions o) {
-    o.device = gpu::DeviceSelector::byIndex(index);
-    if (sink) {
-        o.validation = true;
-        // The same checks as the in-process GPU tests: synchronization hazards count too.
-        o.synchronizationValidation = true;
-        o.onValidationMessage = [sink](const gpu::ValidationMessage& m) {
-            sink->count.fetch_add(1);
-            reportError(sink->errFd, "vulkan validation: " + (m.id.empty() ? "" : m.id + ": ") +
-                                         printable(m.text, 400));
-        };
-    }
-    auto context = gpu::Context::create(o);
-    if (!context) {
-        // One line: the context's messages may list the devices on several.
-        std::string message = context.error().message;
-        for (char& c : message)
-            if (c == '\n') c = ' ';
-        return makeError(context.error().code,
-                         "cannot open Vulkan device " + std::to_string(index) + ": " + message);
-    }
-    return context;
-}
-#endif
-
-Result<std::unique_ptr<PointEngine>> openEngine(const DevicePlan& plan,
-                                                const std::shared_ptr<ValidationSink>& sink) {
-    if (plan.target == DevicePlan::Target::cpu) return makeNativeEngine();
-#if VQM_CLI_GPU
-    auto context = openVulkanContext(plan.index, sink);
-    if (!context) return context.error();
-    return makeGpuEngine(std::move(*context), sink);
-#else
-    (void)sink;
-    return makeError(Errc::unsupported, "this vqm was built without Vulkan (VQM_BUILD_GPU=OFF)");
-#endif
-}
-
 std::string_view devicesHelp() {
     return R"(Usage: vqm devices [--device auto|cpu|gpu|INDEX|NAME]
 
@@ -158,25 +108,25 @@ device, 1 for a choice this machine cannot run).
 }
 
 ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    DeviceOptionParser parser;
-    for (std::size_t i = 0; i < args.size();) {
-        if (args[i] == "-h" || args[i] == "--help") {
-            if (writeAll(fds.out, devicesHelp())) return ExitCode::success;
-            reportError(fds.err,
-                        std::string("standard output: write failed: ") + std::strerror(errno));
-            return ExitCode::failure;
-        }
-        auto m = parser.consume(args, i);
-        if (!m) {
-            reportError(fds.err, m.error().message);
-            return ExitCode::usage;
-        }
-        if (*m == Matched::no) {
-            reportError(fds.err, "devices: unexpected argument '" + printable(args[i]) +
-                                     "' (see vqm devices --help)");
-            return ExitCode::usage;
-        }
+    struct DevicesOptions {
+        DeviceChoice device;
+        bool given = false;
+    } options;
+    static constexpr OptionRow<DevicesOptions> kRows[] = {
+        {deviceOptionSpec(), [](DevicesOptions& o, std::string_view v) {
+             o.given = true;
+             return setDeviceChoice(o.device, v);
+         }}};
+    CommandSyntax syntax;
+    syntax.command = "devices";
+    syntax.unknownOption = syntax.refusePositional =
+        "devices: unexpected argument '%s' (see vqm devices --help)";
+    auto parsed = parseOptions(syntax, kRows, args, options);
+    if (!parsed) {
+        reportError(fds.err, parsed.error().message);
+        return ExitCode::usage;
     }
+    if (parsed->help) return writeText(fds, devicesHelp());
 
     std::string out;
 #if VQM_CLI_GPU
@@ -201,8 +151,8 @@ ExitCode devicesCommand(std::span<const std::string_view> args, const StreamFds&
     auto autoPlan = chooseDevice(DeviceChoice{}, inv);
     out += (autoPlan ? autoPlan->why : "auto: " + autoPlan.error().message) + "\n";
     std::optional<Error> failed;
-    if (parser.given() && parser.choice().by != DeviceChoice::By::automatic) {
-        auto plan = chooseDevice(parser.choice(), inv);
+    if (options.given && options.device.by != DeviceChoice::By::automatic) {
+        auto plan = chooseDevice(options.device, inv);
         if (plan)
             out += plan->why + "\n";
         else

@@ -11,6 +11,7 @@
 #include "engines.hpp"
 #include "gltf_commands.hpp"
 #include "number_text.hpp"
+#include "option_table.hpp"
 #include "vqm/jobs.hpp"
 
 #if VQM_CLI_GPU
@@ -32,92 +33,157 @@ bool endsWith(const std::string& s, const char* suffix) {
 
 }  // namespace
 
-Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin) {
-    GltfOptions o;
-    DeviceOptionParser device;
-    std::vector<std::string_view> positional;
-    bool timeSeen = false, skinSeen = false, stepSeen = false;
-    for (std::size_t i = 0; i < args.size();) {
-        const auto matched = device.consume(args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-        const std::string_view arg = args[i];
-        const std::size_t eq = arg.find('=');
-        const std::string_view name = arg.substr(0, eq);
-        std::string_view v;
-        const auto value = [&]() -> Status {
-            if (eq != std::string_view::npos)
-                v = arg.substr(eq + 1);
-            else if (i + 1 < args.size())
-                v = args[++i];
-            else
-                return usage(std::string(name) + " needs a value");
-            return {};
-        };
-        const auto number = [&](double& out, bool positive) -> Status {
-            if (auto s = value(); !s) return s;
-            if (parseNumber(v.data(), v.data() + v.size(), out) != NumberParse::ok ||
-                !std::isfinite(out) || (positive && !(out > 0.0)))
-                return usage(std::string(name) + ": '" + printable(v) + "' is not a " +
-                             (positive ? "positive " : "") + "number of seconds");
-            return {};
-        };
-        const auto count = [&](std::uint64_t& out) -> Status {
-            if (auto s = value(); !s) return s;
-            double d = 0;
-            if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
-                !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
-                return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
-            out = static_cast<std::uint64_t>(d);
-            return {};
-        };
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            return o;
-        } else if (name == "--animation") {
-            if (o.animation) return usage("--animation given twice");
-            if (auto s = value(); !s) return s.error();
-            o.animation = std::string(v);
-        } else if (name == "--time") {
-            if (timeSeen) return usage("--time given twice");
-            timeSeen = true;
-            if (auto s = number(o.time, false); !s) return s.error();
-        } else if (name == "--loop") {
-            if (eq != std::string_view::npos) return usage("--loop takes no value");
-            o.loop = true;
-        } else if (name == "--skin" && !skin) {
-            if (skinSeen) return usage("--skin given twice");
-            skinSeen = true;
-            std::uint64_t k = 0;
-            if (auto s = count(k); !s) return s.error();
-            if (k > 0x7fffffff) return usage("--skin: index too large");
-            o.skin = static_cast<std::int32_t>(k);
-        } else if (name == "--instances" && skin) {
-            if (o.instances != 0) return usage("--instances given twice");
-            std::uint64_t k = 0;
-            if (auto s = count(k); !s) return s.error();
-            if (k == 0) return usage("--instances: at least 1");
-            o.instances = static_cast<std::size_t>(k);
-        } else if (name == "--time-step" && skin) {
-            if (stepSeen) return usage("--time-step given twice");
-            stepSeen = true;
-            if (auto s = number(o.timeStep, false); !s) return s.error();
-        } else if (looksLikeOption(arg)) {
-            return usage("unknown option '" + printable(arg) + "' (see vqm " +
-                         (skin ? "skin" : "pose") + " --help)");
-        } else {
-            positional.push_back(arg);
-        }
-        ++i;
-    }
-    o.device = device.choice();
+namespace {
+
+constexpr std::string_view kPoseIntro =
+    R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
+                [--skin INDEX] [--device D]
+
+Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
+of one animation and prints, as JSON on standard output, every joint of the skin: its name and
+node index, its model-space transform as a VQM (v; q as [w, x, y, z]; M as three rows) and as the
+equivalent 4x4 matrix (16 numbers, row-major), and its joint matrix global(joint) *
+inverseBind(joint) (16 numbers, row-major), the matrix that skinning applies.
+
+Options:
+)";
+
+constexpr std::string_view kPoseOutro = R"(
+Sampling follows glTF: LINEAR (rotations by shortest-arc slerp), STEP and CUBICSPLINE. The
+transform of the skinned mesh's own node is ignored, as the glTF specification requires.
+
+Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 bad usage.
+)";
+
+constexpr std::string_view kSkinIntro =
+    R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
+                [--loop] [--device D]
+       vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
+
+Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
+skinned mesh primitive by linear blend skinning: positions, and normals by the inverse transpose
+of each joint matrix (correct under non-uniform and negative scale). The first form writes the
+skinned primitives, concatenated, as one mesh (positions, normals where every primitive has
+them, and triangles) to OUT, an ASCII PLY or a Wavefront OBJ by its extension, through a
+temporary file renamed into place when complete.
+
+The second form poses K instances at times 0, DT, 2 DT, ... in one submission and skins them all,
+and reports the throughput (vertices a second) on standard output; nothing is written.
+
+Options:
+)";
+
+constexpr std::string_view kSkinOutro = R"(
+The transform of the skinned mesh's own node is ignored (glTF 2.0, Skins): the output is in
+scene space.
+
+Exit status: 0 success; 1 an unreadable or invalid model (one line says why), a write error;
+2 bad usage.
+)";
+
+Status setSeconds(double& out, std::string_view name, std::string_view v) {
+    if (parseNumber(v.data(), v.data() + v.size(), out) != NumberParse::ok || !std::isfinite(out))
+        return usage(std::string(name) + ": '" + printable(v) + "' is not a number of seconds");
+    return {};
+}
+
+// A count option (--skin, --instances): a whole number below 2^32 that `accept` takes, else
+// `refusal`.
+template <class T>
+Status setCount(T& out, std::string_view name, std::string_view v, bool (*accept)(std::uint64_t),
+                const char* refusal) {
+    double d = 0;
+    if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
+        !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
+        return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
+    const auto k = static_cast<std::uint64_t>(d);
+    if (!accept(k)) return usage(refusal);
+    out = static_cast<T>(k);
+    return {};
+}
+
+constexpr OptionSpec gltfRow(std::string_view name, std::string_view value,
+                             std::string_view defaultValue, std::string_view help) {
+    return option(name, value, defaultValue, help)
+        .withRepeat(value.empty() ? Repeat::allowed : Repeat::refusedBeforeValue);
+}
+
+Status setAnimation(GltfOptions& o, std::string_view v) {
+    o.animation = std::string(v);
+    return {};
+}
+Status setTime(GltfOptions& o, std::string_view v) {
+    return setSeconds(o.time, "--time", v);
+}
+Status setSkinIndex(GltfOptions& o, std::string_view v) {
+    return setCount(
+        o.skin, "--skin", v, [](std::uint64_t k) { return k <= 0x7fffffff; },
+        "--skin: index too large");
+}
+Status setInstances(GltfOptions& o, std::string_view v) {
+    return setCount(
+        o.instances, "--instances", v, [](std::uint64_t k) { return k != 0; },
+        "--instances: at least 1");
+}
+Status setDevice(GltfOptions& o, std::string_view v) {
+    return setDeviceChoice(o.device, v);
+}
+
+// vqm pose's options; --help lists them at column 26.
+constexpr OptionRow<GltfOptions> kPoseOptions[] = {
+    {gltfRow("--animation", "NAME|INDEX", "0",
+             "the clip, by name or index (default: the first; 'rest': no animation,\n"
+             "the nodes' own transforms)"),
+     setAnimation},
+    {gltfRow("--time", "SECONDS", "0",
+             "the time to sample (default 0), clamped to the clip's first and last\n"
+             "key unless --loop"),
+     setTime},
+    {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"),
+     setFlag<GltfOptions, &GltfOptions::loop>},
+    {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"), setSkinIndex},
+    {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
+                      "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
+                      "a real GPU when there is one"),
+     setDevice},
+    {helpOptionSpec()},
+};
+
+// vqm skin's options; --help lists them at column 26.
+constexpr OptionRow<GltfOptions> kSkinOptions[] = {
+    {gltfRow("--animation", "NAME|INDEX", "0",
+             "the clip, by name or index (default: the first; 'rest': the rest pose)"),
+     setAnimation},
+    {gltfRow("--time", "SECONDS", "0",
+             "the time to sample (default 0), clamped to the clip unless --loop"),
+     setTime},
+    {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"),
+     setFlag<GltfOptions, &GltfOptions::loop>},
+    {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
+     setInstances},
+    {gltfRow("--time-step", "DT", "0",
+             "with --instances: instance i is sampled at i * DT seconds (default 0)"),
+     [](GltfOptions& o, std::string_view v) -> Status {
+         o.timeStepGiven = true;
+         return setSeconds(o.timeStep, "--time-step", v);
+     }},
+    {deviceOptionSpec("where posing and skinning run: cpu (the CPU reference, float), gpu\n"
+                      "or a Vulkan device (see vqm --help); auto takes a real GPU when there\n"
+                      "is one"),
+     setDevice},
+    {helpOptionSpec()},
+};
+
+// MODEL (and OUT) after the options.
+Status takeGltfPositionals(GltfOptions& o, std::span<const std::string_view> positional,
+                           bool skin) {
     const std::size_t want = skin && o.instances == 0 ? 2 : 1;
     if (positional.size() != want)
         return usage(skin ? (o.instances == 0 ? "vqm skin needs MODEL and OUT (.ply or .obj), or "
                                                 "MODEL and --instances K"
                                               : "vqm skin --instances takes MODEL alone")
                           : "vqm pose needs one MODEL");
-    if (stepSeen && o.instances == 0) return usage("--time-step needs --instances");
+    if (o.timeStepGiven && o.instances == 0) return usage("--time-step needs --instances");
     o.model = std::string(positional[0]);
     if (want == 2) {
         o.out = std::string(positional[1]);
@@ -125,6 +191,25 @@ Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, boo
         if (!o.obj && !endsWith(o.out, ".ply"))
             return usage("OUT must end in .ply or .obj: '" + printable(o.out) + "'");
     }
+    return {};
+}
+
+}  // namespace
+
+Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin) {
+    GltfOptions o;
+    CommandSyntax syntax;
+    syntax.command = skin ? "skin" : "pose";
+    syntax.unknownOption = skin ? "unknown option '%s' (see vqm skin --help)"
+                                : "unknown option '%s' (see vqm pose --help)";
+    auto parsed = skin ? parseOptions(syntax, kSkinOptions, args, o)
+                       : parseOptions(syntax, kPoseOptions, args, o);
+    if (!parsed) return parsed.error();
+    if (parsed->help) {
+        o.help = true;
+        return o;
+    }
+    if (auto s = takeGltfPositionals(o, parsed->positional, skin); !s) return s.error();
     return o;
 }
 
@@ -217,72 +302,61 @@ Result<GltfDevice> openGltfDevice(const DevicePlan& plan, const StreamFds& fds) 
 #endif
 }
 
-ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    ExitCode code = ExitCode::success;
-    auto start = startGltfCommand(args, false, fds, code);
-    if (!start) return code;
-    const GltfOptions* options = &start->options;
-    const gltf::Model* model = &start->model;
-    const std::int32_t* animation = &start->animation;
-    const DevicePlan* plan = &start->plan;
-    if (auto s = gltf::checkSkin(*model, options->skin); !s) {
-        reportError(fds.err, options->model + ": " + s.error().message);
-        return ExitCode::failure;
-    }
-    const gltf::TimeMode mode = start->mode;
-    const gltf::PoseRequest request{*animation, options->time};
-    std::vector<VQMd> models;
-    std::string deviceName = "cpu reference (double)";
-    if (plan->target == DevicePlan::Target::cpu) {
-        auto pose = gltf::poseNodes(*model, request, mode);
-        if (!pose) {
-            reportError(fds.err, options->model + ": " + pose.error().message);
-            return ExitCode::failure;
-        }
-        models = std::move(pose->models);
-    } else {
-        auto device = openGltfDevice(*plan, fds);
-        if (!device) {
-            reportError(fds.err, device.error().message);
-            return ExitCode::failure;
-        }
-#if VQM_CLI_GPU
-        deviceName = device->name + " (float)";
-        std::vector<VQM> locals(model->nodes.size()), out(model->nodes.size());
-        if (auto s = gltf::poseNodesGpu(*device->context, *model, std::span(&request, 1), mode,
-                                        locals, out);
-            !s) {
-            reportError(fds.err, options->model + ": " + s.error().message);
-            return ExitCode::failure;
-        }
-        for (const VQM& t : out) models.push_back(t.cast<double>());
-        device->context.reset();  // messages while it is destroyed count too
-#endif
-        if (auto s = device->validationStatus(); !s) {
-            reportError(fds.err, s.error().message);
-            return ExitCode::failure;
-        }
-    }
+namespace {
 
-    const gltf::Skin& skin = model->skins[static_cast<std::size_t>(options->skin)];
+// Every node's model-space transform at the request, on the CPU (double) or the device
+// (float); `deviceName` says which. Errors are one line, the model's path first where it is the
+// model's fault.
+Result<std::vector<VQMd>> poseModels(const GltfCommandStart& start, const StreamFds& fds,
+                                     std::string& deviceName) {
+    const gltf::PoseRequest request{start.animation, start.options.time};
+    deviceName = "cpu reference (double)";
+    const std::string& path = start.options.model;
+    if (start.plan.target == DevicePlan::Target::cpu) {
+        auto pose = gltf::poseNodes(start.model, request, start.mode);
+        if (!pose) return makeError(pose.error().code, path + ": " + pose.error().message);
+        return std::move(pose->models);
+    }
+    auto device = openGltfDevice(start.plan, fds);
+    if (!device) return device.error();
+    std::vector<VQMd> models;
+#if VQM_CLI_GPU
+    deviceName = device->name + " (float)";
+    std::vector<VQM> locals(start.model.nodes.size()), out(start.model.nodes.size());
+    if (auto s = gltf::poseNodesGpu(*device->context, start.model, std::span(&request, 1),
+                                    start.mode, locals, out);
+        !s)
+        return makeError(s.error().code, path + ": " + s.error().message);
+    for (const VQM& t : out) models.push_back(t.cast<double>());
+    device->context.reset();  // messages while it is destroyed count too
+#endif
+    if (auto s = device->validationStatus(); !s) return s.error();
+    return models;
+}
+
+// The JSON vqm pose prints.
+nlohmann::json poseJson(const GltfCommandStart& start, const std::vector<VQMd>& models,
+                        const std::string& deviceName) {
+    const GltfOptions& options = start.options;
+    const gltf::Model& model = start.model;
+    const gltf::Skin& skin = model.skins[static_cast<std::size_t>(options.skin)];
     nlohmann::json out;
-    out["model"] = options->model;
-    out["skin"] = {{"index", options->skin}, {"name", skin.name}, {"joints", skin.joints.size()}};
-    if (*animation >= 0) {
-        const gltf::Animation& a = model->animations[static_cast<std::size_t>(*animation)];
-        out["animation"] = {{"index", *animation},
+    out["model"] = options.model;
+    out["skin"] = {{"index", options.skin}, {"name", skin.name}, {"joints", skin.joints.size()}};
+    if (start.animation >= 0) {
+        const gltf::Animation& a = model.animations[static_cast<std::size_t>(start.animation)];
+        out["animation"] = {{"index", start.animation},
                             {"name", a.name},
                             {"start", a.start},
                             {"end", a.end},
-                            {"time", options->time},
-                            {"sampledTime", gltf::clipTime(a, options->time, mode)},
-                            {"mode", options->loop ? "loop" : "clamp"}};
+                            {"time", options.time},
+                            {"sampledTime", gltf::clipTime(a, options.time, start.mode)},
+                            {"mode", options.loop ? "loop" : "clamp"}};
     } else {
         out["animation"] = nullptr;
     }
     out["device"] = deviceName;
-    if (auto why = plan->why; options->device.by == DeviceChoice::By::automatic)
-        out["deviceChoice"] = why;
+    if (options.device.by == DeviceChoice::By::automatic) out["deviceChoice"] = start.plan.why;
     out["joints"] = nlohmann::json::array();
     for (std::size_t j = 0; j < skin.joints.size(); ++j) {
         const std::size_t node = static_cast<std::size_t>(skin.joints[j]);
@@ -291,45 +365,48 @@ ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fd
         for (int r = 0; r < 3; ++r) M.push_back({g.M()[0][r], g.M()[1][r], g.M()[2][r]});
         out["joints"].push_back(
             {{"joint", j},
-             {"name", model->nodes[node].name},
+             {"name", model.nodes[node].name},
              {"node", node},
              {"v", {g.v().x, g.v().y, g.v().z}},
              {"q", {g.q().w, g.q().x, g.q().y, g.q().z}},
              {"M", M},
              {"matrix", rowMajor(g.toMatrix())},
-             {"jointMatrix", rowMajor(gltf::jointMatrix(*model, options->skin, j, g))}});
+             {"jointMatrix", rowMajor(gltf::jointMatrix(model, options.skin, j, g))}});
     }
-    for (const std::string& w : model->warnings) reportError(fds.err, "warning: " + w);
+    return out;
+}
+
+}  // namespace
+
+ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    ExitCode code = ExitCode::success;
+    auto start = startGltfCommand(args, false, fds, code);
+    if (!start) return code;
+    if (auto s = gltf::checkSkin(start->model, start->options.skin); !s) {
+        reportError(fds.err, start->options.model + ": " + s.error().message);
+        return ExitCode::failure;
+    }
+    std::string deviceName;
+    auto models = poseModels(*start, fds, deviceName);
+    if (!models) {
+        reportError(fds.err, models.error().message);
+        return ExitCode::failure;
+    }
+    const nlohmann::json out = poseJson(*start, *models, deviceName);
+    for (const std::string& w : start->model.warnings) reportError(fds.err, "warning: " + w);
     return writeText(fds, out.dump(2) + "\n");
 }
 
 std::string_view poseHelp() {
-    return R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
-                [--skin INDEX] [--device D]
+    static const std::string text =
+        std::string(kPoseIntro) + formatOptions(kPoseOptions, 26) + std::string(kPoseOutro);
+    return text;
+}
 
-Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
-of one animation and prints, as JSON on standard output, every joint of the skin: its name and
-node index, its model-space transform as a VQM (v; q as [w, x, y, z]; M as three rows) and as the
-equivalent 4x4 matrix (16 numbers, row-major), and its joint matrix global(joint) *
-inverseBind(joint) (16 numbers, row-major), the matrix that skinning applies.
-
-Options:
-  --animation NAME|INDEX  the clip, by name or index (default: the first; 'rest': no animation,
-                          the nodes' own transforms)
-  --time SECONDS          the time to sample (default 0), clamped to the clip's first and last
-                          key unless --loop
-  --loop                  wrap the time into the clip instead of clamping it
-  --skin INDEX            which skin's joints to print (default 0)
-  --device D              where the hierarchy is concatenated: cpu (the double-precision
-                          reference), gpu or a Vulkan device (float; see vqm --help); auto takes
-                          a real GPU when there is one
-  -h, --help              this help
-
-Sampling follows glTF: LINEAR (rotations by shortest-arc slerp), STEP and CUBICSPLINE. The
-transform of the skinned mesh's own node is ignored, as the glTF specification requires.
-
-Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 bad usage.
-)";
+std::string_view skinHelp() {
+    static const std::string text =
+        std::string(kSkinIntro) + formatOptions(kSkinOptions, 26) + std::string(kSkinOutro);
+    return text;
 }
 
 }  // namespace vqm::cli

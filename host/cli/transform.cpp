@@ -15,14 +15,16 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <thread>
 #include <vector>
 
 #include "engines.hpp"
+#include "option_table.hpp"
 #include "transform_command.hpp"
-#include "vqm/io/las.hpp"
+#include "vqm/io/las_transform.hpp"
 
 namespace vqm::cli {
 namespace {
@@ -233,17 +235,72 @@ struct RunResult {
     StageTimes times;
 };
 
-// The transform of one batch on the calling thread: coordinates by the engine, normals in
-// double by R M^-T (renormalised), then --verify.
+// Normals in double by R M^-T, renormalised.
+void transformNormals(std::vector<double>& nn, const Mat3<double>& normalMatrix) {
+    for (std::size_t i = 0; i < nn.size(); i += 3) {
+        Vec3<double> v = normalMatrix * Vec3<double>(nn[i], nn[i + 1], nn[i + 2]);
+        const double len = glm::length(v);
+        if (len > 0.0 && std::isfinite(len)) v /= len;
+        nn[i] = v.x;
+        nn[i + 1] = v.y;
+        nn[i + 2] = v.z;
+    }
+}
+
+// --verify on one batch: every point whose index in the output is a multiple of the stride,
+// against the chain in double. `coord(j)` is the j-th transformed coordinate.
+template <class Coord>
+void verifySlot(const Slot& s, const Coord& coord, PointEngine& engine, const ResolvedChain& chain,
+                Precision precision, std::uint64_t stride, Verification& v) {
+    const std::size_t n = s.batch.size();
+    const std::uint64_t firstSampled = (s.first + stride - 1) / stride * stride;
+    for (std::uint64_t g = firstSampled; g < s.first + n; g += stride) {
+        const std::size_t i = static_cast<std::size_t>(g - s.first);
+        const Vec3<double> in(s.original[3 * i], s.original[3 * i + 1], s.original[3 * i + 2]);
+        const Vec3<double> ref = chain.transform * in;
+        const double bound = engine.errorBound(chain, precision, in);
+        ++v.points;
+        for (int k = 0; k < 3; ++k) {
+            if (!std::isfinite(ref[k])) continue;
+            const double got = coord(3 * i + static_cast<std::size_t>(k));
+            const double d = std::isfinite(got) ? std::abs(got - ref[k])
+                                                : std::numeric_limits<double>::infinity();
+            v.maxAbs = std::max(v.maxAbs, d);
+            v.worstRatio = std::max(v.worstRatio, bound > 0 ? d / bound : (d > 0 ? HUGE_VAL : 0.0));
+            if (!(d <= bound)) {
+                if (v.beyond == 0) v.firstBeyond = g;
+                ++v.beyond;
+            }
+        }
+    }
+}
+
+// The coordinates of one batch through the engine: the .f32 floats as they are, doubles in
+// float precision through a float copy, or doubles.
+Status transformCoordinates(Slot& s, PointEngine& engine, const ResolvedChain& chain,
+                            Precision precision) {
+    auto& xyz = s.batch.xyz;
+    if (xyz.empty()) return engine.transformBatch(chain, std::span<float>(s.batch.xyzFloat));
+    if (precision != Precision::float32)
+        return engine.transformBatch(chain, std::span<double>(xyz));
+    s.f.resize(xyz.size());
+    for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
+    if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
+    for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = static_cast<double>(s.f[i]);
+    return {};
+}
+
+// The transform of one batch on the calling thread: the NaN count, coordinates by the engine,
+// normals in double by R M^-T (renormalised), then --verify.
 Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, Precision precision,
                      const std::optional<Mat3<double>>& normalMatrix, bool verify,
                      std::uint64_t stride, RunResult& r) {
-    auto& xyz = s.batch.xyz;
-    auto& xyzFloat = s.batch.xyzFloat;
     const std::size_t n = s.batch.size();
-    if (n == 0) return {};            // the end of a file whose size is a multiple of the chunk
-    const bool floats = xyz.empty();  // the .f32 fast path: the batch holds floats only
-    auto coord = [&](std::size_t j) { return floats ? static_cast<double>(xyzFloat[j]) : xyz[j]; };
+    if (n == 0) return {};  // the end of a file whose size is a multiple of the chunk
+    const bool floats = s.batch.xyz.empty();  // the .f32 fast path: the batch holds floats only
+    auto coord = [&](std::size_t j) {
+        return floats ? static_cast<double>(s.batch.xyzFloat[j]) : s.batch.xyz[j];
+    };
     for (std::size_t i = 0; i < n; ++i)
         if (std::isnan(coord(3 * i)) || std::isnan(coord(3 * i + 1)) ||
             std::isnan(coord(3 * i + 2)))
@@ -252,52 +309,9 @@ Status transformSlot(Slot& s, PointEngine& engine, const ResolvedChain& chain, P
         s.original.resize(3 * n);
         for (std::size_t j = 0; j < 3 * n; ++j) s.original[j] = coord(j);
     }
-    if (floats) {
-        if (auto st = engine.transformBatch(chain, std::span<float>(xyzFloat)); !st) return st;
-    } else if (precision == Precision::float32) {
-        s.f.resize(xyz.size());
-        for (std::size_t i = 0; i < xyz.size(); ++i) s.f[i] = static_cast<float>(xyz[i]);
-        if (auto st = engine.transformBatch(chain, std::span<float>(s.f)); !st) return st;
-        for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = static_cast<double>(s.f[i]);
-    } else {
-        if (auto st = engine.transformBatch(chain, std::span<double>(xyz)); !st) return st;
-    }
-    if (normalMatrix && !s.batch.normals.empty()) {
-        auto& nn = s.batch.normals;
-        for (std::size_t i = 0; i < nn.size(); i += 3) {
-            Vec3<double> v = *normalMatrix * Vec3<double>(nn[i], nn[i + 1], nn[i + 2]);
-            const double len = glm::length(v);
-            if (len > 0.0 && std::isfinite(len)) v /= len;
-            nn[i] = v.x;
-            nn[i + 1] = v.y;
-            nn[i + 2] = v.z;
-        }
-    }
-    if (verify) {
-        Verification& v = r.verification;
-        // The sample: every point whose index in the output is a multiple of the stride.
-        const std::uint64_t firstSampled = (s.first + stride - 1) / stride * stride;
-        for (std::uint64_t g = firstSampled; g < s.first + n; g += stride) {
-            const std::size_t i = static_cast<std::size_t>(g - s.first);
-            const Vec3<double> in(s.original[3 * i], s.original[3 * i + 1], s.original[3 * i + 2]);
-            const Vec3<double> ref = chain.transform * in;
-            const double bound = engine.errorBound(chain, precision, in);
-            ++v.points;
-            for (int k = 0; k < 3; ++k) {
-                if (!std::isfinite(ref[k])) continue;
-                const double got = coord(3 * i + k);
-                const double d = std::isfinite(got) ? std::abs(got - ref[k])
-                                                    : std::numeric_limits<double>::infinity();
-                v.maxAbs = std::max(v.maxAbs, d);
-                v.worstRatio =
-                    std::max(v.worstRatio, bound > 0 ? d / bound : (d > 0 ? HUGE_VAL : 0.0));
-                if (!(d <= bound)) {
-                    if (v.beyond == 0) v.firstBeyond = g;
-                    ++v.beyond;
-                }
-            }
-        }
-    }
+    if (auto st = transformCoordinates(s, engine, chain, precision); !st) return st;
+    if (normalMatrix && !s.batch.normals.empty()) transformNormals(s.batch.normals, *normalMatrix);
+    if (verify) verifySlot(s, coord, engine, chain, precision, stride, r.verification);
     return {};
 }
 
@@ -315,63 +329,78 @@ Status copyElement(io::PointReader& reader, io::PointWriter* writer, std::size_t
     }
 }
 
-// The three-stage pipeline over the vertices.
-Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
-                   PointEngine& engine, const ResolvedChain& chain, Precision precision,
-                   const std::optional<Mat3<double>>& normalMatrix, std::uint64_t toRead,
-                   Progress& progress, RunResult& r) {
-    const std::size_t batch = std::max<std::size_t>(o.batchPoints, 1);
-    const bool textFloat = precision == Precision::float32;
-    std::vector<Slot> slots(3);
+// The queues and the failure shared by the three stages of the pipeline. fail() records the
+// first error and wakes every stage.
+struct PipelineState {
+    std::vector<Slot> slots = std::vector<Slot>(3);
     SlotQueue freeQ, readQ, writeQ;
-    for (auto& s : slots) freeQ.push(&s);
     Failure failure;
-    auto fail = [&](Error e) {
+    void fail(Error e) {
         failure.set(std::move(e));
         freeQ.close();
         readQ.close();
         writeQ.close();
-    };
+    }
+};
 
-    double readSeconds = 0.0, writeSeconds = 0.0;  // each written by its own thread only
-    std::thread readerThread([&] {
-        std::uint64_t next = 0;
-        while (true) {
-            Slot* s = freeQ.pop();
-            if (s == nullptr) return;
-            if (gSignal != 0) return fail(interrupted());
-            const std::size_t want =
-                static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
-            const auto t0 = Clock::now();
-            const auto st = reader.read(s->batch, want);
-            readSeconds += secondsSince(t0);
-            if (!st) return fail(st.error());
-            s->first = next;
-            next += s->batch.size();
-            s->last = s->batch.end || next == toRead;
-            readQ.push(s);
-            if (s->last) return;
-        }
-    });
-    std::thread writerThread([&] {
-        while (true) {
-            Slot* s = writeQ.pop();
-            if (s == nullptr) return;
-            if (gSignal != 0) return fail(interrupted());
-            const auto t0 = Clock::now();
-            const auto st = writer.write(s->batch, textFloat);
-            writeSeconds += secondsSince(t0);
-            if (!st) return fail(st.error());
-            const bool last = s->last;
-            freeQ.push(s);
-            if (last) return;
-        }
-    });
+// The reader stage: fills free slots with up to `batch` points until `toRead` are read or the
+// input ends. Its busy time goes to `seconds`.
+void readStage(PipelineState& p, io::PointReader& reader, std::size_t batch, std::uint64_t toRead,
+               double& seconds) {
+    std::uint64_t next = 0;
     while (true) {
-        Slot* s = readQ.pop();
-        if (s == nullptr || failure.failed()) break;
+        Slot* s = p.freeQ.pop();
+        if (s == nullptr) return;
+        if (gSignal != 0) return p.fail(interrupted());
+        const std::size_t want =
+            static_cast<std::size_t>(std::min<std::uint64_t>(batch, toRead - next));
+        const auto t0 = Clock::now();
+        const auto st = reader.read(s->batch, want);
+        seconds += secondsSince(t0);
+        if (!st) return p.fail(st.error());
+        s->first = next;
+        next += s->batch.size();
+        s->last = s->batch.end || next == toRead;
+        p.readQ.push(s);
+        if (s->last) return;
+    }
+}
+
+// The writer stage: drains transformed slots back to the free queue.
+void writeStage(PipelineState& p, io::PointWriter& writer, bool textFloat, double& seconds) {
+    while (true) {
+        Slot* s = p.writeQ.pop();
+        if (s == nullptr) return;
+        if (gSignal != 0) return p.fail(interrupted());
+        const auto t0 = Clock::now();
+        const auto st = writer.write(s->batch, textFloat);
+        seconds += secondsSince(t0);
+        if (!st) return p.fail(st.error());
+        const bool last = s->last;
+        p.freeQ.push(s);
+        if (last) return;
+    }
+}
+
+// The three-stage pipeline over the vertices: the reader and the writer on their own threads,
+// the engine on the calling thread.
+Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
+                   PointEngine& engine, const ResolvedChain& chain, Precision precision,
+                   const std::optional<Mat3<double>>& normalMatrix, std::uint64_t toRead,
+                   Progress& progress, RunResult& r) {
+    PipelineState p;
+    for (auto& s : p.slots) p.freeQ.push(&s);
+    double readSeconds = 0.0, writeSeconds = 0.0;  // each written by its own thread only
+    std::thread readerThread(readStage, std::ref(p), std::ref(reader),
+                             std::max<std::size_t>(o.batchPoints, 1), toRead,
+                             std::ref(readSeconds));
+    std::thread writerThread(writeStage, std::ref(p), std::ref(writer),
+                             precision == Precision::float32, std::ref(writeSeconds));
+    while (true) {
+        Slot* s = p.readQ.pop();
+        if (s == nullptr || p.failure.failed()) break;
         if (gSignal != 0) {
-            fail(interrupted());
+            p.fail(interrupted());
             break;
         }
         const auto t0 = Clock::now();
@@ -379,21 +408,21 @@ Status runPipeline(const TransformFileOptions& o, io::PointReader& reader, io::P
             transformSlot(*s, engine, chain, precision, normalMatrix, o.verify, r.stride, r);
         r.times.transform += secondsSince(t0);
         if (!st) {
-            fail(
+            p.fail(
                 makeError(st.error().code, std::string(engine.name()) + ": " + st.error().message));
             break;
         }
         r.points += s->batch.size();
         progress.update(r.points);
         const bool last = s->last;
-        writeQ.push(s);
+        p.writeQ.push(s);
         if (last) break;
     }
     readerThread.join();
     writerThread.join();
     r.times.read += readSeconds;
     r.times.write += writeSeconds;
-    if (auto e = failure.get()) return *e;
+    if (auto e = p.failure.get()) return *e;
     if (gSignal != 0) return interrupted();
     return {};
 }
@@ -404,325 +433,8 @@ std::string figure(const char* fmt, double v) {
     return buf;
 }
 
-}  // namespace
-
-Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::string_view> args) {
-    TransformFileOptions o;
-    TransformOptionParser transforms;
-    DeviceOptionParser device;
-    bool precisionSeen = false;
-    std::vector<std::string_view> positional;
-    for (std::size_t i = 0; i < args.size();) {
-        const auto matched = consumeSharedOptions(transforms, device, args, i);
-        if (!matched) return matched.error();
-        if (*matched == Matched::yes) continue;
-
-        const std::string_view arg = args[i];
-        const std::size_t eq = arg.find('=');
-        const std::string_view name = arg.substr(0, eq);
-        auto value = [&](std::string_view& v) -> Status {
-            if (eq != std::string_view::npos) {
-                v = arg.substr(eq + 1);
-            } else if (i + 1 < args.size()) {
-                v = args[++i];
-            } else {
-                return usage(std::string(name) + " needs a value");
-            }
-            return {};
-        };
-        std::string_view v;
-        if (arg == "-h" || arg == "--help") {
-            o.help = true;
-            return o;
-        } else if (name == "--precision") {
-            if (auto s = value(v); !s) return s.error();
-            if (precisionSeen) return usage("--precision given twice");
-            precisionSeen = true;
-            if (v == "auto") {
-                o.precision = PrecisionMode::automatic;
-            } else if (v == "float") {
-                o.precision = PrecisionMode::float32;
-            } else if (v == "double") {
-                o.precision = PrecisionMode::float64;
-            } else {
-                return usage("--precision: '" + printable(v) + "' is not auto, float or double");
-            }
-        } else if (name == "--in-format" || name == "--out-format") {
-            if (auto s = value(v); !s) return s.error();
-            auto spec = io::specFromName(v);
-            if (!spec) return usage(std::string(name) + ": " + spec.error().message);
-            auto& slot = name == "--in-format" ? o.inFormat : o.outFormat;
-            if (slot) return usage(std::string(name) + " given twice");
-            slot = *spec;
-        } else if (name == "--points") {
-            if (auto s = value(v); !s) return s.error();
-            if (o.first) return usage("--points given twice");
-            const std::size_t colon = v.find(':');
-            std::uint64_t first = 0, count = 0;
-            if (colon == std::string_view::npos || !parseCount(v.substr(0, colon), first) ||
-                !parseCount(v.substr(colon + 1), count))
-                return usage("--points: '" + printable(v) + "' is not FIRST:COUNT");
-            o.first = first;
-            o.count = count;
-        } else if (name == "--verify" || name == "--quiet") {
-            if (eq != std::string_view::npos) return usage(std::string(name) + " takes no value");
-            bool& flag = name == "--verify" ? o.verify : o.quiet;
-            if (flag) return usage(std::string(name) + " given twice");
-            flag = true;
-        } else if (looksLikeOption(arg)) {
-            return usage("transform: unknown option '" + printable(arg) +
-                         "' (see vqm transform --help)");
-        } else {
-            positional.push_back(arg);
-        }
-        ++i;
-    }
-    if (positional.size() != 2)
-        return usage(
-            "transform needs IN and OUT (usage: vqm transform IN OUT [TRANSFORM]; see vqm "
-            "transform --help)");
-    o.in = std::string(positional[0]);
-    o.out = std::string(positional[1]);
-    auto chain = transforms.finish();
-    if (!chain) return chain.error();
-    o.chain = std::move(*chain);
-    o.device = device.choice();
-    return o;
-}
-
-ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
-    const auto start = Clock::now();
-    auto failWith = [&](const Error& e, ExitCode code = ExitCode::failure) {
-        reportError(fds.err, e.message);
-        return code;
-    };
-    // Formats first: a bad name is found before anything is opened.
-    auto inSpec = o.inFormat ? Result<io::FileSpec>(*o.inFormat) : io::specFromPath(o.in);
-    if (!inSpec) return failWith(inSpec.error());
-    auto outSpec = o.outFormat ? Result<io::FileSpec>(*o.outFormat) : io::specFromPath(o.out);
-    if (!outSpec) return failWith(outSpec.error());
-    if (o.in == o.out)
-        return failWith(usage(o.out + ": OUT is the input file; write to a new file"),
-                        ExitCode::usage);
-
-    const int inFd = ::open(o.in.c_str(), O_RDONLY | O_CLOEXEC);
-    if (inFd < 0) return failWith(makeError(Errc::io, o.in + ": " + std::strerror(errno)));
-    struct FdCloser {
-        int fd;
-        ~FdCloser() { ::close(fd); }
-    } inCloser{inFd};
-    struct stat inSt {
-    }, outSt{};
-    if (::fstat(inFd, &inSt) == 0 && ::stat(o.out.c_str(), &outSt) == 0 &&
-        inSt.st_dev == outSt.st_dev && inSt.st_ino == outSt.st_ino)
-        return failWith(usage(o.out + ": OUT is the input file (the same file by another name); "
-                                      "write to a new file"),
-                        ExitCode::usage);
-    if (S_ISDIR(inSt.st_mode)) return failWith(makeError(Errc::io, o.in + ": is a directory"));
-
-    auto reader = io::openPointReader(inFd, o.in, *inSpec);
-    if (!reader) return failWith(reader.error());
-    const io::PointLayout& inLayout = (*reader)->layout();
-
-    // The range of points to transform.
-    const bool shard = o.first.has_value();
-    std::uint64_t toRead = std::numeric_limits<std::uint64_t>::max();
-    std::optional<std::uint64_t> outCount = inLayout.count;
-    if (shard) {
-        toRead = *o.count;
-        if (inLayout.count) {
-            const std::uint64_t first = std::min(*o.first, *inLayout.count);
-            toRead = std::min(*o.count, *inLayout.count - first);
-        }
-        outCount = inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt;
-    } else if (inLayout.count) {
-        toRead = *inLayout.count;
-    }
-    auto outLayout = io::outputLayout(inLayout, *outSpec, outCount, shard);
-    if (!outLayout)
-        return failWith(makeError(Errc::unsupported, o.out + ": " + outLayout.error().message),
-                        ExitCode::usage);
-
-    // Precision: double where the input or the output stores doubles, unless asked.
-    Precision precision = Precision::float32;
-    if (o.precision == PrecisionMode::float64 ||
-        (o.precision == PrecisionMode::automatic &&
-         (inLayout.coordType == io::ScalarType::float64 ||
-          outLayout->coordType == io::ScalarType::float64)))
-        precision = Precision::float64;
-    auto chain = resolveForApply(o.chain, precision);
-    if (!chain) return failWith(chain.error());
-    // LAS: an offset under which the transformed header box fits int32 (the input's where it
-    // does), and what the summary says of the offset and a coordinate system record.
-    std::vector<std::string> notes;
-    if (outLayout->format == io::FileFormat::las) {
-        const auto& b = inLayout.las->bounds;
-        std::array<double, 3> lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-        for (int c = 0; c < 8; ++c) {
-            const Vec3<double> p =
-                chain->transform *
-                Vec3<double>(b[(c & 1) ? 3 : 0], b[(c & 2) ? 4 : 1], b[(c & 4) ? 5 : 2]);
-            for (int k = 0; k < 3; ++k) {
-                lo[k] = std::min(lo[k], p[k]);
-                hi[k] = std::max(hi[k], p[k]);
-            }
-        }
-        if (auto s = io::fitLasOffset(*outLayout, lo, hi); !s)
-            return failWith(makeError(s.error().code, o.out + ": " + s.error().message));
-        const io::LasInfo& li = *outLayout->las;
-        if (li.offsetChanged)
-            notes.push_back("LAS offset changed to " + figure("%.17g", li.offset[0]) + ", " +
-                            figure("%.17g", li.offset[1]) + ", " + figure("%.17g", li.offset[2]) +
-                            " (the transformed coordinates overflow int32 at the input's; "
-                            "scale kept)");
-        if (li.coordinateSystem && chain->transform.toMatrix() != Mat4<double>(1.0))
-            notes.push_back("the coordinate system record (" + li.coordinateSystemWhat +
-                            ") is kept as it was: the transformed coordinates may no longer "
-                            "match it");
-    }
-    std::optional<Mat3<double>> normalMatrix;
-    if (inLayout.normals) {
-        auto nm = vqm::normalMatrix(chain->transform);
-        if (!nm)
-            return failWith(
-                makeError(Errc::singular_matrix,
-                          o.in + ": its normals cannot be transformed: " + nm.error().message));
-        normalMatrix = *nm;
-    }
-
-    // The device, as vqm apply chooses it.
-    const DeviceInventory inventory =
-        o.device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
-    auto plan = chooseDevice(o.device, inventory);
-    if (!plan)
-        return failWith(plan.error(), plan.error().code == Errc::invalid_argument
-                                          ? ExitCode::usage
-                                          : ExitCode::failure);
-    std::shared_ptr<ValidationSink> sink;
-    if (validationRequested() && plan->target == DevicePlan::Target::vulkan) {
-        sink = std::make_shared<ValidationSink>();
-        sink->errFd = fds.err;
-    }
-    auto engine = openEngine(*plan, sink);
-    if (!engine) return failWith(engine.error());
-
-    SignalGuard signals;
-    TempOutput temp;
-    if (auto s = temp.create(o.out); !s) return failWith(s.error());
-    auto writer = io::openPointWriter(temp.fd(), o.out, *outLayout, inLayout);
-    if (!writer) return failWith(writer.error());
-
-    // .f32 to .f32 in float: the coordinates stay floats from the read to the write.
-    if (precision == Precision::float32 && outLayout->format == io::FileFormat::f32)
-        (void)(*reader)->readFloat();
-    RunResult result;
-    if (o.verify && inLayout.count && toRead > o.verifyAllUpTo)
-        result.stride = (toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
-    Progress progress(fds.err, !o.quiet,
-                      inLayout.count ? std::optional<std::uint64_t>(toRead) : std::nullopt);
-
-    const auto status = [&]() -> Status {
-        auto t0 = Clock::now();
-        if (auto s = (*writer)->begin(); !s) return s;
-        result.times.write += secondsSince(t0);
-        // PLY's other elements and LAS's bytes after the points are copied around the points.
-        const bool records = !inLayout.elements.empty();
-        if (records)
-            for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
-                if (auto s = copyElement(**reader, shard ? nullptr : writer->get(), e); !s)
-                    return s;
-        if (shard && *o.first != 0)
-            if (auto s = (*reader)->skip(*o.first); !s) return s;
-        if (toRead != 0)
-            if (auto s = runPipeline(o, **reader, **writer, **engine, *chain, precision,
-                                     normalMatrix, toRead, progress, result);
-                !s)
-                return s;
-        if (!shard) {
-            if (records)
-                for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
-                    if (auto s = copyElement(**reader, writer->get(), e); !s) return s;
-            t0 = Clock::now();
-            if (auto s = (*reader)->finish(); !s) return s;
-            result.times.read += secondsSince(t0);
-        }
-        // The writer's last buffer is flushed here, and the header patched: write time too.
-        t0 = Clock::now();
-        if (auto s = (*writer)->finish(result.points); !s) return s;
-        result.times.write += secondsSince(t0);
-        if (gSignal != 0) return interrupted();
-        return temp.commit(o.out);
-    }();
-    progress.clear();
-    if (!status) return failWith(status.error());
-    if (sink && sink->count.load() != 0) {
-        reportError(fds.err, "the Vulkan validation layer reported " +
-                                 std::to_string(sink->count.load()) + " message(s)");
-        return ExitCode::failure;
-    }
-
-    const Verification& v = result.verification;
-    if (!o.quiet) {
-        const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-        std::string line =
-            "transform: " + std::to_string(result.points) + " points (" +
-            std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
-            figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
-            " million points/s, " + std::string((*engine)->name()) + ", " +
-            (precision == Precision::float32 ? "float" : "double") + " precision (read " +
-            figure("%.3g s", result.times.read) + ", transform " +
-            figure("%.3g s", result.times.transform) + ", write " +
-            figure("%.3g s", result.times.write) + ")";
-        if (o.verify) {
-            line +=
-                ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
-                figure("%.3g", v.worstRatio) + " of the bound, " +
-                (v.beyond == 0 ? "pass" : "FAIL") + ") over " +
-                (result.stride == 1 ? "every point"
-                                    : "a uniform sample of " + std::to_string(v.points) +
-                                          " points (1 in " + std::to_string(result.stride) + ")");
-        }
-        if (o.device.by == DeviceChoice::By::automatic) line += "; " + plan->why;
-        for (const auto& n : notes) line += "; " + n;
-        reportError(fds.err, line);
-    }
-    if (v.beyond != 0) {
-        reportError(fds.err, "--verify: " + std::to_string(v.beyond) +
-                                 " coordinates beyond the bound (largest error " +
-                                 figure("%.3g", v.maxAbs) + ", " + figure("%.3g", v.worstRatio) +
-                                 " times the bound; first at point " +
-                                 std::to_string(v.firstBeyond) + ")");
-        return ExitCode::failure;
-    }
-    return ExitCode::success;
-}
-
-ExitCode transformCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    auto options = parseTransformFileOptions(args);
-    if (!options) {
-        reportError(fds.err, options.error().message);
-        return ExitCode::usage;
-    }
-    if (options->help) {
-        const std::string_view text = transformHelp();
-        std::size_t done = 0;
-        while (done < text.size()) {
-            const ssize_t n = ::write(fds.out, text.data() + done, text.size() - done);
-            if (n < 0 && errno == EINTR) continue;
-            if (n <= 0) {
-                reportError(fds.err,
-                            std::string("standard output: write failed: ") + std::strerror(errno));
-                return ExitCode::failure;
-            }
-            done += static_cast<std::size_t>(n);
-        }
-        return ExitCode::success;
-    }
-    return runTransformFile(*options, fds);
-}
-
-std::string_view transformHelp() {
-    return R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
+constexpr std::string_view kTransformIntro =
+    R"(Usage: vqm transform IN OUT [TRANSFORM] [--device D] [--precision auto|float|double]
                      [--verify] [--quiet] [--in-format F] [--out-format F] [--points FIRST:COUNT]
 
 Transforms the points of the file IN into the new file OUT, streamed in chunks of 524288 points
@@ -754,21 +466,9 @@ LAS and PCD are written from their own format only. A conversion that would drop
 with faces or colours to .f32) is refused.
 
 Options:
-  --precision auto|float|double  auto: double when IN or OUT stores doubles, else float.
-      float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).
-      double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each
-      chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU
-      transforms the float offsets r - o, T(o) is added back in double, and the bound gains
-      16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within
-      300 m of their centre under a rotation (||M||_F = sqrt 3).
-  --verify    recompute every point (above 10 million points a uniform sample of about 10
-              million: every k-th) in double on the CPU; the summary gives the largest error and
-              vqm exits 1 when one exceeds the bound of the mode
-  --quiet     no progress bar (drawn on standard error when it is a terminal) and no summary
-  --points FIRST:COUNT  transform points FIRST .. FIRST+COUNT-1 only and write only them (a
-              shard; a PLY shard keeps only its vertex element; not for LAS or PCD)
-  --device D  as for vqm apply (auto, cpu, gpu, INDEX, NAME)
+)";
 
+constexpr std::string_view kTransformOutro = R"(
 Safety: OUT is written to a temporary file beside it and renamed into place only when
 complete; on an error, SIGINT or SIGTERM nothing is left. OUT naming IN is refused.
 NaN coordinates pass through and are counted in the summary.
@@ -777,6 +477,351 @@ Exit status: 0 success; 1 bad data (truncated file, counts that disagree with th
 number or type), an I/O error (unwritable directory, full disk), an interruption, or --verify
 beyond the bound; 2 bad usage (options, OUT = IN, a conversion that loses data).
 )";
+
+Status setPrecisionMode(TransformFileOptions& o, std::string_view v) {
+    static constexpr std::pair<std::string_view, PrecisionMode> kWords[] = {
+        {"auto", PrecisionMode::automatic},
+        {"float", PrecisionMode::float32},
+        {"double", PrecisionMode::float64}};
+    return setChoice(o.precision, "--precision", v, kWords, "auto, float or double");
+}
+
+// --in-format and --out-format: a bad name is reported before a second one.
+Status setFormat(std::optional<io::FileSpec>& slot, std::string_view name, std::string_view v) {
+    auto spec = io::specFromName(v);
+    if (!spec) return usage(std::string(name) + ": " + spec.error().message);
+    if (slot) return usage(std::string(name) + " given twice");
+    slot = *spec;
+    return {};
+}
+
+Status setPoints(TransformFileOptions& o, std::string_view v) {
+    const std::size_t colon = v.find(':');
+    std::uint64_t first = 0, count = 0;
+    if (colon == std::string_view::npos || !parseCount(v.substr(0, colon), first) ||
+        !parseCount(v.substr(colon + 1), count))
+        return usage("--points: '" + printable(v) + "' is not FIRST:COUNT");
+    o.first = first;
+    o.count = count;
+    return {};
+}
+
+// The options of vqm transform besides the chain; --help lists them at column 14.
+constexpr OptionRow<TransformFileOptions> kTransformOptions[] = {
+    {option(
+         "--precision", "auto|float|double", "auto",
+         "auto: double when IN or OUT stores doubles, else float.\n"
+         "float: per coordinate |error| <= 16 * 2^-23 (|v|_inf + ||M||_F |r|_2).\n"
+         "double: on the CPU <= 16 * 2^-52 (|v|_inf + ||M||_F |r|_2); on a Vulkan device each\n"
+         "chunk is moved to a local origin o (the centre of its bounding box) in double, the GPU\n"
+         "transforms the float offsets r - o, T(o) is added back in double, and the bound gains\n"
+         "16 * 2^-23 ||M||_F |r - o|_2: under 1 mm at any distance from 0 for chunks within\n"
+         "300 m of their centre under a rotation (||M||_F = sqrt 3).")
+         .withContinuation(6),
+     setPrecisionMode},
+    {option("--verify", "", "",
+            "recompute every point (above 10 million points a uniform sample of about 10\n"
+            "million: every k-th) in double on the CPU; the summary gives the largest error and\n"
+            "vqm exits 1 when one exceeds the bound of the mode"),
+     setFlag<TransformFileOptions, &TransformFileOptions::verify>},
+    {option("--quiet", "", "",
+            "no progress bar (drawn on standard error when it is a terminal) and no summary"),
+     setFlag<TransformFileOptions, &TransformFileOptions::quiet>},
+    {option("--points", "FIRST:COUNT", "",
+            "transform points FIRST .. FIRST+COUNT-1 only and write only them (a\n"
+            "shard; a PLY shard keeps only its vertex element; not for LAS or PCD)"),
+     setPoints},
+    {formOptionSpec(),
+     [](TransformFileOptions& o, std::string_view v) { return setEngineForm(o.engine, v); }},
+    {deviceOptionSpec("as for vqm apply (auto, cpu, gpu, INDEX, NAME)"),
+     [](TransformFileOptions& o, std::string_view v) { return setDeviceChoice(o.device, v); }},
+    {option("--in-format", "F", "", "").withRepeat(Repeat::allowed).asHidden(),
+     [](TransformFileOptions& o, std::string_view v) {
+         return setFormat(o.inFormat, "--in-format", v);
+     }},
+    {option("--out-format", "F", "", "").withRepeat(Repeat::allowed).asHidden(),
+     [](TransformFileOptions& o, std::string_view v) {
+         return setFormat(o.outFormat, "--out-format", v);
+     }},
+};
+
+CommandSyntax transformSyntax() {
+    CommandSyntax syntax;
+    syntax.command = "transform";
+    syntax.unknownOption = "transform: unknown option '%s' (see vqm transform --help)";
+    return syntax;
+}
+
+}  // namespace
+
+Result<TransformFileOptions> parseTransformFileOptions(std::span<const std::string_view> args) {
+    TransformFileOptions o;
+    const auto twoFiles = [](const ParsedCommandLine& parsed) -> Status {
+        if (parsed.positional.size() == 2) return {};
+        return usage(
+            "transform needs IN and OUT (usage: vqm transform IN OUT [TRANSFORM]; see vqm "
+            "transform --help)");
+    };
+    auto parsed =
+        parseOptionsWithChain(transformSyntax(), kTransformOptions, args, o, o.chain, twoFiles);
+    if (!parsed) return parsed.error();
+    o.help = parsed->help;
+    if (o.help) return o;
+    o.in = std::string(parsed->positional[0]);
+    o.out = std::string(parsed->positional[1]);
+    return o;
+}
+
+namespace {
+
+// A step that failed: its error line and the exit code.
+struct Failed {
+    Error error;
+    ExitCode code = ExitCode::failure;
+};
+
+struct FdCloser {
+    int fd = -1;
+    ~FdCloser() {
+        if (fd >= 0) ::close(fd);
+    }
+};
+
+// IN opened and its reader made; OUT's format known.
+struct Input {
+    io::FileSpec outSpec;
+    FdCloser fd;
+    std::unique_ptr<io::PointReader> reader;
+};
+
+// Formats first (a bad name is found before anything is opened), OUT naming IN refused, then IN.
+std::optional<Failed> openInput(const TransformFileOptions& o, Input& in) {
+    auto inSpec = o.inFormat ? Result<io::FileSpec>(*o.inFormat) : io::specFromPath(o.in);
+    if (!inSpec) return Failed{inSpec.error()};
+    auto outSpec = o.outFormat ? Result<io::FileSpec>(*o.outFormat) : io::specFromPath(o.out);
+    if (!outSpec) return Failed{outSpec.error()};
+    in.outSpec = *outSpec;
+    if (o.in == o.out)
+        return Failed{usage(o.out + ": OUT is the input file; write to a new file"),
+                      ExitCode::usage};
+    in.fd.fd = ::open(o.in.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in.fd.fd < 0) return Failed{makeError(Errc::io, o.in + ": " + std::strerror(errno))};
+    struct stat inSt {
+    }, outSt{};
+    if (::fstat(in.fd.fd, &inSt) == 0 && ::stat(o.out.c_str(), &outSt) == 0 &&
+        inSt.st_dev == outSt.st_dev && inSt.st_ino == outSt.st_ino)
+        return Failed{usage(o.out + ": OUT is the input file (the same file by another name); "
+                                    "write to a new file"),
+                      ExitCode::usage};
+    if (S_ISDIR(inSt.st_mode)) return Failed{makeError(Errc::io, o.in + ": is a directory")};
+    auto reader = io::openPointReader(in.fd.fd, o.in, *inSpec);
+    if (!reader) return Failed{reader.error()};
+    in.reader = std::move(*reader);
+    return std::nullopt;
+}
+
+// What the run will do, decided before the device is opened.
+struct OutputPlan {
+    bool shard = false;  // --points
+    std::uint64_t toRead = std::numeric_limits<std::uint64_t>::max();
+    io::PointLayout layout;
+    Precision precision = Precision::float32;
+    ResolvedChain chain;
+    std::vector<std::string> notes;  // for the summary (LAS)
+    std::optional<Mat3<double>> normalMatrix;
+};
+
+// The range of points to transform, and OUT's layout for it.
+std::optional<Failed> planRange(const TransformFileOptions& o, const io::PointLayout& inLayout,
+                                const io::FileSpec& outSpec, OutputPlan& plan) {
+    plan.shard = o.first.has_value();
+    std::optional<std::uint64_t> outCount = inLayout.count;
+    if (plan.shard) {
+        plan.toRead = *o.count;
+        if (inLayout.count) {
+            const std::uint64_t first = std::min(*o.first, *inLayout.count);
+            plan.toRead = std::min(*o.count, *inLayout.count - first);
+        }
+        outCount = inLayout.count ? std::optional<std::uint64_t>(plan.toRead) : std::nullopt;
+    } else if (inLayout.count) {
+        plan.toRead = *inLayout.count;
+    }
+    auto outLayout = io::outputLayout(inLayout, outSpec, outCount, plan.shard);
+    if (!outLayout)
+        return Failed{makeError(Errc::unsupported, o.out + ": " + outLayout.error().message),
+                      ExitCode::usage};
+    plan.layout = std::move(*outLayout);
+    return std::nullopt;
+}
+
+// The precision, the chain, LAS's offset and notes, the normals' matrix.
+std::optional<Failed> planTransform(const TransformFileOptions& o, const io::PointLayout& inLayout,
+                                    OutputPlan& plan) {
+    // Double where the input or the output stores doubles, unless asked.
+    if (o.precision == PrecisionMode::float64 ||
+        (o.precision == PrecisionMode::automatic &&
+         (inLayout.coordType == io::ScalarType::float64 ||
+          plan.layout.coordType == io::ScalarType::float64)))
+        plan.precision = Precision::float64;
+    auto chain = resolveForApply(o.chain, plan.precision);
+    if (!chain) return Failed{chain.error()};
+    plan.chain = *chain;
+    // LAS: an offset under which the transformed box fits int32, and the summary's notes.
+    if (plan.layout.format == io::FileFormat::las) {
+        auto las = io::fitLasOutput(plan.layout, *inLayout.las, plan.chain.transform);
+        if (!las) return Failed{makeError(las.error().code, o.out + ": " + las.error().message)};
+        plan.notes = std::move(*las);
+    }
+    if (inLayout.normals) {
+        auto nm = vqm::normalMatrix(plan.chain.transform);
+        if (!nm)
+            return Failed{makeError(Errc::singular_matrix, o.in +
+                                                               ": its normals cannot be "
+                                                               "transformed: " +
+                                                               nm.error().message)};
+        plan.normalMatrix = *nm;
+    }
+    return std::nullopt;
+}
+
+// Everything from the writer's header to the renamed OUT: the elements before the points, the
+// points through the pipeline, the elements after them, the writer's last buffer.
+Status writeOutput(const TransformFileOptions& o, io::PointReader& reader, io::PointWriter& writer,
+                   PointEngine& engine, const OutputPlan& plan, TempOutput& temp,
+                   Progress& progress, RunResult& result) {
+    const io::PointLayout& inLayout = reader.layout();
+    auto t0 = Clock::now();
+    if (auto s = writer.begin(); !s) return s;
+    result.times.write += secondsSince(t0);
+    // PLY's other elements and LAS's bytes after the points are copied around the points.
+    const bool records = !inLayout.elements.empty();
+    if (records)
+        for (std::size_t e = 0; e < inLayout.vertexElement; ++e)
+            if (auto s = copyElement(reader, plan.shard ? nullptr : &writer, e); !s) return s;
+    if (plan.shard && *o.first != 0)
+        if (auto s = reader.skip(*o.first); !s) return s;
+    if (plan.toRead != 0)
+        if (auto s = runPipeline(o, reader, writer, engine, plan.chain, plan.precision,
+                                 plan.normalMatrix, plan.toRead, progress, result);
+            !s)
+            return s;
+    if (!plan.shard) {
+        if (records)
+            for (std::size_t e = inLayout.vertexElement + 1; e < inLayout.elements.size(); ++e)
+                if (auto s = copyElement(reader, &writer, e); !s) return s;
+        t0 = Clock::now();
+        if (auto s = reader.finish(); !s) return s;
+        result.times.read += secondsSince(t0);
+    }
+    // The writer's last buffer is flushed here, and the header patched: write time too.
+    t0 = Clock::now();
+    if (auto s = writer.finish(result.points); !s) return s;
+    result.times.write += secondsSince(t0);
+    if (gSignal != 0) return interrupted();
+    return temp.commit(o.out);
+}
+
+// The summary line (without "vqm: ").
+std::string transformSummary(const TransformFileOptions& o, const OutputPlan& plan,
+                             const RunResult& result, double seconds, std::string_view engine,
+                             const std::string& why) {
+    const Verification& v = result.verification;
+    std::string line = "transform: " + std::to_string(result.points) + " points (" +
+                       std::to_string(result.nan) + " NaN), " + figure("%.3g s", seconds) + ", " +
+                       figure("%.4g", seconds > 0 ? double(result.points) / seconds / 1e6 : 0.0) +
+                       " million points/s, " + std::string(engine) + ", " +
+                       (plan.precision == Precision::float32 ? "float" : "double") +
+                       " precision (read " + figure("%.3g s", result.times.read) + ", transform " +
+                       figure("%.3g s", result.times.transform) + ", write " +
+                       figure("%.3g s", result.times.write) + ")";
+    if (o.verify) {
+        line += ", verify: largest error " + figure("%.3g", v.maxAbs) + " (" +
+                figure("%.3g", v.worstRatio) + " of the bound, " +
+                (v.beyond == 0 ? "pass" : "FAIL") + ") over " +
+                (result.stride == 1 ? "every point"
+                                    : "a uniform sample of " + std::to_string(v.points) +
+                                          " points (1 in " + std::to_string(result.stride) + ")");
+    }
+    if (o.device.by == DeviceChoice::By::automatic) line += "; " + why;
+    for (const auto& n : plan.notes) line += "; " + n;
+    return line;
+}
+
+std::string verifyFailure(const Verification& v) {
+    return "--verify: " + std::to_string(v.beyond) +
+           " coordinates beyond the bound (largest error " + figure("%.3g", v.maxAbs) + ", " +
+           figure("%.3g", v.worstRatio) + " times the bound; first at point " +
+           std::to_string(v.firstBeyond) + ")";
+}
+
+}  // namespace
+
+ExitCode runTransformFile(const TransformFileOptions& o, const StreamFds& fds) {
+    const auto start = Clock::now();
+    const auto fail = [&](const Failed& f) {
+        reportError(fds.err, f.error.message);
+        return f.code;
+    };
+    Input in;
+    OutputPlan plan;
+    if (auto f = openInput(o, in)) return fail(*f);
+    const io::PointLayout& inLayout = in.reader->layout();
+    if (auto f = planRange(o, inLayout, in.outSpec, plan)) return fail(*f);
+    if (auto f = planTransform(o, inLayout, plan)) return fail(*f);
+    // The device, as vqm apply chooses it.
+    ExitCode code = ExitCode::failure;
+    auto opened = openCommandEngine(o.device, o.engine, fds.err, code);
+    if (!opened) return code;
+    OpenedEngine& device = *opened;
+
+    SignalGuard signals;
+    TempOutput temp;
+    if (auto s = temp.create(o.out); !s) return fail({s.error()});
+    auto writer = io::openPointWriter(temp.fd(), o.out, plan.layout, inLayout);
+    if (!writer) return fail({writer.error()});
+    // .f32 to .f32 in float: the coordinates stay floats from the read to the write.
+    if (plan.precision == Precision::float32 && plan.layout.format == io::FileFormat::f32)
+        (void)in.reader->readFloat();
+    RunResult result;
+    if (o.verify && inLayout.count && plan.toRead > o.verifyAllUpTo)
+        result.stride = (plan.toRead + o.verifyAllUpTo - 1) / o.verifyAllUpTo;
+    Progress progress(fds.err, !o.quiet,
+                      inLayout.count ? std::optional<std::uint64_t>(plan.toRead) : std::nullopt);
+    const Status status =
+        writeOutput(o, *in.reader, **writer, *device.engine, plan, temp, progress, result);
+    progress.clear();
+    if (!status) return fail({status.error()});
+    if (auto failure = device.validationFailure()) {
+        reportError(fds.err, *failure);
+        return ExitCode::failure;
+    }
+    if (!o.quiet) {
+        const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+        reportError(fds.err, transformSummary(o, plan, result, seconds, device.engine->name(),
+                                              device.plan.why));
+    }
+    if (result.verification.beyond != 0) {
+        reportError(fds.err, verifyFailure(result.verification));
+        return ExitCode::failure;
+    }
+    return ExitCode::success;
+}
+
+ExitCode transformCommand(std::span<const std::string_view> args, const StreamFds& fds) {
+    auto options = parseTransformFileOptions(args);
+    if (!options) {
+        reportError(fds.err, options.error().message);
+        return ExitCode::usage;
+    }
+    if (options->help) return writeText(fds, transformHelp());
+    return runTransformFile(*options, fds);
+}
+
+std::string_view transformHelp() {
+    static const std::string text = std::string(kTransformIntro) +
+                                    formatOptions(kTransformOptions, 14) +
+                                    std::string(kTransformOutro);
+    return text;
 }
 
 }  // namespace vqm::cli

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "number_text.hpp"
+#include "option_table.hpp"
 
 namespace vqm::cli {
 namespace {
@@ -136,6 +137,97 @@ Status TransformOptionParser::claim(bool& has, std::string_view option, std::str
     return {};
 }
 
+Status TransformOptionParser::consumeFlag(std::string_view name, bool hasValue) {
+    if (hasValue) return usage(std::string(name) + " takes no value");
+    if (name == "--invert") {
+        if (invertSeen_) return usage("--invert given twice (it inverts the whole chain once)");
+        invertSeen_ = true;
+        return {};
+    }
+    if (group_.empty())
+        return usage(chain_.steps.empty() && !thenPending_
+                         ? std::string("--then needs a transform before it")
+                         : std::string("--then follows an empty transform"));
+    auto step = closeGroup();
+    if (!step) return step.error();
+    chain_.steps.push_back(*step);
+    group_ = Group{};
+    thenPending_ = true;
+    return {};
+}
+
+Status TransformOptionParser::addTranslate(std::string_view value) {
+    auto n = parseNumberList(value, 3, "--translate");
+    if (!n) return n.error();
+    if (auto s = claim(group_.hasTranslate, "--translate", "a translation"); !s) return s;
+    group_.translate = Vec3<double>((*n)[0], (*n)[1], (*n)[2]);
+    return {};
+}
+
+Status TransformOptionParser::addRotation(std::string_view name, std::string_view value) {
+    auto n = parseNumberList(value, 4, name);
+    if (!n) return n.error();
+    const std::vector<double>& a = *n;
+    Quat<double> q;
+    if (name == "--rotate") {
+        // vqm::quatAxisAngle takes glm::length(axis), which overflows for a huge axis (and
+        // then returns a non-unit quaternion) and underflows for a tiny one; scaling the
+        // axis by its largest component first keeps both exact directions usable.
+        const double big = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+        const Vec3<double> axis =
+            big > 0.0 ? Vec3<double>(a[0], a[1], a[2]) / big : Vec3<double>(0.0);
+        auto r = quatAxisAngle(axis, degreesToRadians(a[3]));
+        if (!r) return usage("--rotate: " + r.error().message);
+        q = *r;
+    } else {
+        // make() normalises q and refuses a zero one.
+        auto t = VQMd::make(Vec3<double>(0.0), quatWXYZ(a[0], a[1], a[2], a[3]), Mat3<double>(1.0));
+        if (!t) return usage("--quat: " + t.error().message);
+        q = t->q();
+    }
+    if (group_.hasRotation)
+        return usage(std::string(name) + ": transform " + std::to_string(chain_.steps.size() + 1) +
+                     " already has a rotation from " + group_.rotationOption +
+                     "; start another transform with --then");
+    if (auto s = claim(group_.hasRotation, name, "a rotation"); !s) return s;
+    group_.rotation = q;
+    group_.rotationOption = std::string(name);
+    return {};
+}
+
+Status TransformOptionParser::addScale(std::string_view value) {
+    std::vector<double> n;
+    if (auto s = appendNumbers(value, n, "--scale"); !s) return s;
+    if (n.size() != 1 && n.size() != 3)
+        return usage("--scale: expected one number (uniform) or three (SX,SY,SZ), got " +
+                     countWord(n.size()) + " in " + quoted(value));
+    if (auto s = claim(group_.hasScale, "--scale", "a scale"); !s) return s;
+    group_.scale = n.size() == 1 ? Vec3<double>(n[0]) : Vec3<double>(n[0], n[1], n[2]);
+    return {};
+}
+
+// --matrix: 16 numbers, in one argument or spread over the following ones (next moves past
+// them).
+Status TransformOptionParser::addMatrix(std::string_view value,
+                                        std::span<const std::string_view> args, std::size_t& next) {
+    std::vector<double> n;
+    if (auto s = appendNumbers(value, n, "--matrix"); !s) return s;
+    while (n.size() < 16 && next < args.size() && !looksLikeOption(args[next])) {
+        if (auto s = appendNumbers(args[next++], n, "--matrix"); !s) return s;
+    }
+    if (n.size() != 16)
+        return usage("--matrix: expected 16 numbers (a 4x4 row by row), got " +
+                     countWord(n.size()));
+    Mat4<double> m;
+    for (int row = 0; row < 4; ++row)
+        for (int col = 0; col < 4; ++col) m[col][row] = n[static_cast<std::size_t>(row * 4 + col)];
+    auto t = fromMatrix(m);
+    if (!t) return usage("--matrix: " + t.error().message);
+    if (auto s = claim(group_.hasMatrix, "--matrix", "a matrix"); !s) return s;
+    group_.matrix = *t;
+    return {};
+}
+
 Result<Matched> TransformOptionParser::consume(std::span<const std::string_view> args,
                                                std::size_t& i) {
     const OptionText opt = splitOption(args[i]);
@@ -144,99 +236,25 @@ Result<Matched> TransformOptionParser::consume(std::span<const std::string_view>
                             name == "--scale" || name == "--matrix";
     const bool isFlag = name == "--then" || name == "--invert";
     if (!takesValue && !isFlag) return Matched::no;
-
     if (isFlag) {
-        if (opt.hasValue) return usage(std::string(name) + " takes no value");
         ++i;
-        if (name == "--invert") {
-            if (invertSeen_) return usage("--invert given twice (it inverts the whole chain once)");
-            invertSeen_ = true;
-            return Matched::yes;
-        }
-        if (group_.empty())
-            return usage(chain_.steps.empty() && !thenPending_
-                             ? std::string("--then needs a transform before it")
-                             : std::string("--then follows an empty transform"));
-        auto step = closeGroup();
-        if (!step) return step.error();
-        chain_.steps.push_back(*step);
-        group_ = Group{};
-        thenPending_ = true;
+        if (auto s = consumeFlag(name, opt.hasValue); !s) return s.error();
         return Matched::yes;
     }
-
     // The value: after '=' or in the next argument.
     std::size_t next = i + 1;
-    std::string_view value;
-    if (opt.hasValue) {
-        value = opt.value;
-    } else {
+    std::string_view value = opt.value;
+    if (!opt.hasValue) {
         if (next >= args.size()) return usage(std::string(name) + " needs a value");
         value = args[next++];
         if (looksLikeOption(value))
             return usage(std::string(name) + " needs a value, got the option " + quoted(value));
     }
-
-    if (name == "--translate") {
-        auto n = parseNumberList(value, 3, name);
-        if (!n) return n.error();
-        if (auto s = claim(group_.hasTranslate, name, "a translation"); !s) return s.error();
-        group_.translate = Vec3<double>((*n)[0], (*n)[1], (*n)[2]);
-    } else if (name == "--rotate" || name == "--quat") {
-        auto n = parseNumberList(value, 4, name);
-        if (!n) return n.error();
-        const std::vector<double>& a = *n;
-        Quat<double> q;
-        if (name == "--rotate") {
-            // vqm::quatAxisAngle takes glm::length(axis), which overflows for a huge axis (and
-            // then returns a non-unit quaternion) and underflows for a tiny one; scaling the
-            // axis by its largest component first keeps both exact directions usable.
-            const double big = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
-            const Vec3<double> axis =
-                big > 0.0 ? Vec3<double>(a[0], a[1], a[2]) / big : Vec3<double>(0.0);
-            auto r = quatAxisAngle(axis, degreesToRadians(a[3]));
-            if (!r) return usage("--rotate: " + r.error().message);
-            q = *r;
-        } else {
-            // make() normalises q and refuses a zero one.
-            auto t =
-                VQMd::make(Vec3<double>(0.0), quatWXYZ(a[0], a[1], a[2], a[3]), Mat3<double>(1.0));
-            if (!t) return usage("--quat: " + t.error().message);
-            q = t->q();
-        }
-        if (group_.hasRotation)
-            return usage(std::string(name) + ": transform " +
-                         std::to_string(chain_.steps.size() + 1) + " already has a rotation from " +
-                         group_.rotationOption + "; start another transform with --then");
-        if (auto s = claim(group_.hasRotation, name, "a rotation"); !s) return s.error();
-        group_.rotation = q;
-        group_.rotationOption = std::string(name);
-    } else if (name == "--scale") {
-        std::vector<double> n;
-        if (auto s = appendNumbers(value, n, name); !s) return s.error();
-        if (n.size() != 1 && n.size() != 3)
-            return usage("--scale: expected one number (uniform) or three (SX,SY,SZ), got " +
-                         countWord(n.size()) + " in " + quoted(value));
-        if (auto s = claim(group_.hasScale, name, "a scale"); !s) return s.error();
-        group_.scale = n.size() == 1 ? Vec3<double>(n[0]) : Vec3<double>(n[0], n[1], n[2]);
-    } else {  // --matrix: 16 numbers, in one argument or spread over the following ones.
-        std::vector<double> n;
-        if (auto s = appendNumbers(value, n, name); !s) return s.error();
-        while (n.size() < 16 && next < args.size() && !looksLikeOption(args[next])) {
-            if (auto s = appendNumbers(args[next++], n, name); !s) return s.error();
-        }
-        if (n.size() != 16)
-            return usage("--matrix: expected 16 numbers (a 4x4 row by row), got " +
-                         countWord(n.size()));
-        Mat4<double> m;
-        for (int row = 0; row < 4; ++row)
-            for (int col = 0; col < 4; ++col)
-                m[col][row] = n[static_cast<std::size_t>(row * 4 + col)];
-        auto t = fromMatrix(m);
-        if (!t) return usage("--matrix: " + t.error().message);
-        if (auto s = claim(group_.hasMatrix, name, "a matrix"); !s) return s.error();
-        group_.matrix = *t;
-    }
+    const Status s = name == "--translate" ? addTranslate(value)
+                     : name == "--scale"   ? addScale(value)
+                     : name == "--matrix"  ? addMatrix(value, args, next)
+                                           : addRotation(name, value);
+    if (!s) return s.error();
     i = next;
     return Matched::yes;
 }
@@ -287,24 +305,45 @@ Result<VQMd> resolve(const TransformChain& chain) {
     return *inv;
 }
 
+namespace {
+
+constexpr OptionSpec chainRow(std::string_view name, std::string_view value,
+                              std::string_view help) {
+    return option(name, value, "", help);
+}
+
+// The chain's options as --help lists them (TransformOptionParser parses them: the chain is
+// position-dependent, see transform_options.hpp); --scale has a row per form.
+constexpr OptionSpec kChainOptions[] = {
+    chainRow("--translate", "X,Y,Z", "translation v"),
+    chainRow("--rotate", "AX,AY,AZ,DEG",
+             "rotation by DEG degrees about the axis (AX,AY,AZ), which need not be\n"
+             "unit but must not be zero"),
+    chainRow("--quat", "W,X,Y,Z",
+             "rotation by a quaternion, W first; normalised (zero is an error)"),
+    chainRow("--scale", "S", "uniform scale"),
+    chainRow("--scale", "SX,SY,SZ", "per-axis scale; zero or negative values are allowed"),
+    chainRow("--matrix", "A00 ... A33",
+             "an affine 4x4 matrix, 16 numbers row by row (the last row 0 0 0 1),\n"
+             "as 16 arguments or one \"A00,A01,...,A33\"; decomposed into [v, q, M].\n"
+             "It stands alone in its transform."),
+    chainRow("--then", "", "starts the next transform: A --then B applies A first, then B"),
+    chainRow("--invert", "", "inverts the whole chain (fails if its scale/shear M is singular)"),
+};
+
+}  // namespace
+
 std::string_view transformOptionsHelp() {
-    return R"(Transform options (one transform, or a chain of them joined by --then):
-  --translate X,Y,Z      translation v
-  --rotate AX,AY,AZ,DEG  rotation by DEG degrees about the axis (AX,AY,AZ), which need not be
-                         unit but must not be zero
-  --quat W,X,Y,Z         rotation by a quaternion, W first; normalised (zero is an error)
-  --scale S              uniform scale
-  --scale SX,SY,SZ       per-axis scale; zero or negative values are allowed
-  --matrix A00 ... A33   an affine 4x4 matrix, 16 numbers row by row (the last row 0 0 0 1),
-                         as 16 arguments or one "A00,A01,...,A33"; decomposed into [v, q, M].
-                         It stands alone in its transform.
-  --then                 starts the next transform: A --then B applies A first, then B
-  --invert               inverts the whole chain (fails if its scale/shear M is singular)
-Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then rotate, then
-translate, whatever their order on the command line; each part may be given once per
-transform. Every option also takes the form --option=VALUE. Numbers are separated by commas.
-With no transform options the transform is the identity.
-)";
+    static const std::string text =
+        "Transform options (one transform, or a chain of them joined by --then):\n" +
+        formatOptions(kChainOptions, 25) +
+        "Within one transform the parts apply as T(r) = q (M r) q^-1 + v: scale first, then "
+        "rotate, then\n"
+        "translate, whatever their order on the command line; each part may be given once per\n"
+        "transform. Every option also takes the form --option=VALUE. Numbers are separated by "
+        "commas.\n"
+        "With no transform options the transform is the identity.\n";
+    return text;
 }
 
 }  // namespace vqm::cli
