@@ -18,8 +18,9 @@
 // directories are written back as @DATA@ and @OUT@; in the one-line summaries of `vqm apply
 // --summary` and `vqm transform` (without --quiet) every duration "<number> s" becomes "<t> s",
 // every rate "<number> million points/s" becomes "<r> million points/s", and the native engine's
-// "cpu native (ISA), N threads" becomes "cpu native (<isa>), <n> threads". Nothing else is
-// rewritten. The runs use --device cpu (the native path) or the CPU reference engine, with
+// "cpu native (ISA), N threads" becomes "cpu native (<isa>), <n> threads". In output files
+// only the two directories are written back (a skinned PLY's comment names its model), so that
+// the golden files hold no path of the machine that wrote them. Nothing else is rewritten. The runs use --device cpu (the native path) or the CPU reference engine, with
 // transforms whose arithmetic is exact (scales by powers of two, integer translations, half
 // turns) or, for inexact ones, the scalar CPU reference only, so that the golden bytes do not
 // depend on the machine's vector width.
@@ -60,9 +61,14 @@ std::string expand(const std::string& arg) {
     return replaceAll(replaceAll(arg, "@DATA@", kData), "@OUT@", outDir());
 }
 
+// The two directories written back as @OUT@ and @DATA@ (see the header comment).
+std::string withoutPaths(const std::string& s) {
+    return replaceAll(replaceAll(s, outDir(), "@OUT@"), kData, "@DATA@");
+}
+
 // The documented normalisation (see the header comment).
 std::string normalise(std::string s) {
-    s = replaceAll(replaceAll(s, outDir(), "@OUT@"), kData, "@DATA@");
+    s = withoutPaths(s);
     static const std::regex seconds(R"([0-9][0-9.e+-]* s\b)");
     static const std::regex rate(R"([0-9][0-9.e+-]* million points/s)");
     static const std::regex native(R"(cpu native \([^)]*\), [0-9]+ threads?)");
@@ -356,7 +362,7 @@ TEST_P(Golden, MatchesTheGoldenFiles) {
         const std::string path = outDir() + "/" + f;
         struct stat st {};
         ASSERT_EQ(::stat(path.c_str(), &st), 0) << "the run wrote no " << path;
-        expectGolden(c.name + "." + f, vqm::test::readBytes(path));
+        expectGolden(c.name + "." + f, withoutPaths(vqm::test::readBytes(path)));
     }
 }
 

@@ -134,14 +134,8 @@ Status poseAll(GltfDevice& d, const gltf::Model& model, std::span<const gltf::Po
 #else
     (void)d;
 #endif
-    if (auto s = gltf::sampleLocals(model, requests, mode, locals); !s) return s;
-    const std::vector<std::int32_t> parents = model.parents();
-    LocalToModelJob<float> job;
-    job.parents = parents;
-    job.instances = requests.size();
-    job.locals = locals;
-    job.models = nodeModels;
-    return job.run();
+    return gltf::poseNodesWith(model, requests, mode, locals, nodeModels,
+                               [](const LocalToModelJob<float>& job) { return job.run(); });
 }
 
 // Skins `instances` poses of primitive p (joint globals instance-major) into positions/normals.
@@ -149,34 +143,19 @@ Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::Skinne
                      std::span<const VQM> jointGlobals, std::size_t instances,
                      std::span<glm::vec3> positions, std::span<glm::vec3> normals) {
     const gltf::Skin& skin = model.skins[static_cast<std::size_t>(p.skin)];
-#if VQM_CLI_GPU
-    if (d.context) {
-        SkinningJob<float> job;
-        job.mesh = p.view();
-        job.jointCount = skin.joints.size();
-        job.instances = instances;
-        job.positions = positions;
-        job.normals = normals;
-        job.jointGlobals = jointGlobals;
-        job.inverseBindMatrices = skin.inverseBindMatricesFloat;
-        return gpu::run(*d.context, job);
-    }
-#else
-    (void)d;
-#endif
-    std::vector<SkinPaletteStd430> palette(skin.joints.size() * instances);
-    if (auto s = makeSkinPalette<float>(jointGlobals,
-                                        std::span<const Mat4<float>>(skin.inverseBindMatricesFloat),
-                                        instances, palette);
-        !s)
-        return s;
-    SkinningJob<float> job;
+    SkinningJob<float> job;  // the palette made from the joint globals, on either path
     job.mesh = p.view();
     job.jointCount = skin.joints.size();
     job.instances = instances;
-    job.palette = palette;
     job.positions = positions;
     job.normals = normals;
+    job.jointGlobals = jointGlobals;
+    job.inverseBindMatrices = skin.inverseBindMatricesFloat;
+#if VQM_CLI_GPU
+    if (d.context) return gpu::run(*d.context, job);
+#else
+    (void)d;
+#endif
     return job.run();
 }
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "vqm/gltf/model.hpp"
+#include "vqm/jobs.hpp"
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
 
@@ -44,6 +45,24 @@ Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, T
                     std::span<VQMd> locals);
 Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
                     std::span<VQM> locals);
+
+// Samples `requests` into `locals` (as sampleLocals, same size rules) and hands the hierarchy job
+// over them, with nodeModels as its output, to `runHierarchy` (a back end's run: the reference's
+// job.run(), or gpu::run on a context). Errors: sampleLocals' (nothing written), else
+// runHierarchy's Status.
+template <typename RunHierarchy>
+Status poseNodesWith(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
+                     std::span<VQM> locals, std::span<VQM> nodeModels,
+                     RunHierarchy&& runHierarchy) {
+    if (auto s = sampleLocals(model, requests, mode, locals); !s) return s;
+    const std::vector<std::int32_t> parents = model.parents();
+    LocalToModelJob<float> job;
+    job.parents = parents;
+    job.instances = requests.size();
+    job.locals = locals;
+    job.models = nodeModels;
+    return runHierarchy(job);
+}
 
 // The model-space transform of every node for one request, on the CPU (LocalToModelJob<double>).
 struct NodePose {
