@@ -18,6 +18,7 @@ packages=(
   libfast-float-dev               # number parsing in the readers
   libcli11-dev nlohmann-json3-dev libtinygltf-dev
   liblzf-dev                      # LZF of PCD's binary_compressed
+  libpng-dev                      # PNG files of the renderer (host/render)
   clang-14 libclang-rt-14-dev      # scripts/fuzz.sh: libFuzzer with ASan and UBSan
   python3 universal-ctags         # scripts/function-lengths.sh
   python3-matplotlib              # bench/chart.py (for /usr/bin/python3)
