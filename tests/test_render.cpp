@@ -235,6 +235,72 @@ TEST(render_options, ArgumentsUseTheIssuesOptionNames) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The crowd (CPU skinning, grid layout).
+
+TEST(render_crowd, GridIsSquareCentredAndInTheXzPlane) {
+    // 16 instances: a 4 x 4 grid, columns and rows at -1.5, -0.5, 0.5, 1.5 spacings.
+    EXPECT_EQ(gridOffset(0, 16, 2.0), Vec3<double>(-3, 0, -3));
+    EXPECT_EQ(gridOffset(1, 16, 2.0), Vec3<double>(-1, 0, -3));
+    EXPECT_EQ(gridOffset(4, 16, 2.0), Vec3<double>(-3, 0, -1));
+    EXPECT_EQ(gridOffset(15, 16, 2.0), Vec3<double>(3, 0, 3));
+    // 5 instances: ceil(sqrt 5) = 3 columns; instance 4 is the centre.
+    EXPECT_EQ(gridOffset(4, 5, 1.0), Vec3<double>(0, 0, 0));
+    EXPECT_EQ(gridOffset(3, 5, 1.0), Vec3<double>(-1, 0, 0));
+    EXPECT_EQ(gridOffset(0, 1, 7.0), Vec3<double>(0, 0, 0));
+}
+
+TEST(render_crowd, AnimationsByNameOrIndex) {
+    auto fox = gltf::load(dataPath("Fox.glb"));
+    ASSERT_TRUE(fox);
+    EXPECT_EQ(*findAnimation(*fox, "Walk"), 1);
+    EXPECT_EQ(*findAnimation(*fox, "2"), 2);
+    EXPECT_EQ(*findAnimation(*fox, ""), 0);
+    for (const char* bad : {"walk", "3", "-1", "1x"}) {
+        auto r = findAnimation(*fox, bad);
+        ASSERT_FALSE(r) << bad;
+        EXPECT_EQ(r.error().message.rfind("--animation", 0), 0u);
+    }
+}
+
+TEST(render_crowd, InstanceIIsTheModelAtItsTimeMovedToItsGridCell) {
+    auto model = gltf::load(dataPath("CesiumMan.glb"));
+    ASSERT_TRUE(model);
+    CrowdOptions o;
+    o.animation = 0;
+    o.time = 0.2;
+    o.timeStep = 0.3;
+    o.instances = 4;
+    auto crowd = skinCrowdOnCpu(*model, o);
+    ASSERT_TRUE(crowd) << crowd.error().message;
+    ASSERT_EQ(crowd->positions.size(), 4 * crowd->vertexCount);
+    EXPECT_GT(crowd->spacing, 0.0);
+    for (std::uint32_t i = 0; i < 4; ++i) {
+        CrowdOptions one = o;
+        one.instances = 1;
+        one.time = o.time + i * o.timeStep;
+        auto single = skinCrowdOnCpu(*model, one);
+        ASSERT_TRUE(single);
+        const glm::vec3 offset(gridOffset(i, 4, crowd->spacing));
+        double worst = 0;
+        for (std::size_t v = 0; v < crowd->vertexCount; ++v) {
+            const std::size_t k = i * crowd->vertexCount + v;
+            worst = std::max(worst, double(glm::length(crowd->positions[k] - offset - single->positions[v])));
+            worst = std::max(worst, double(glm::length(crowd->normals[k] - single->normals[v])));
+        }
+        EXPECT_LT(worst, 1e-5) << "instance " << i;
+    }
+    // The poses differ from instance to instance (the clip moves).
+    double moved = 0;
+    const glm::vec3 d(gridOffset(1, 4, crowd->spacing) - gridOffset(0, 4, crowd->spacing));
+    for (std::size_t v = 0; v < crowd->vertexCount; ++v)
+        moved = std::max(moved, double(glm::length(crowd->positions[crowd->vertexCount + v] - d -
+                                                   crowd->positions[v])));
+    EXPECT_GT(moved, 0.01);
+    o.instances = 0;
+    EXPECT_FALSE(skinCrowdOnCpu(*model, o));
+}
+
+// ---------------------------------------------------------------------------------------------
 // PNG.
 
 Image testImage(std::uint32_t w, std::uint32_t h) {
@@ -437,6 +503,9 @@ TEST_F(render_gpu, FrameIsShadedRightSideUpAndTheHookRunsFirst) {
     });
     ASSERT_TRUE(image);
     EXPECT_EQ(hookCalls, 1);
+    const FrameTimes times = r.lastFrameTimes();
+    EXPECT_GE(times.total, times.record);
+    EXPECT_NE(times.device.count(), 0);  // measured (> 0) or unknown (-1)
     // The apex is near the top: row 20 is narrower than row 40.
     auto width = [&](std::uint32_t j) {
         int n = 0;

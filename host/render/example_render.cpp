@@ -48,7 +48,7 @@ vqm::Status run(const vqm::render::RenderArguments& args) {
                        args.loop ? vqm::gltf::TimeMode::loop : vqm::gltf::TimeMode::clamp,
                        args.instances};
     Image image;
-    double recordUs = 0, totalUs = 0;
+    double recordUs = 0, totalUs = 0, deviceUs = 0;
     for (std::uint32_t f = 0; f < args.frames; ++f) {
         crowd.time = args.time + f / 30.0;
         auto c = skinCrowdOnCpu(*model, crowd);
@@ -63,11 +63,14 @@ vqm::Status run(const vqm::render::RenderArguments& args) {
         image = std::move(*frame);
         recordUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().record).count();
         totalUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().total).count();
+        deviceUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().device).count();
     }
     if (auto s = writePng(args.output, image); !s) return s;
-    std::printf("%s: %u instance(s), %ux%u, %u frame(s) on %s: record %.1f us, frame %.1f us\n",
+    std::printf("%s: %u instance(s), %ux%u, %u frame(s) on %s: %.1f frames/s (render only), "
+                "record %.1f us, device %.1f us a frame\n",
                 args.output.c_str(), args.instances, image.width, image.height, args.frames,
-                renderer->deviceName().c_str(), recordUs / args.frames, totalUs / args.frames);
+                renderer->deviceName().c_str(), 1e6 * args.frames / totalUs,
+                recordUs / args.frames, deviceUs / args.frames);
     return {};
 }
 

@@ -95,15 +95,17 @@ Result<gpu::UniqueInstance> createInstance(const RendererOptions& options, Messa
     return gpu::UniqueInstance(instance);
 }
 
-// The first queue family with graphics and compute; UINT32_MAX when none.
-std::uint32_t graphicsComputeFamily(VkPhysicalDevice pd) {
+// The first queue family with graphics and compute (UINT32_MAX when none), and its timestamp bits.
+std::uint32_t graphicsComputeFamily(VkPhysicalDevice pd, std::uint32_t* timestampBits = nullptr) {
     std::uint32_t n = 0;
     vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
     std::vector<VkQueueFamilyProperties> families(n);
     vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, families.data());
     for (std::uint32_t i = 0; i < n; ++i)
-        if ((families[i].queueFlags & kFamilyFlags) == kFamilyFlags && families[i].queueCount > 0)
+        if ((families[i].queueFlags & kFamilyFlags) == kFamilyFlags && families[i].queueCount > 0) {
+            if (timestampBits != nullptr) *timestampBits = families[i].timestampValidBits;
             return i;
+        }
     return UINT32_MAX;
 }
 
@@ -153,25 +155,26 @@ Status pickDevice(Device& d, const std::string& selector) {
         best = rank(p.deviceType);
         d.physical = pds[i];
         d.name = p.deviceName;
+        d.timestampPeriodNs = double(p.limits.timestampPeriod);
     }
     if (best < 0)
         return makeError(Errc::device, "no Vulkan 1.1 device with a graphics + compute queue "
                                        "matches --device " + selector +
                                        " (is mesa-vulkan-drivers (lavapipe) installed?)");
-    d.family = graphicsComputeFamily(d.physical);
+    d.family = graphicsComputeFamily(d.physical, &d.timestampBits);
     vkGetPhysicalDeviceMemoryProperties(d.physical, &d.memory);
     return {};
 }
 
 Status createLogicalDevice(Device& d) {
     const float priority = 1.0f;
-    VkDeviceQueueCreateInfo queueInfo{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-    queueInfo.queueFamilyIndex = d.family;
-    queueInfo.queueCount = 1;
-    queueInfo.pQueuePriorities = &priority;
-    VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    info.queueCreateInfoCount = 1;
-    info.pQueueCreateInfos = &queueInfo;
+    const VkDeviceQueueCreateInfo queue{.sType = VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO,
+                                        .queueFamilyIndex = d.family,
+                                        .queueCount = 1,
+                                        .pQueuePriorities = &priority};
+    const VkDeviceCreateInfo info{.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO,
+                                  .queueCreateInfoCount = 1,
+                                  .pQueueCreateInfos = &queue};
     VkDevice device = VK_NULL_HANDLE;
     if (auto s = gpu::check(vkCreateDevice(d.physical, &info, nullptr, &device), "vkCreateDevice"); !s)
         return s;

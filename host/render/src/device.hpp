@@ -42,6 +42,8 @@ struct Device {
     std::string name;
     gpu::UniqueDevice device;
     std::uint32_t family = 0;
+    std::uint32_t timestampBits = 0;  // of the family; 0: no timestamps
+    double timestampPeriodNs = 1.0;
     VkQueue queue = VK_NULL_HANDLE;
 };
 

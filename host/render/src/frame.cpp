@@ -36,12 +36,10 @@ Status Renderer::Impl::ensureTargets(ImageSize wanted) {
     info.width = wanted.width;
     info.height = wanted.height;
     info.layers = 1;
-    VkFramebuffer fb = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateFramebuffer(device.device.get(), &info, nullptr, &fb),
-                            "vkCreateFramebuffer");
-        !s)
-        return s;
-    framebuffer = UniqueFramebuffer(device.device.get(), fb);
+    auto fb = createOwned<UniqueFramebuffer>(device.device.get(), vkCreateFramebuffer, info,
+                                             "vkCreateFramebuffer");
+    if (!fb) return fb.error();
+    framebuffer = std::move(*fb);
     auto rb = createBuffer(device, 4 * VkDeviceSize(wanted.width) * wanted.height,
                            VK_BUFFER_USAGE_TRANSFER_DST_BIT, Memory::host);
     if (!rb) return rb.error();
@@ -131,6 +129,11 @@ void Renderer::Impl::recordReadback() const {
 
 Status Renderer::Impl::record(const Camera& camera, const RecordHook& beforeDraw) {
     if (auto s = begin(commands); !s) return s;
+    if (commands.timestamps) {
+        vkCmdResetQueryPool(commands.buffer, commands.timestamps.get(), 0, 2);
+        vkCmdWriteTimestamp(commands.buffer, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+                            commands.timestamps.get(), 0);
+    }
     if (beforeDraw) {
         if (auto s = beforeDraw(commands.buffer); !s) {
             (void)vkEndCommandBuffer(commands.buffer);  // nothing is submitted
@@ -140,7 +143,26 @@ Status Renderer::Impl::record(const Camera& camera, const RecordHook& beforeDraw
     recordVertexBarrier();
     recordPass(camera);
     recordReadback();
+    if (commands.timestamps)
+        vkCmdWriteTimestamp(commands.buffer, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT,
+                            commands.timestamps.get(), 1);
     return {};
+}
+
+// The device time between the frame's two timestamps; -1 ns without timestamps.
+Result<std::chrono::nanoseconds> Renderer::Impl::deviceTime() const {
+    if (!commands.timestamps) return std::chrono::nanoseconds(-1);
+    std::array<std::uint64_t, 2> ticks{};
+    if (auto s = gpu::check(vkGetQueryPoolResults(device.device.get(), commands.timestamps.get(), 0,
+                                                  2, sizeof ticks, ticks.data(), sizeof(std::uint64_t),
+                                                  VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+                            "vkGetQueryPoolResults");
+        !s)
+        return s.error();
+    const std::uint64_t mask =
+        device.timestampBits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << device.timestampBits) - 1;
+    const double ns = double((ticks[1] - ticks[0]) & mask) * device.timestampPeriodNs;
+    return std::chrono::nanoseconds(std::int64_t(ns));
 }
 
 Result<Image> Renderer::renderFrame(const Camera& camera, const RecordHook& beforeDraw) {
@@ -160,8 +182,11 @@ Result<Image> Renderer::renderFrame(const Camera& camera, const RecordHook& befo
     image.rgba.resize(4 * std::size_t(image.width) * image.height);
     std::memcpy(image.rgba.data(), m.readback.mapped, image.rgba.size());
     const auto end = std::chrono::steady_clock::now();
+    auto deviceTime = m.deviceTime();
+    if (!deviceTime) return deviceTime.error();
     m.times.record = recorded - start;
     m.times.total = end - start;
+    m.times.device = *deviceTime;
     return image;
 }
 

@@ -53,24 +53,16 @@ Result<UniqueRenderPass> createRenderPass(const Device& d) {
     info.pSubpasses = &subpass;
     info.dependencyCount = std::uint32_t(deps.size());
     info.pDependencies = deps.data();
-    VkRenderPass pass = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateRenderPass(d.device.get(), &info, nullptr, &pass),
-                            "vkCreateRenderPass");
-        !s)
-        return s.error();
-    return UniqueRenderPass(d.device.get(), pass);
+    return createOwned<UniqueRenderPass>(d.device.get(), vkCreateRenderPass, info,
+                                         "vkCreateRenderPass");
 }
 
 Result<gpu::UniqueShaderModule> shaderModule(const Device& d, std::span<const std::uint32_t> code) {
     VkShaderModuleCreateInfo info{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
     info.codeSize = code.size_bytes();
     info.pCode = code.data();
-    VkShaderModule m = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateShaderModule(d.device.get(), &info, nullptr, &m),
-                            "vkCreateShaderModule");
-        !s)
-        return s.error();
-    return gpu::UniqueShaderModule(d.device.get(), m);
+    return createOwned<gpu::UniqueShaderModule>(d.device.get(), vkCreateShaderModule, info,
+                                                "vkCreateShaderModule");
 }
 
 Result<gpu::UniquePipelineLayout> createLayout(const Device& d) {
@@ -79,12 +71,8 @@ Result<gpu::UniquePipelineLayout> createLayout(const Device& d) {
     VkPipelineLayoutCreateInfo info{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
     info.pushConstantRangeCount = 1;
     info.pPushConstantRanges = &range;
-    VkPipelineLayout layout = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreatePipelineLayout(d.device.get(), &info, nullptr, &layout),
-                            "vkCreatePipelineLayout");
-        !s)
-        return s.error();
-    return gpu::UniquePipelineLayout(d.device.get(), layout);
+    return createOwned<gpu::UniquePipelineLayout>(d.device.get(), vkCreatePipelineLayout, info,
+                                                  "vkCreatePipelineLayout");
 }
 
 // The fixed-function state: two vec3 vertex bindings, triangle lists, no culling, depth LESS,

@@ -1,6 +1,7 @@
 // Renderer's state, shared by renderer.cpp (creation, mesh, uploads) and frame.cpp (frames).
 #pragma once
 
+#include <chrono>
 #include <span>
 
 #include "device.hpp"
@@ -42,6 +43,7 @@ struct Renderer::Impl {
     void recordVertexBarrier() const;
     void recordPass(const Camera& camera) const;
     void recordReadback() const;
+    Result<std::chrono::nanoseconds> deviceTime() const;
 };
 
 }  // namespace vqm::render

@@ -12,12 +12,8 @@ Result<gpu::UniqueDeviceMemory> allocate(const Device& d, const VkMemoryRequirem
     VkMemoryAllocateInfo info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     info.allocationSize = req.size;
     info.memoryTypeIndex = type;
-    VkDeviceMemory memory = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkAllocateMemory(d.device.get(), &info, nullptr, &memory),
-                            "vkAllocateMemory");
-        !s)
-        return s.error();
-    return gpu::UniqueDeviceMemory(d.device.get(), memory);
+    return createOwned<gpu::UniqueDeviceMemory>(d.device.get(), vkAllocateMemory, info,
+                                                "vkAllocateMemory");
 }
 
 }  // namespace
@@ -29,22 +25,19 @@ Result<OwnedBuffer> createBuffer(const Device& d, VkDeviceSize bytes, VkBufferUs
     info.size = bytes;
     info.usage = usage;
     info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-    VkBuffer buffer = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateBuffer(dev, &info, nullptr, &buffer), "vkCreateBuffer"); !s)
-        return s.error();
-    OwnedBuffer b;
-    b.buffer = gpu::UniqueBuffer(dev, buffer);
-    b.bytes = bytes;
+    auto buffer = createOwned<gpu::UniqueBuffer>(dev, vkCreateBuffer, info, "vkCreateBuffer");
+    if (!buffer) return buffer.error();
     VkMemoryRequirements req{};
-    vkGetBufferMemoryRequirements(dev, buffer, &req);
+    vkGetBufferMemoryRequirements(dev, buffer->get(), &req);
     const VkMemoryPropertyFlags flags =
         memory == Memory::host
             ? VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
             : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
     auto mem = allocate(d, req, flags);
     if (!mem) return mem.error();
-    b.memory = std::move(*mem);
-    if (auto s = gpu::check(vkBindBufferMemory(dev, buffer, b.memory.get(), 0), "vkBindBufferMemory");
+    OwnedBuffer b{std::move(*mem), std::move(*buffer), bytes, nullptr};
+    if (auto s = gpu::check(vkBindBufferMemory(dev, b.buffer.get(), b.memory.get(), 0),
+                            "vkBindBufferMemory");
         !s)
         return s.error();
     if (memory == Memory::host) {
@@ -71,53 +64,56 @@ Result<OwnedImage> createImage(const Device& d, std::uint32_t width, std::uint32
     info.tiling = VK_IMAGE_TILING_OPTIMAL;
     info.usage = usage;
     info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-    VkImage image = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateImage(dev, &info, nullptr, &image), "vkCreateImage"); !s)
-        return s.error();
-    OwnedImage out;
-    out.image = UniqueImage(dev, image);
+    auto image = createOwned<UniqueImage>(dev, vkCreateImage, info, "vkCreateImage");
+    if (!image) return image.error();
     VkMemoryRequirements req{};
-    vkGetImageMemoryRequirements(dev, image, &req);
+    vkGetImageMemoryRequirements(dev, image->get(), &req);
     auto mem = allocate(d, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
     if (!mem) return mem.error();
-    out.memory = std::move(*mem);
-    if (auto s = gpu::check(vkBindImageMemory(dev, image, out.memory.get(), 0), "vkBindImageMemory"); !s)
+    OwnedImage out{std::move(*mem), std::move(*image), {}};
+    if (auto s = gpu::check(vkBindImageMemory(dev, out.image.get(), out.memory.get(), 0),
+                            "vkBindImageMemory");
+        !s)
         return s.error();
     VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-    view.image = image;
+    view.image = out.image.get();
     view.viewType = VK_IMAGE_VIEW_TYPE_2D;
     view.format = format;
     view.subresourceRange = {aspect, 0, 1, 0, 1};
-    VkImageView v = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateImageView(dev, &view, nullptr, &v), "vkCreateImageView"); !s)
-        return s.error();
-    out.view = UniqueImageView(dev, v);
+    auto v = createOwned<UniqueImageView>(dev, vkCreateImageView, view, "vkCreateImageView");
+    if (!v) return v.error();
+    out.view = std::move(*v);
     return out;
 }
 
 Result<Commands> createCommands(const Device& d) {
     VkDevice dev = d.device.get();
-    Commands c;
     VkCommandPoolCreateInfo pool{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     pool.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
     pool.queueFamilyIndex = d.family;
-    VkCommandPool p = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateCommandPool(dev, &pool, nullptr, &p), "vkCreateCommandPool"); !s)
-        return s.error();
-    c.pool = gpu::UniqueCommandPool(dev, p);
+    auto p = createOwned<gpu::UniqueCommandPool>(dev, vkCreateCommandPool, pool, "vkCreateCommandPool");
+    if (!p) return p.error();
+    Commands c;
+    c.pool = std::move(*p);
     VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-    alloc.commandPool = p;
+    alloc.commandPool = c.pool.get();
     alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
     alloc.commandBufferCount = 1;
     if (auto s = gpu::check(vkAllocateCommandBuffers(dev, &alloc, &c.buffer),
                             "vkAllocateCommandBuffers");
         !s)
         return s.error();
-    VkFenceCreateInfo fence{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-    VkFence f = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateFence(dev, &fence, nullptr, &f), "vkCreateFence"); !s)
-        return s.error();
-    c.fence = gpu::UniqueFence(dev, f);
+    const VkFenceCreateInfo fence{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    auto f = createOwned<gpu::UniqueFence>(dev, vkCreateFence, fence, "vkCreateFence");
+    if (!f) return f.error();
+    c.fence = std::move(*f);
+    if (d.timestampBits == 0) return c;
+    VkQueryPoolCreateInfo query{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    query.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    query.queryCount = 2;
+    auto q = createOwned<gpu::UniqueQueryPool>(dev, vkCreateQueryPool, query, "vkCreateQueryPool");
+    if (!q) return q.error();
+    c.timestamps = std::move(*q);
     return c;
 }
 

@@ -15,6 +15,15 @@ using UniqueImageView = gpu::Unique<VkDevice, VkImageView, vkDestroyImageView>;
 using UniqueRenderPass = gpu::Unique<VkDevice, VkRenderPass, vkDestroyRenderPass>;
 using UniqueFramebuffer = gpu::Unique<VkDevice, VkFramebuffer, vkDestroyFramebuffer>;
 
+// vkCreate*(device, &info, nullptr, &handle) (or vkAllocateMemory), checked, into its owner U:
+// one place for the create-check-own steps of every object the renderer makes.
+template <typename U, typename Create, typename Info>
+Result<U> createOwned(VkDevice device, Create create, const Info& info, const char* call) {
+    decltype(U().get()) handle = VK_NULL_HANDLE;
+    if (auto s = gpu::check(create(device, &info, nullptr, &handle), call); !s) return s.error();
+    return U(device, handle);
+}
+
 // A buffer and its memory (memory first: destroyed after the buffer). Host-visible buffers are
 // host-coherent and mapped for their whole life.
 struct OwnedBuffer {
@@ -39,11 +48,13 @@ struct OwnedImage {
 Result<OwnedImage> createImage(const Device& d, std::uint32_t width, std::uint32_t height,
                                VkFormat format, VkImageUsageFlags usage, VkImageAspectFlags aspect);
 
-// A primary command buffer from a resettable pool, and the fence its submissions signal.
+// A primary command buffer from a resettable pool, the fence its submissions signal, and two
+// timestamp queries (absent when the family writes none).
 struct Commands {
     gpu::UniqueCommandPool pool;
     VkCommandBuffer buffer = VK_NULL_HANDLE;  // freed with the pool
     gpu::UniqueFence fence;
+    gpu::UniqueQueryPool timestamps;
 };
 Result<Commands> createCommands(const Device& d);
 // Begins c.buffer for one submission (resetting it).

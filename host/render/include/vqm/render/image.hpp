@@ -12,8 +12,7 @@ namespace vqm::render {
 // width x height pixels, 4 bytes each (R, G, B, A; sRGB-unaware 8-bit values), rows top first:
 // pixel (i, j) (column i, row j) starts at byte 4 * (j * width + i).
 struct Image {
-    std::uint32_t width = 0;
-    std::uint32_t height = 0;
+    std::uint32_t width = 0, height = 0;
     std::vector<std::uint8_t> rgba;
 
     std::uint8_t alpha(std::uint32_t i, std::uint32_t j) const {

@@ -63,6 +63,9 @@ using RecordHook = std::function<Status(VkCommandBuffer)>;
 struct FrameTimes {
     std::chrono::nanoseconds record{0};  // host time to record the command buffer
     std::chrono::nanoseconds total{0};   // record + submit + wait + read back
+    // Device time from the frame's first to its last command (timestamp queries, the hook
+    // included); negative when the queue cannot write timestamps.
+    std::chrono::nanoseconds device{-1};
 };
 
 class Renderer {
