@@ -4,7 +4,9 @@
 # depth buffer into an RGBA8 image and writes PNG files (libpng, Debian libpng-dev). The camera
 # maths and the option parsers are plain functions; the crowd helper skins on the CPU with vqm's
 # reference. The Vulkan functions come from vqm_gpu's volk (one loader per process).
-if(NOT TARGET vqm_gpu)  # a build without Vulkan (VQM_BUILD_GPU=OFF) has no renderer
+option(VQM_BUILD_RENDER "Build the offscreen renderer (host/render, libpng) and its example"
+  ${PROJECT_IS_TOP_LEVEL})
+if(NOT VQM_BUILD_RENDER OR NOT TARGET vqm_gpu)  # the renderer needs Vulkan (VQM_BUILD_GPU)
   return()
 endif()
 find_package(PNG REQUIRED)

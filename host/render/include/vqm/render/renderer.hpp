@@ -14,13 +14,16 @@
 //      culling, diffuse shading of the interpolated normal (two-sided: |n . l|) with an ambient
 //      term, alpha 255 wherever a triangle covers a pixel centre;
 //   4. a copy of the image into a host-visible buffer, then the host reads it.
-// The call submits, waits for the fence and returns the image (row 0 at the top). Uploads
+// The call submits, waits for the fence and returns the image (row 0 at the top): one frame at a
+// time, so when the hook runs the previous frame's reads of the vertex buffers are complete and
+// the hook needs no barrier before writing them. The hook records outside a render pass. Uploads
 // (uploadVertices) are submitted and waited for separately, and end with a transfer write ->
 // vertex attribute read barrier.
 //
 // Vertex buffers: two device-local VkBuffers (usage VERTEX_BUFFER | STORAGE_BUFFER |
 // TRANSFER_DST), packed float x, y, z per vertex (12 bytes, the layout of gpu::SkinTarget's
-// positions and normals: instance i's vertex v at element i * vertexCount + v).
+// positions and normals: instance i's vertex v at element i * vertexCount + v), so that a skinning
+// job can write them directly: gpu::SkinTargets{{positions, 0}, {normals, 0}}.
 //
 // Not thread-safe; move-only; every Vulkan object is destroyed in reverse order of creation,
 // the device after a vkDeviceWaitIdle.
