@@ -557,7 +557,7 @@ plus written) as the roofline, and the host's memcpy rate; the point transform (
 layouts; on Vulkan both shader forms, quaternion and affine, kernel-only by GPU timestamps and
 end to end, host memory to host memory, wall time); hierarchy concatenation, joints a second
 (instances of a 64-joint tree, and one deep chain); linear blend skinning, vertices a second
-(4 influences, positions and normals; the CPU reference, and on Vulkan gpu::SkinningJob
+(4 influences, positions and normals; the CPU reference, and on Vulkan the skinning job
 kernel-only and end to end). The machine (CPU, cores, memory,
 kernel, load average, date) and each device's driver come first. Two warm-up runs first
 (pipeline compilation stays out of the figures), then K repetitions: the table gives the
