@@ -2,41 +2,37 @@
 
 namespace vqm {
 
+namespace {
+
+struct ErrcName {
+    Errc code;
+    const char* name;
+};
+
+constexpr ErrcName kErrcNames[] = {
+    {Errc::invalid_argument, "invalid argument"},
+    {Errc::zero_quaternion, "zero quaternion"},
+    {Errc::non_finite, "non-finite value"},
+    {Errc::singular_matrix, "singular matrix"},
+    {Errc::projective_matrix, "projective matrix"},
+    {Errc::hierarchy_cycle, "hierarchy cycle"},
+    {Errc::index_out_of_range, "index out of range"},
+    {Errc::size_mismatch, "size mismatch"},
+    {Errc::io, "I/O error"},
+    {Errc::parse, "parse error"},
+    {Errc::device, "device error"},
+    {Errc::unsupported, "unsupported"},
+    {Errc::no_vulkan, "no Vulkan"},
+    {Errc::no_suitable_device, "no suitable device"},
+    {Errc::out_of_device_memory, "out of device memory"},
+    {Errc::device_lost, "device lost"},
+};
+
+}  // namespace
+
 const char* errcName(Errc code) noexcept {
-    switch (code) {
-        case Errc::invalid_argument:
-            return "invalid argument";
-        case Errc::zero_quaternion:
-            return "zero quaternion";
-        case Errc::non_finite:
-            return "non-finite value";
-        case Errc::singular_matrix:
-            return "singular matrix";
-        case Errc::projective_matrix:
-            return "projective matrix";
-        case Errc::hierarchy_cycle:
-            return "hierarchy cycle";
-        case Errc::index_out_of_range:
-            return "index out of range";
-        case Errc::size_mismatch:
-            return "size mismatch";
-        case Errc::io:
-            return "I/O error";
-        case Errc::parse:
-            return "parse error";
-        case Errc::device:
-            return "device error";
-        case Errc::unsupported:
-            return "unsupported";
-        case Errc::no_vulkan:
-            return "no Vulkan";
-        case Errc::no_suitable_device:
-            return "no suitable device";
-        case Errc::out_of_device_memory:
-            return "out of device memory";
-        case Errc::device_lost:
-            return "device lost";
-    }
+    for (const ErrcName& e : kErrcNames)
+        if (e.code == code) return e.name;
     return "unknown error";
 }
 
