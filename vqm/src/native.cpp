@@ -6,6 +6,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "native_kernels.hpp"
 
@@ -213,16 +214,14 @@ struct HierarchyTask {
 }  // namespace
 
 const char* pathName(Path path) noexcept {
-    switch (path) {
-        case Path::automatic:
-            return "automatic";
-        case Path::portable:
-            return "portable";
-        case Path::avx2:
-            return "avx2";
-        case Path::avx512:
-            return "avx512";
-    }
+    constexpr std::pair<Path, const char*> kNames[] = {
+        {Path::automatic, "automatic"},
+        {Path::portable, "portable"},
+        {Path::avx2, "avx2"},
+        {Path::avx512, "avx512"},
+    };
+    for (const auto& [p, name] : kNames)
+        if (p == path) return name;
     return "unknown";
 }
 
@@ -245,11 +244,21 @@ std::vector<Path> supportedPaths() {
 
 // ---------------------------------------------------------------------------------------------
 
-template <typename T>
-Status validate(const TransformPointsJob<T>& job, const Options& options) {
+namespace {
+
+// The reference's checks first, then whether this CPU and build run the requested path.
+template <typename Job>
+Status validateJob(const Job& job, const Options& options) {
     if (auto s = job.validate(); !s) return s;
     if (!pathSupported(options.path)) return unsupportedPath(options.path);
     return {};
+}
+
+}  // namespace
+
+template <typename T>
+Status validate(const TransformPointsJob<T>& job, const Options& options) {
+    return validateJob(job, options);
 }
 
 template <typename T>
@@ -264,9 +273,7 @@ Status run(const TransformPointsJob<T>& job, const Options& options) {
 
 template <typename T>
 Status validate(const LocalToModelJob<T>& job, const Options& options) {
-    if (auto s = job.validate(); !s) return s;
-    if (!pathSupported(options.path)) return unsupportedPath(options.path);
-    return {};
+    return validateJob(job, options);
 }
 
 template <typename T>
