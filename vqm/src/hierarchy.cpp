@@ -6,16 +6,21 @@
 
 namespace vqm {
 
+Status checkParent(std::size_t joint, std::int32_t parent, std::size_t joints) {
+    if (parent >= -1 && static_cast<std::int64_t>(parent) < static_cast<std::int64_t>(joints))
+        return {};
+    return makeError(Errc::index_out_of_range, "joint " + std::to_string(joint) + " has parent " +
+                                                   std::to_string(parent) + ", outside [-1, " +
+                                                   std::to_string(joints) + ")");
+}
+
 Result<HierarchyLevels> analyzeHierarchy(std::span<const std::int32_t> parents) {
     if (parents.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
         return makeError(Errc::invalid_argument, "hierarchy has more than 2^31-1 joints");
     const auto n = static_cast<std::uint32_t>(parents.size());
     for (std::uint32_t j = 0; j < n; ++j) {
         const std::int32_t p = parents[j];
-        if (p < -1 || p >= static_cast<std::int32_t>(n))
-            return makeError(Errc::index_out_of_range,
-                             "joint " + std::to_string(j) + " has parent " + std::to_string(p) +
-                                 ", outside [-1, " + std::to_string(n) + ")");
+        if (auto s = checkParent(j, p, n); !s) return s.error();
         if (p == static_cast<std::int32_t>(j))
             return makeError(Errc::hierarchy_cycle,
                              "joint " + std::to_string(j) + " is its own parent");

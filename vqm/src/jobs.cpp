@@ -100,10 +100,7 @@ Status checkLevels(std::span<const std::int32_t> parents, const HierarchyLevels&
                              " joints, the parent array has " + std::to_string(n));
     for (std::size_t j = 0; j < n; ++j) {
         const std::int32_t p = parents[j];
-        if (p < -1 || p >= static_cast<std::int64_t>(n))
-            return makeError(Errc::index_out_of_range,
-                             "joint " + std::to_string(j) + " has parent " + std::to_string(p) +
-                                 ", outside [-1, " + std::to_string(n) + ")");
+        if (auto s = checkParent(j, p, n); !s) return s;
         const std::uint32_t want = p < 0 ? 0u : lv.depth[static_cast<std::size_t>(p)] + 1u;
         if (lv.depth[j] != want)
             return makeError(

@@ -3,6 +3,7 @@
 // array once and finds an order in which every parent precedes its children, grouped by depth.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -27,5 +28,9 @@ struct HierarchyLevels {
 // derives its levels. O(n) time and memory. Errors: index_out_of_range, hierarchy_cycle (a
 // self-parent is a cycle of length 1), invalid_argument for more than INT32_MAX joints.
 Result<HierarchyLevels> analyzeHierarchy(std::span<const std::int32_t> parents);
+
+// Ok when `parent` is -1 or in [0, joints); otherwise index_out_of_range, with a message that
+// names the joint, its parent and the range.
+Status checkParent(std::size_t joint, std::int32_t parent, std::size_t joints);
 
 }  // namespace vqm
