@@ -42,17 +42,21 @@ struct Kernels {
 
     template <typename T>
     PointKernel<T> points() const {
-        if constexpr (sizeof(T) == sizeof(float))
-            return pointsFloat;
-        else
-            return pointsDouble;
+        return ofWidth<T>(pointsFloat, pointsDouble);
     }
     template <typename T>
     HierarchyKernel<T> hierarchy() const {
+        return ofWidth<T>(hierarchyFloat, hierarchyDouble);
+    }
+
+  private:
+    // The float or the double one of a pair of kernels, by the scalar T.
+    template <typename T, typename F, typename D>
+    static auto ofWidth(F forFloat, D forDouble) {
         if constexpr (sizeof(T) == sizeof(float))
-            return hierarchyFloat;
+            return forFloat;
         else
-            return hierarchyDouble;
+            return forDouble;
     }
 };
 
