@@ -17,6 +17,7 @@ endif()
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(VqmLibrary)
 
 find_package(glm CONFIG REQUIRED)
 find_package(Threads REQUIRED)
