@@ -21,20 +21,11 @@
 namespace vqm::test {
 namespace {
 
-template <typename T>
-class PointsJob : public ::testing::Test {};
-TYPED_TEST_SUITE(PointsJob, Scalars, ScalarNames);
-template <typename T>
-class ModelJob : public ::testing::Test {};
-TYPED_TEST_SUITE(ModelJob, Scalars, ScalarNames);
+VQM_SCALAR_TEST_SUITE(PointsJob);
+VQM_SCALAR_TEST_SUITE(ModelJob);
 
 template <typename T>
 constexpr T kSentinel = T(-12345.5);
-
-template <typename T>
-VQMd toDouble(const BasicVQM<T>& t) {
-    return VQMd(VQMd::Unchecked{}, Vec3<double>(t.v()), Quat<double>(t.q()), Mat3<double>(t.M()));
-}
 
 // `count` random points in [-5,5]^3 stored with `stride`; the padding holds the sentinel.
 template <typename T>

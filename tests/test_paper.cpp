@@ -15,6 +15,7 @@
 
 #include "vqm/paper.hpp"
 #include "vqm/vqm.hpp"
+#include "vqm_property_test_support.hpp"
 #include "vqm_test_support.hpp"
 
 namespace vqm::test {
@@ -22,20 +23,7 @@ namespace {
 
 using paper::Triple;
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kCases = 4000;
-
-struct Worst {
-    double err = 0.0;
-    int index = -1;
-    void add(double e, int i) {
-        if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
-        if (e > err || index < 0) {
-            err = e;
-            index = i;
-        }
-    }
-};
 
 template <typename T, int C, int R>
 double matErr(const glm::mat<C, R, T, glm::defaultp>& got,
@@ -56,15 +44,6 @@ double vec4Err(const Vec4<T>& got, const Vec4<T>& want) {
     return e;
 }
 
-template <typename T>
-Quat<T> rotZ(double degrees) {
-    return quatAxisAngle(Vec3<T>(T(0), T(0), T(1)), T(degrees * kPi / 180.0)).value();
-}
-template <typename T>
-Quat<T> rotX(double degrees) {
-    return quatAxisAngle(Vec3<T>(T(1), T(0), T(0)), T(degrees * kPi / 180.0)).value();
-}
-
 // A quaternion of random length in [0.5, 2]: the quaternion-matrix rules do not need unit q.
 template <typename T>
 Quat<T> anyQuat(Random& rng) {
@@ -78,17 +57,11 @@ Mat4<T> anyMat4(Random& rng) {
     return m;
 }
 template <typename T>
-BasicVQM<T> randomVQM(Random& rng, bool generalM) {
-    return rng.vqm(generalM).cast<T>();
-}
-template <typename T>
 Mat4<T> blockdiag(const Mat3<T>& R) {
     return Mat4<T>(R);
 }
 
-template <typename T>
-class Paper : public ::testing::Test {};
-TYPED_TEST_SUITE(Paper, Scalars, ScalarNames);
+VQM_SCALAR_TEST_SUITE(Paper);
 
 // ---------------------------------------------------------------------------------------------
 // The properties the paper lists (MATH.md 3.3): all true.

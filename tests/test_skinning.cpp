@@ -22,9 +22,7 @@
 namespace vqm::test {
 namespace {
 
-template <typename T>
-class Skinning : public ::testing::Test {};
-TYPED_TEST_SUITE(Skinning, Scalars, ScalarNames);
+VQM_SCALAR_TEST_SUITE(Skinning);
 
 template <typename T>
 std::vector<SkinPaletteStd430> paletteOf(const TestSkinPose<T>& pose, std::size_t instances) {

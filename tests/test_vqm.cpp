@@ -10,36 +10,16 @@
 #include <gtest/gtest.h>
 
 #include "vqm/vqm.hpp"
+#include "vqm_property_test_support.hpp"
 #include "vqm_test_support.hpp"
 
 namespace vqm::test {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kCases = 4000;
 
 // ---------------------------------------------------------------------------------------------
 // Helpers.
-
-template <typename T>
-VQMd toDouble(const BasicVQM<T>& t) {
-    // Unchecked: keep the exact float values (no renormalisation in double).
-    return VQMd(VQMd::Unchecked{}, Vec3<double>(t.v()), Quat<double>(t.q()), Mat3<double>(t.M()));
-}
-
-template <typename T>
-BasicVQM<T> randomVQM(Random& rng, bool generalM) {
-    return rng.vqm(generalM).cast<T>();
-}
-
-template <typename T>
-Quat<T> rotZ(double degrees) {
-    return quatAxisAngle(Vec3<T>(T(0), T(0), T(1)), T(degrees * kPi / 180.0)).value();
-}
-template <typename T>
-Quat<T> rotX(double degrees) {
-    return quatAxisAngle(Vec3<T>(T(1), T(0), T(0)), T(degrees * kPi / 180.0)).value();
-}
 
 // Largest entry-wise error relative to max(1, |want|) (MATH.md 4).
 template <typename T, int N>
@@ -66,19 +46,6 @@ double vqmErr(const BasicVQM<T>& got, const VQMd& want) {
         {maxRelErr(got.v(), want.v()), quatErr(got.q(), want.q()), matErr(got.M(), want.M())});
 }
 
-// The worst case of a property test, so a failure names the case instead of flooding the log.
-struct Worst {
-    double err = 0.0;
-    int index = -1;
-    void add(double e, int i) {
-        if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
-        if (e > err || index < 0) {
-            err = e;
-            index = i;
-        }
-    }
-};
-
 // Sylvester's criterion: a symmetric 3x3 is positive definite iff its leading minors are > 0.
 bool positiveDefinite(const Mat3<double>& m) {
     const double m1 = m[0][0];
@@ -96,9 +63,7 @@ BasicVQM<T> reparametrised(const BasicVQM<T>& t, const Quat<T>& p) {
     return BasicVQM<T>(t.v(), t.q() * p, glm::transpose(glm::mat3_cast(p)) * t.M());
 }
 
-template <typename T>
-class Vqm : public ::testing::Test {};
-TYPED_TEST_SUITE(Vqm, Scalars, ScalarNames);
+VQM_SCALAR_TEST_SUITE(Vqm);
 
 // Absolute tolerance for the section 8 vectors: exact values up to rounding of the type.
 template <typename T>

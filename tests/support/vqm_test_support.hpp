@@ -115,6 +115,19 @@ struct ScalarNames {
 };
 using Scalars = ::testing::Types<float, double>;
 
+// Declares the typed test suite `Name` over Scalars: TYPED_TEST(Name, ...) then runs once in
+// float (Name/float) and once in double (Name/double), with TypeParam the scalar.
+#define VQM_SCALAR_TEST_SUITE(Name)         \
+    template <typename T>                   \
+    class Name : public ::testing::Test {}; \
+    TYPED_TEST_SUITE(Name, ::vqm::test::Scalars, ::vqm::test::ScalarNames)
+
+// t in double with its exact float values: Unchecked, so q is not renormalised in double.
+template <typename T>
+VQMd toDouble(const BasicVQM<T>& t) {
+    return VQMd(VQMd::Unchecked{}, Vec3<double>(t.v()), Quat<double>(t.q()), Mat3<double>(t.M()));
+}
+
 // The oracle: the affine 4x4 of [v, q, M] built from GLM's own matrix functions,
 // translate(v) * mat4_cast(q) * mat4(M), independent of vqm::toMatrix().
 inline glm::dmat4 oracleMatrix(const Vec3<double>& v, const Quat<double>& q,
