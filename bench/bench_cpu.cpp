@@ -23,6 +23,7 @@
 #include <map>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <string>
 #include <type_traits>
@@ -138,39 +139,42 @@ void split(std::size_t n, unsigned threads, F&& body) {
     pool().parallelFor(n, (grain + 63) / 64 * 64, threads, &Ctx::run, &ctx);
 }
 
+// Times body(begin, end) over [0, elements) split over the threads of arg 1; the counters count
+// the points of arg 0 at bytesPerPoint each.
+template <typename F>
+void timeSplit(benchmark::State& state, std::size_t elements, std::int64_t bytesPerPoint,
+               F&& body) {
+    const auto threads = static_cast<unsigned>(state.range(1));
+    for (auto _ : state) {
+        split(elements, threads, body);
+        benchmark::ClobberMemory();
+    }
+    setCounters(state, state.range(0), bytesPerPoint);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Roofline.
 
 // Args: points, threads, bytes per coordinate (4: the bytes of float points, 8: of double).
 void BM_Memcpy(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto threads = static_cast<unsigned>(state.range(1));
     const std::size_t elements = 3 * n * static_cast<std::size_t>(state.range(2)) / sizeof(float);
     auto& a = arrays<float>(elements);
-    for (auto _ : state) {
-        split(elements, threads, [&](std::size_t b, std::size_t e) {
-            std::memcpy(a.out->get() + b, a.in->get() + b, (e - b) * sizeof(float));
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 6 * state.range(2));
+    timeSplit(state, elements, 6 * state.range(2), [&](std::size_t b, std::size_t e) {
+        std::memcpy(a.out->get() + b, a.in->get() + b, (e - b) * sizeof(float));
+    });
 }
 
 // STREAM's Copy kernel, c[i] = a[i], as the compiler vectorises it: ordinary stores, so each
 // destination line is read before it is written (what a naive transform loop also pays).
 void BM_StreamCopy(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0)), elements = 3 * n;
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(elements);
-    for (auto _ : state) {
-        split(elements, threads, [&](std::size_t b, std::size_t e) {
-            const float* __restrict src = a.in->get();
-            float* __restrict dst = a.out->get();
-            for (std::size_t i = b; i < e; ++i) dst[i] = src[i];
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeSplit(state, elements, 24, [&](std::size_t b, std::size_t e) {
+        const float* __restrict src = a.in->get();
+        float* __restrict dst = a.out->get();
+        for (std::size_t i = b; i < e; ++i) dst[i] = src[i];
+    });
 }
 
 #if defined(__x86_64__)
@@ -179,27 +183,22 @@ void BM_StreamCopy(benchmark::State& state) {
 // aligned and every piece starts on a multiple of 64 floats.
 void BM_CopyNT(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0)), elements = 3 * n;
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(elements);
-    for (auto _ : state) {
-        split(elements, threads, [&](std::size_t b, std::size_t e) {
-            const float* src = a.in->get();
-            float* dst = a.out->get();
-            std::size_t i = b;
-            for (; i + 16 <= e; i += 16) {
-                const __m128 v0 = _mm_load_ps(src + i), v1 = _mm_load_ps(src + i + 4);
-                const __m128 v2 = _mm_load_ps(src + i + 8), v3 = _mm_load_ps(src + i + 12);
-                _mm_stream_ps(dst + i, v0);
-                _mm_stream_ps(dst + i + 4, v1);
-                _mm_stream_ps(dst + i + 8, v2);
-                _mm_stream_ps(dst + i + 12, v3);
-            }
-            for (; i < e; ++i) dst[i] = src[i];
-            _mm_sfence();
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeSplit(state, elements, 24, [&](std::size_t b, std::size_t e) {
+        const float* src = a.in->get();
+        float* dst = a.out->get();
+        std::size_t i = b;
+        for (; i + 16 <= e; i += 16) {
+            const __m128 v0 = _mm_load_ps(src + i), v1 = _mm_load_ps(src + i + 4);
+            const __m128 v2 = _mm_load_ps(src + i + 8), v3 = _mm_load_ps(src + i + 12);
+            _mm_stream_ps(dst + i, v0);
+            _mm_stream_ps(dst + i + 4, v1);
+            _mm_stream_ps(dst + i + 8, v2);
+            _mm_stream_ps(dst + i + 12, v3);
+        }
+        for (; i < e; ++i) dst[i] = src[i];
+        _mm_sfence();
+    });
 }
 
 // The same with 64-byte loads and non-temporal stores (AVX-512F), a full cache line per store:
@@ -222,95 +221,78 @@ void BM_CopyNT512(benchmark::State& state) {
         return;
     }
     const std::size_t n = static_cast<std::size_t>(state.range(0)), elements = 3 * n;
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(elements);
-    for (auto _ : state) {
-        split(elements, threads,
+    timeSplit(state, elements, 24,
               [&](std::size_t b, std::size_t e) { copyNT512(a.in->get(), a.out->get(), b, e); });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
 }
 #endif
 
 // ---------------------------------------------------------------------------------------------
 // Jobs.
 
-template <typename T>
-void BM_Reference(benchmark::State& state) {
+// Times `run(job)` on the transform of n points (arg 0), `stride` T apart in and out.
+template <typename T, typename Run>
+void timeTransformJob(benchmark::State& state, std::size_t stride, Run run) {
     const std::size_t n = static_cast<std::size_t>(state.range(0));
-    auto& a = arrays<T>(3 * n);
+    auto& a = arrays<T>(stride * n);
     const vqm::TransformPointsJob<T> job{
-        benchTransform<T>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}};
+        benchTransform<T>(), {a.in->get(), n, stride}, {a.out->get(), n, stride}, {}, {}};
     for (auto _ : state) {
-        if (!job.run().ok()) state.SkipWithError("job failed");
+        if (!run(job).ok()) state.SkipWithError("job failed");
         benchmark::ClobberMemory();
     }
-    setCounters(state, state.range(0), 6 * sizeof(T));
+    setCounters(state, state.range(0), 2 * stride * sizeof(T));
+}
+
+template <typename T>
+void timeNative(benchmark::State& state, std::size_t stride, const vqm::native::Options& o) {
+    timeTransformJob<T>(state, stride, [&](const vqm::TransformPointsJob<T>& job) {
+        return vqm::native::run(job, o);
+    });
+}
+
+// The bench pool, with the path of arg 1 and the threads of arg 2; nullopt, the row skipped,
+// where this CPU cannot run the path.
+std::optional<vqm::native::Options> pathOptions(benchmark::State& state) {
+    const auto path = static_cast<Path>(state.range(1));
+    if (!vqm::native::pathSupported(path)) {
+        state.SkipWithError("path not supported on this CPU");
+        return std::nullopt;
+    }
+    vqm::native::Options o;
+    o.pool = &pool();
+    o.path = path;
+    o.maxThreads = static_cast<unsigned>(state.range(2));
+    return o;
+}
+
+template <typename T>
+void BM_Reference(benchmark::State& state) {
+    timeTransformJob<T>(state, 3, [](const vqm::TransformPointsJob<T>& job) { return job.run(); });
 }
 
 // Args: points, path, threads, stores.
 template <typename T>
 void BM_Native(benchmark::State& state) {
-    const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto path = static_cast<Path>(state.range(1));
-    if (!vqm::native::pathSupported(path)) {
-        state.SkipWithError("path not supported on this CPU");
-        return;
-    }
-    auto& a = arrays<T>(3 * n);
-    vqm::native::Options o;
-    o.pool = &pool();
-    o.path = path;
-    o.maxThreads = static_cast<unsigned>(state.range(2));
-    o.stores = static_cast<Stores>(state.range(3));
-    const vqm::TransformPointsJob<T> job{
-        benchTransform<T>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}};
-    for (auto _ : state) {
-        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 6 * sizeof(T));
+    auto o = pathOptions(state);
+    if (!o) return;
+    o->stores = static_cast<Stores>(state.range(3));
+    timeNative<T>(state, 3, *o);
 }
 
 // vec4 in, vec4 out (16 bytes each way per float point). Args: points, path, threads.
 void BM_NativeVec4(benchmark::State& state) {
-    const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto path = static_cast<Path>(state.range(1));
-    if (!vqm::native::pathSupported(path)) {
-        state.SkipWithError("path not supported on this CPU");
-        return;
-    }
-    auto& a = arrays<float>(4 * n);
-    vqm::native::Options o;
-    o.pool = &pool();
-    o.path = path;
-    o.maxThreads = static_cast<unsigned>(state.range(2));
-    const vqm::TransformPointsJob<float> job{
-        benchTransform<float>(), {a.in->get(), n, 4}, {a.out->get(), n, 4}, {}, {}};
-    for (auto _ : state) {
-        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 32);
+    if (auto o = pathOptions(state)) timeNative<float>(state, 4, *o);
 }
 
 // A small batch on the best path, split over `threads` whatever its size (minItemsPerThread 1),
 // to measure what waking the pool costs against running inline. Args: points, threads.
 void BM_NativeSmall(benchmark::State& state) {
-    const std::size_t n = static_cast<std::size_t>(state.range(0));
-    auto& a = arrays<float>(3 * n);
     vqm::native::Options o;
     o.pool = &pool();
     o.maxThreads = static_cast<unsigned>(state.range(1));
     o.minItemsPerThread = 1;
-    const vqm::TransformPointsJob<float> job{
-        benchTransform<float>(), {a.in->get(), n, 3}, {a.out->get(), n, 3}, {}, {}};
-    for (auto _ : state) {
-        if (!vqm::native::run(job, o).ok()) state.SkipWithError("job failed");
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeNative<float>(state, 3, o);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -319,7 +301,6 @@ void BM_NativeSmall(benchmark::State& state) {
 // The loop anyone would write first with GLM: the affine precomputed once as mat3 + vec3.
 void BM_GlmMat3(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(3 * n);
     const vqm::VQM t = benchTransform<float>();
     const glm::mat3 A = glm::mat3_cast(t.q()) * t.M();
@@ -327,52 +308,38 @@ void BM_GlmMat3(benchmark::State& state) {
     static_assert(sizeof(glm::vec3) == 12);
     const auto* in = reinterpret_cast<const glm::vec3*>(a.in->get());
     auto* out = reinterpret_cast<glm::vec3*>(a.out->get());
-    for (auto _ : state) {
-        split(n, threads, [&](std::size_t b, std::size_t e) {
-            for (std::size_t i = b; i < e; ++i) out[i] = A * in[i] + v;
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeSplit(state, n, 24, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) out[i] = A * in[i] + v;
+    });
 }
 
 // The 4x4 version: out = (M4 * vec4(p, 1)).xyz.
 void BM_GlmMat4(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(3 * n);
     const glm::mat4 M4 = vqm::toMatrix(benchTransform<float>());
     const auto* in = reinterpret_cast<const glm::vec3*>(a.in->get());
     auto* out = reinterpret_cast<glm::vec3*>(a.out->get());
-    for (auto _ : state) {
-        split(n, threads, [&](std::size_t b, std::size_t e) {
-            for (std::size_t i = b; i < e; ++i) out[i] = glm::vec3(M4 * glm::vec4(in[i], 1.0f));
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeSplit(state, n, 24, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) out[i] = glm::vec3(M4 * glm::vec4(in[i], 1.0f));
+    });
 }
 
 #if VQM_BENCH_HAVE_EIGEN
 // Eigen's own expression: a 3xN column-major matrix is exactly packed x,y,z.
 void BM_EigenAffine(benchmark::State& state) {
     const std::size_t n = static_cast<std::size_t>(state.range(0));
-    const auto threads = static_cast<unsigned>(state.range(1));
     auto& a = arrays<float>(3 * n);
     const glm::mat4 M4 = vqm::toMatrix(benchTransform<float>());
     Eigen::Affine3f T = Eigen::Affine3f::Identity();
     for (int c = 0; c < 4; ++c)
         for (int r = 0; r < 3; ++r) T.matrix()(r, c) = M4[c][r];
-    for (auto _ : state) {
-        split(n, threads, [&](std::size_t b, std::size_t e) {
-            const auto cols = static_cast<Eigen::Index>(e - b);
-            Eigen::Map<const Eigen::Matrix3Xf> in(a.in->get() + 3 * b, 3, cols);
-            Eigen::Map<Eigen::Matrix3Xf> out(a.out->get() + 3 * b, 3, cols);
-            out.noalias() = T * in;
-        });
-        benchmark::ClobberMemory();
-    }
-    setCounters(state, state.range(0), 24);
+    timeSplit(state, n, 24, [&](std::size_t b, std::size_t e) {
+        const auto cols = static_cast<Eigen::Index>(e - b);
+        Eigen::Map<const Eigen::Matrix3Xf> in(a.in->get() + 3 * b, 3, cols);
+        Eigen::Map<Eigen::Matrix3Xf> out(a.out->get() + 3 * b, 3, cols);
+        out.noalias() = T * in;
+    });
 }
 #endif
 
@@ -480,6 +447,15 @@ benchmark::internal::Benchmark* reg(const std::string& name, void (*fn)(benchmar
         ->Unit(benchmark::kMicrosecond);
 }
 
+// Calls row(path, threads) for every path this CPU runs and every thread count.
+template <typename Row>
+void forPathsAndThreads(Row row) {
+    for (Path p : kPaths) {
+        if (!vqm::native::pathSupported(p)) continue;
+        for (std::int64_t t : threadCounts()) row(p, t);
+    }
+}
+
 void registerAll() {
     for (std::int64_t n : kSizes) {
         const std::string size = std::to_string(n / kM) + "M";
@@ -493,21 +469,18 @@ void registerAll() {
 #endif
         }
         reg("reference/float/" + size, BM_Reference<float>)->Args({n});
-        for (Path p : kPaths) {
-            if (!vqm::native::pathSupported(p)) continue;
-            for (std::int64_t t : threadCounts()) {
-                const std::string name = std::string("native/") + vqm::native::pathName(p) +
-                                         "/float/" + size + "/threads:" + std::to_string(t);
-                reg(name + "/stores:auto", BM_Native<float>)
-                    ->Args({n, std::int64_t(p), t, std::int64_t(Stores::automatic)});
-                // Beside automatic, the other kind of store: ordinary where automatic streams,
-                // streaming where it does not.
-                const bool streams = n * 12 >= std::int64_t(vqm::native::kStreamingThresholdBytes);
-                const Stores other = streams ? Stores::cached : Stores::streaming;
-                reg(name + (streams ? "/stores:cached" : "/stores:streaming"), BM_Native<float>)
-                    ->Args({n, std::int64_t(p), t, std::int64_t(other)});
-            }
-        }
+        forPathsAndThreads([&](Path p, std::int64_t t) {
+            const std::string name = std::string("native/") + vqm::native::pathName(p) + "/float/" +
+                                     size + "/threads:" + std::to_string(t);
+            reg(name + "/stores:auto", BM_Native<float>)
+                ->Args({n, std::int64_t(p), t, std::int64_t(Stores::automatic)});
+            // Beside automatic, the other kind of store: ordinary where automatic streams,
+            // streaming where it does not.
+            const bool streams = n * 12 >= std::int64_t(vqm::native::kStreamingThresholdBytes);
+            const Stores other = streams ? Stores::cached : Stores::streaming;
+            reg(name + (streams ? "/stores:cached" : "/stores:streaming"), BM_Native<float>)
+                ->Args({n, std::int64_t(p), t, std::int64_t(other)});
+        });
         for (std::int64_t t : threadCounts()) {
             const std::string th = "/threads:" + std::to_string(t);
             reg("glm_mat3/" + size + th, BM_GlmMat3)->Args({n, t});
@@ -539,14 +512,12 @@ void registerAll() {
         }
     }
     // vec4 layout (16 bytes in and out per point).
-    for (Path p : kPaths) {
-        if (!vqm::native::pathSupported(p)) continue;
-        for (std::int64_t t : threadCounts())
-            reg(std::string("native_vec4/") + vqm::native::pathName(p) +
-                    "/float/16M/threads:" + std::to_string(t),
-                BM_NativeVec4)
-                ->Args({16 * kM, std::int64_t(p), t});
-    }
+    forPathsAndThreads([](Path p, std::int64_t t) {
+        reg(std::string("native_vec4/") + vqm::native::pathName(p) +
+                "/float/16M/threads:" + std::to_string(t),
+            BM_NativeVec4)
+            ->Args({16 * kM, std::int64_t(p), t});
+    });
     // Small batches: where splitting starts to pay (kDefaultMinPointsPerThread).
     for (std::int64_t n : {1024, 8192, 32768, 65536, 131072, 262144, 524288, 1048576})
         for (std::int64_t t : threadCounts())
@@ -555,14 +526,12 @@ void registerAll() {
                 ->Args({n, t});
     // Hierarchy.
     reg("hierarchy/reference/10000x64", BM_HierarchyReference);
-    for (Path p : kPaths) {
-        if (!vqm::native::pathSupported(p)) continue;
-        for (std::int64_t t : threadCounts())
-            reg(std::string("hierarchy/native/") + vqm::native::pathName(p) +
-                    "/10000x64/threads:" + std::to_string(t),
-                BM_HierarchyNative)
-                ->Args({std::int64_t(p), t});
-    }
+    forPathsAndThreads([](Path p, std::int64_t t) {
+        reg(std::string("hierarchy/native/") + vqm::native::pathName(p) +
+                "/10000x64/threads:" + std::to_string(t),
+            BM_HierarchyNative)
+            ->Args({std::int64_t(p), t});
+    });
     for (std::int64_t t : threadCounts())
         reg("hierarchy/glm_mat4/10000x64/threads:" + std::to_string(t), BM_HierarchyMat4)
             ->Args({t});

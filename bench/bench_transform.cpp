@@ -110,19 +110,15 @@ void removeUntimed(benchmark::State& state, const std::string& out) {
     state.ResumeTiming();
 }
 
-// The copy roofline: read() + write() of the same file in 4 MiB blocks.
-void BM_CopyReadWrite4MiB(benchmark::State& state) {
-    const std::string out = outPath("rw");
-    std::vector<char> buf(std::size_t(4) << 20);
+// Times `body(in, out)` copying gIn to `out`, a file it opens and closes around each call; the
+// first repetition copies once untimed to warm the page cache and the file system.
+template <typename Body>
+void timeCopies(benchmark::State& state, const std::string& out, Body body) {
     auto copy = [&] {
         const int in = ::open(gIn.c_str(), O_RDONLY | O_CLOEXEC);
         const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
         if (in < 0 || o < 0) die("open");
-        for (ssize_t n; (n = ::read(in, buf.data(), buf.size())) != 0;) {
-            if (n < 0 && errno == EINTR) continue;
-            if (n < 0) die("read " + gIn);
-            writeAllFd(o, buf.data(), static_cast<std::size_t>(n), out);
-        }
+        body(in, o);
         ::close(in);
         if (::close(o) != 0) die("close " + out);
     };
@@ -134,6 +130,19 @@ void BM_CopyReadWrite4MiB(benchmark::State& state) {
         copy();
         removeUntimed(state, out);
     }
+}
+
+// The copy roofline: read() + write() of the same file in 4 MiB blocks.
+void BM_CopyReadWrite4MiB(benchmark::State& state) {
+    const std::string out = outPath("rw");
+    std::vector<char> buf(std::size_t(4) << 20);
+    timeCopies(state, out, [&](int in, int o) {
+        for (ssize_t n; (n = ::read(in, buf.data(), buf.size())) != 0;) {
+            if (n < 0 && errno == EINTR) continue;
+            if (n < 0) die("read " + gIn);
+            writeAllFd(o, buf.data(), static_cast<std::size_t>(n), out);
+        }
+    });
     setCounters(state);
 }
 
@@ -141,10 +150,7 @@ void BM_CopyReadWrite4MiB(benchmark::State& state) {
 void BM_CopyFileRange(benchmark::State& state) {
     const std::string out = outPath("cfr");
     bool usedSendfile = false;
-    auto copy = [&] {
-        const int in = ::open(gIn.c_str(), O_RDONLY | O_CLOEXEC);
-        const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-        if (in < 0 || o < 0) die("open");
+    timeCopies(state, out, [&](int in, int o) {
         for (std::uint64_t left = fileBytes(); left != 0;) {
             const std::size_t want =
                 static_cast<std::size_t>(std::min<std::uint64_t>(left, std::size_t(1) << 30));
@@ -158,17 +164,7 @@ void BM_CopyFileRange(benchmark::State& state) {
             if (n <= 0) die("copy " + gIn);
             left -= static_cast<std::uint64_t>(n);
         }
-        ::close(in);
-        if (::close(o) != 0) die("close " + out);
-    };
-    if (firstRepetition(out)) {
-        copy();
-        ::unlink(out.c_str());
-    }
-    for (auto _ : state) {
-        copy();
-        removeUntimed(state, out);
-    }
+    });
     state.SetLabel(usedSendfile ? "sendfile" : "copy_file_range");
     setCounters(state);
 }
