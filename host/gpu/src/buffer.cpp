@@ -82,6 +82,7 @@ VkResult allocateMemory(VkDevice device, const VkMemoryAllocateInfo& info, VkDev
 Result<Buffer> Buffer::create(const Context& context, VkDeviceSize bytes, VkBufferUsageFlags usage,
                               MemoryUse use) {
     if (bytes == 0) return makeError(Errc::invalid_argument, "a buffer of 0 bytes");
+    countCreation();
     const VkDevice device = context.device();
     Buffer b;
     VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};

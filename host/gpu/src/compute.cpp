@@ -59,6 +59,7 @@ Result<ComputePipeline> ComputePipeline::create(const Context& context, const Co
                                                 std::span<const SpecConstant> constants,
                                                 const char* entry) {
     if (spirv.empty()) return makeError(Errc::invalid_argument, "empty SPIR-V module");
+    countCreation();
     const VkDevice device = context.device();
 
     // Constant 0 is the workgroup size by convention; the caller's value wins.
@@ -118,6 +119,7 @@ void ComputePipeline::bind(VkCommandBuffer cb, const ComputeLayout& layout,
 Result<DescriptorSets> DescriptorSets::create(const Context& context, const ComputeLayout& layout,
                                               std::uint32_t count) {
     if (count == 0) return makeError(Errc::invalid_argument, "a pool of 0 descriptor sets");
+    countCreation();
     const VkDevice device = context.device();
     DescriptorSets d;
     d.types_ = layout.bindings();
@@ -172,6 +174,11 @@ void DescriptorSets::write(std::size_t set, std::span<const BufferBinding> bindi
 }
 
 Result<Submission> Submission::create(const Context& context) {
+    if (context.queue() == VK_NULL_HANDLE)
+        return makeError(Errc::invalid_argument,
+                         "the context has no queue (adopted without one): a blocking run needs "
+                         "one; record into the caller's command buffer instead");
+    countCreation();
     const VkDevice device = context.device();
     Submission s;
     s.queue_ = context.queue();
@@ -277,6 +284,7 @@ Result<TimestampQueries> TimestampQueries::create(const Context& context, std::u
     TimestampQueries t;
     const std::uint32_t bits = context.timestampValidBits();
     if (bits == 0 || count == 0) return t;
+    countCreation();
     t.periodNs_ = context.limits().timestampPeriod;
     t.mask_ = bits >= 64 ? ~std::uint64_t(0) : ((std::uint64_t(1) << bits) - 1);
     VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};

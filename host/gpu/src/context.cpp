@@ -75,13 +75,19 @@ std::string lower(std::string s) {
     return s;
 }
 
-// The queue family vqm uses: compute without graphics where there is one (a dedicated compute
-// queue), else any family with compute. UINT32_MAX when none.
-std::uint32_t pickQueueFamily(VkPhysicalDevice pd, std::uint32_t* timestampBits) {
+std::vector<VkQueueFamilyProperties> queueFamilies(VkPhysicalDevice pd) {
     std::uint32_t n = 0;
     vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
     std::vector<VkQueueFamilyProperties> families(n);
     vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, families.data());
+    return families;
+}
+
+// The queue family vqm uses: compute without graphics where there is one (a dedicated compute
+// queue), else any family with compute. UINT32_MAX when none.
+std::uint32_t pickQueueFamily(VkPhysicalDevice pd, std::uint32_t* timestampBits) {
+    const std::vector<VkQueueFamilyProperties> families = queueFamilies(pd);
+    const auto n = static_cast<std::uint32_t>(families.size());
     std::uint32_t best = UINT32_MAX;
     for (std::uint32_t i = 0; i < n; ++i) {
         const VkQueueFlags f = families[i].queueFlags;
@@ -317,10 +323,15 @@ struct Context::Impl {
     VkPhysicalDeviceProperties properties{};
     VkPhysicalDeviceMemoryProperties memory{};
     UniqueDevice device;
+    // The handles the jobs use: the owned ones above, or the caller's (adopted, never destroyed).
+    VkInstance instanceHandle = VK_NULL_HANDLE;
+    VkDevice deviceHandle = VK_NULL_HANDLE;
+    bool adopted = false;
     VkQueue queue = VK_NULL_HANDLE;
     std::uint32_t family = 0;
     std::uint32_t timestampBits = 0;
     UniquePipelineCache cache;
+    VkPipelineCache cacheHandle = VK_NULL_HANDLE;
     std::filesystem::path cacheFile;
     std::string cacheStatus = "disabled";
     std::uint32_t workgroupSize = 0;
@@ -334,6 +345,8 @@ struct Context::Impl {
     Impl(const Impl&) = delete;
     Impl& operator=(const Impl&) = delete;
     ~Impl() {
+        // An adopted device's queues are the caller's: only vqm's own submissions are waited for
+        // (by their owners, in the job state).
         if (device) vkDeviceWaitIdle(device.get());
         // Job state holds buffers and pipelines of this device: it goes first, newest first.
         while (!states.empty()) states.pop_back();
@@ -344,14 +357,14 @@ struct Context::Impl {
     }
 
     Status save() const {
-        if (!cache || cacheFile.empty()) return {};
+        if (!cache || cacheFile.empty() || adopted) return {};
         std::size_t n = 0;
-        if (auto s = check(vkGetPipelineCacheData(device.get(), cache.get(), &n, nullptr),
+        if (auto s = check(vkGetPipelineCacheData(deviceHandle, cache.get(), &n, nullptr),
                            "vkGetPipelineCacheData");
             !s)
             return s;
         std::vector<std::uint8_t> data(n);
-        if (auto s = check(vkGetPipelineCacheData(device.get(), cache.get(), &n, data.data()),
+        if (auto s = check(vkGetPipelineCacheData(deviceHandle, cache.get(), &n, data.data()),
                            "vkGetPipelineCacheData");
             !s)
             return s;
@@ -479,7 +492,7 @@ namespace {
 struct ContextSteps {
     static Status createMessenger(Context::Impl& self,
                                   const VkDebugUtilsMessengerCreateInfoEXT& messengerInfo) {
-        VkInstance inst = self.instance.get();
+        VkInstance inst = self.instanceHandle;
         auto createFn = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
             vkGetInstanceProcAddr(inst, "vkCreateDebugUtilsMessengerEXT"));
         auto destroyFn = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
@@ -498,7 +511,7 @@ struct ContextSteps {
 
     // Describes every device, picks one (selectDevice()) and opens it with one compute queue.
     static Status openDevice(Context::Impl& self) {
-        auto pds = physicalDevices(self.instance.get());
+        auto pds = physicalDevices(self.instanceHandle);
         if (!pds) return pds.error();
         for (std::uint32_t i = 0; i < pds->size(); ++i)
             self.devices.push_back(describeDevice((*pds)[i], i));
@@ -524,6 +537,7 @@ struct ContextSteps {
             !s)
             return s;
         self.device = UniqueDevice(device);
+        self.deviceHandle = device;
         vkGetDeviceQueue(device, self.family, 0, &self.queue);
         return {};
     }
@@ -561,7 +575,7 @@ struct ContextSteps {
                 seed = detail::loadPipelineCache(self.cacheFile, info, self.cacheStatus);
             }
         }
-        const VkDevice device = self.device.get();
+        const VkDevice device = self.deviceHandle;
         VkPipelineCacheCreateInfo cacheInfo{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
         cacheInfo.initialDataSize = seed.size();
         cacheInfo.pInitialData = seed.empty() ? nullptr : seed.data();
@@ -577,6 +591,7 @@ struct ContextSteps {
         }
         if (auto s = check(r, "vkCreatePipelineCache"); !s) return s;
         self.cache = UniquePipelineCache(device, cache);
+        self.cacheHandle = cache;
         return {};
     }
 };
@@ -604,11 +619,100 @@ Result<Context> Context::create(const ContextOptions& options) {
         createInstance(options.validation, options.synchronizationValidation, &messengerInfo);
     if (!instance) return instance.error();
     impl->instance = std::move(*instance);
+    impl->instanceHandle = impl->instance.get();
     if (options.validation)
         if (auto s = ContextSteps::createMessenger(*impl, messengerInfo); !s) return s.error();
     if (auto s = ContextSteps::openDevice(*impl); !s) return s.error();
     if (auto s = ContextSteps::setLimits(*impl); !s) return s.error();
     if (auto s = ContextSteps::createPipelineCache(*impl); !s) return s.error();
+    return Context(std::move(impl));
+}
+
+namespace {
+
+// What adoption requires of the caller's handles: the name of every null one.
+std::vector<std::string> nullHandles(const AdoptedDevice& d) {
+    std::vector<std::string> out;
+    if (d.instance == VK_NULL_HANDLE) out.push_back("instance is VK_NULL_HANDLE");
+    if (d.physicalDevice == VK_NULL_HANDLE) out.push_back("physicalDevice is VK_NULL_HANDLE");
+    if (d.device == VK_NULL_HANDLE) out.push_back("device is VK_NULL_HANDLE");
+    if (d.getInstanceProcAddr == nullptr) out.push_back("getInstanceProcAddr is null");
+    return out;
+}
+
+// Why the caller's device cannot run vqm's kernels, one reason per failed requirement.
+std::vector<std::string> adoptionRefusals(const AdoptedDevice& d, const DeviceInfo& info,
+                                          const VkPhysicalDeviceLimits& lim) {
+    std::vector<std::string> out;
+    if (d.instanceApiVersion < kApiVersion)
+        out.push_back("the instance's API version " + versionString(d.instanceApiVersion) +
+                      " is below the 1.1 that vqm needs");
+    if (info.apiVersion < kApiVersion)
+        out.push_back("the device's Vulkan " + versionString(info.apiVersion) +
+                      " is below the 1.1 that vqm needs");
+    const std::vector<VkQueueFamilyProperties> families = queueFamilies(d.physicalDevice);
+    const std::size_t n = families.size();
+    if (d.queueFamily >= n)
+        out.push_back("queue family " + std::to_string(d.queueFamily) +
+                      " does not exist (the device has " + std::to_string(n) + ")");
+    else if ((families[d.queueFamily].queueFlags & VK_QUEUE_COMPUTE_BIT) == 0)
+        out.push_back("queue family " + std::to_string(d.queueFamily) + " has no compute support");
+    if (std::min(lim.maxComputeWorkGroupInvocations, lim.maxComputeWorkGroupSize[0]) < 64)
+        out.push_back("compute workgroups below 64 invocations");
+    if (lim.maxStorageBufferRange < (1u << 16))
+        out.push_back("storage buffer range below 64 KiB");
+    if (lim.maxPushConstantsSize < 128) out.push_back("push constants below 128 bytes");
+    return out;
+}
+
+// The caller's physical device described, at its index in its instance's enumeration.
+Status describeAdopted(Context::Impl& self, VkPhysicalDevice physical) {
+    auto pds = physicalDevices(self.instanceHandle);
+    if (!pds) return pds.error();
+    self.chosen = UINT32_MAX;
+    for (std::uint32_t i = 0; i < pds->size(); ++i) {
+        self.devices.push_back(describeDevice((*pds)[i], i));
+        if ((*pds)[i] == physical) self.chosen = i;
+    }
+    if (self.chosen == UINT32_MAX)
+        return makeError(Errc::invalid_argument,
+                         "the adopted physical device is not one of the instance's");
+    return {};
+}
+
+}  // namespace
+
+Result<Context> Context::adopt(const AdoptedDevice& device, const ContextOptions& options) {
+    if (auto nulls = nullHandles(device); !nulls.empty()) {
+        Error e = makeError(Errc::invalid_argument, "cannot adopt the caller's Vulkan objects: " +
+                                                        nulls.front());
+        e.refusals = std::move(nulls);
+        return e;
+    }
+    if (auto s = adoptVulkan(device.getInstanceProcAddr, device.instance); !s) return s.error();
+    auto impl = std::make_unique<Impl>();
+    impl->options = options;
+    impl->adopted = true;
+    impl->instanceHandle = device.instance;
+    impl->deviceHandle = device.device;
+    impl->physical = device.physicalDevice;
+    if (auto s = describeAdopted(*impl, device.physicalDevice); !s) return s.error();
+    vkGetPhysicalDeviceProperties(impl->physical, &impl->properties);
+    vkGetPhysicalDeviceMemoryProperties(impl->physical, &impl->memory);
+    auto refusals = adoptionRefusals(device, impl->devices[impl->chosen], impl->properties.limits);
+    if (!refusals.empty()) {
+        std::string message = "the adopted device cannot run vqm:";
+        for (const auto& r : refusals) message += " " + r + ";";
+        message.pop_back();
+        Error e = makeError(Errc::no_suitable_device, std::move(message));
+        e.refusals = std::move(refusals);
+        return e;
+    }
+    impl->family = device.queueFamily;
+    impl->timestampBits = queueFamilies(impl->physical)[impl->family].timestampValidBits;
+    impl->queue = device.queue;
+    impl->cacheHandle = device.pipelineCache;
+    if (auto s = ContextSteps::setLimits(*impl); !s) return s.error();
     return Context(std::move(impl));
 }
 
@@ -627,13 +731,16 @@ const std::vector<DeviceInfo>& Context::devices() const {
     return impl_->devices;
 }
 VkInstance Context::instance() const {
-    return impl_->instance.get();
+    return impl_->instanceHandle;
 }
 VkPhysicalDevice Context::physicalDevice() const {
     return impl_->physical;
 }
 VkDevice Context::device() const {
-    return impl_->device.get();
+    return impl_->deviceHandle;
+}
+bool Context::adopted() const {
+    return impl_->adopted;
 }
 VkQueue Context::queue() const {
     return impl_->queue;
@@ -645,7 +752,7 @@ std::uint32_t Context::timestampValidBits() const {
     return impl_->timestampBits;
 }
 VkPipelineCache Context::pipelineCache() const {
-    return impl_->cache.get();
+    return impl_->cacheHandle;
 }
 const VkPhysicalDeviceLimits& Context::limits() const {
     return impl_->properties.limits;

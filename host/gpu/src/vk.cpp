@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <mutex>
 #include <string>
@@ -119,10 +120,28 @@ Status check(VkResult result, const char* call) {
     return e;
 }
 
+namespace {
+std::atomic<std::uint64_t> creations{0};
+}  // namespace
+
+std::uint64_t creationCount() noexcept {
+    return creations.load();
+}
+void countCreation() noexcept {
+    creations.fetch_add(1);
+}
+
+namespace {
+std::mutex loadMutex;
+bool loadTried = false;
+Status loaded;
+}  // namespace
+
 Status loadVulkan() {
-    static std::once_flag once;
-    static Status loaded;
-    std::call_once(once, [] {
+    std::lock_guard lock(loadMutex);
+    if (loadTried) return loaded;
+    loadTried = true;
+    [] {
         const char* override = std::getenv("VQM_VULKAN_LOADER");
         const std::string library = override != nullptr && *override ? override : "libvulkan.so.1";
         // The handle stays open for the life of the process, as the loader expects.
@@ -144,8 +163,24 @@ Status loadVulkan() {
             return;
         }
         volkInitializeCustom(getInstanceProcAddr);
-    });
+    }();
     return loaded;
+}
+
+Status adoptVulkan(PFN_vkGetInstanceProcAddr getInstanceProcAddr, VkInstance instance) {
+    std::lock_guard lock(loadMutex);
+    if (vkGetInstanceProcAddr == nullptr) {
+        volkInitializeCustom(getInstanceProcAddr);
+        loadTried = true;
+        loaded = {};
+    } else if (vkGetInstanceProcAddr != getInstanceProcAddr) {
+        return makeError(Errc::unsupported,
+                         "vqm already loaded Vulkan through another vkGetInstanceProcAddr than the "
+                         "caller's: one process, one Vulkan loader");
+    }
+    // The loader's trampolines dispatch on the handle, so one set serves every instance and device.
+    if (vkCreateDevice == nullptr) volkLoadInstance(instance);
+    return {};
 }
 
 void loadVulkanInstance(VkInstance instance) {

@@ -127,6 +127,28 @@ struct ContextOptions {
     std::uint64_t fenceTimeoutNs = 120'000'000'000ull;
 };
 
+// The caller's Vulkan objects that Context::adopt() works with. vqm never destroys them; they
+// must outlive the context and everything it handed out.
+struct AdoptedDevice {
+    VkInstance instance = VK_NULL_HANDLE;
+    // VkApplicationInfo::apiVersion the instance was created with: at least Vulkan 1.1, since
+    // vqm calls 1.1 entry points (vkGetPhysicalDeviceProperties2) through it.
+    std::uint32_t instanceApiVersion = 0;
+    VkPhysicalDevice physicalDevice = VK_NULL_HANDLE;
+    VkDevice device = VK_NULL_HANDLE;
+    // A family of `device` with compute support (and so transfer), created with a queue.
+    std::uint32_t queueFamily = UINT32_MAX;
+    // A queue of that family, used only by the blocking helpers (gpu::run and the like, which
+    // submit and wait); VK_NULL_HANDLE for a context that only records into the caller's command
+    // buffers (the blocking helpers then fail with Errc::invalid_argument). The caller
+    // synchronises its own use of the queue with vqm's, as Vulkan requires.
+    VkQueue queue = VK_NULL_HANDLE;
+    // Optional: the caller's pipeline cache, used for vqm's pipelines (never saved by vqm).
+    VkPipelineCache pipelineCache = VK_NULL_HANDLE;
+    // The function the caller loaded Vulkan with (the loader's vkGetInstanceProcAddr).
+    PFN_vkGetInstanceProcAddr getInstanceProcAddr = nullptr;
+};
+
 // What the last job run on a context did, for benchmarks and tests.
 struct RunStats {
     bool timed = false;          // the queue supports timestamps and the run dispatched work
@@ -156,6 +178,27 @@ class Context {
     // errcOf() of a failing Vulkan call's VkResult (kept in Error::vkResult), Errc::unsupported
     // when validation is asked and the layer is missing.
     static Result<Context> create(const ContextOptions& options = {});
+
+    // A context over the caller's instance and device (AdoptedDevice): vqm creates its own
+    // pipelines, buffers and descriptor sets on `device.device` and destroys only those. The
+    // options' device selector, validation, synchronizationValidation, onValidationMessage and
+    // pipeline cache settings do not apply (validation is the caller's instance's); the others
+    // (chunk size, workgroup size, test limits, forceStaging, fenceTimeoutNs) do.
+    //
+    // Fails with Errc::invalid_argument when a required handle is null (every null one named in
+    // Error::refusals), Errc::no_suitable_device when the device cannot run vqm's kernels, with
+    // one reason per failed requirement in Error::refusals and the message: the instance's or the
+    // device's API version below 1.1, a queue family that does not exist or lacks compute, or a
+    // limit below what the kernels need (workgroup invocations, storage buffer range, push
+    // constants); Errc::unsupported when vqm already loaded Vulkan through another
+    // vkGetInstanceProcAddr than the caller's (vqm calls through one loader per process).
+    //
+    // Destroying an adopted context waits for vqm's own submissions only: the caller makes sure
+    // that none of its command buffers that recorded vqm work is still pending.
+    static Result<Context> adopt(const AdoptedDevice& device, const ContextOptions& options = {});
+
+    // True for a context made by adopt().
+    bool adopted() const;
 
     // Lists every physical device with the reason it would be refused (a temporary instance).
     static Result<std::vector<DeviceInfo>> enumerateDevices();

@@ -40,9 +40,20 @@ Status check(VkResult result, const char* call);
 // global functions once per process; later calls return the first result. Errc::no_vulkan with
 // a message naming the library when it is missing. Thread-safe.
 Status loadVulkan();
+// For a context over the caller's objects: when vqm has not loaded Vulkan yet, loads it through
+// the caller's `getInstanceProcAddr` (no library opened) and the instance- and device-level
+// functions through `instance`. Errc::unsupported when vqm already uses another
+// vkGetInstanceProcAddr. Thread-safe.
+Status adoptVulkan(PFN_vkGetInstanceProcAddr getInstanceProcAddr, VkInstance instance);
 // After vkCreateInstance: loads the instance- and device-level functions through
 // vkGetInstanceProcAddr (loader trampolines, valid for every instance and device).
 void loadVulkanInstance(VkInstance instance);
+
+// How many device objects vqm has created in this process (buffers with their memory,
+// descriptor pools and sets, pipelines, command pools and fences, query pools), for tests and
+// benchmarks that check a steady frame creates none. countCreation() adds one.
+std::uint64_t creationCount() noexcept;
+void countCreation() noexcept;
 
 // A handle destroyed with Destroy(parent, handle, allocator): every non-dispatchable object of
 // a VkDevice or VkInstance. Destroy is a reference to volk's function pointer, read at the call.
