@@ -227,7 +227,7 @@ TEST_F(gpu_context, TypeMatchingNothingSaysSo) {
         } else {
             auto c = Context::create(o);
             ASSERT_FALSE(c);
-            EXPECT_EQ(c.error().code, Errc::device);
+            EXPECT_EQ(c.error().code, Errc::no_suitable_device);
             EXPECT_NE(c.error().message.find(std::string("of type ") + deviceTypeName(t)),
                       std::string::npos)
                 << c.error().message;

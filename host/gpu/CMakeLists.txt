@@ -11,6 +11,7 @@ add_library(vqm_gpu
   src/compute.cpp
   src/shaders.cpp
   src/transform_points.cpp
+  src/transform_points_record.cpp
   src/local_to_model.cpp
   src/skinning.cpp)
 add_library(vqm::gpu ALIAS vqm_gpu)

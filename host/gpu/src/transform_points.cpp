@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "job_buffers.hpp"
-#include "shaders.hpp"
+#include "transform_points_shader.hpp"
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/compute.hpp"
 #include "vqm/std430.hpp"
@@ -19,30 +19,7 @@
 namespace vqm::gpu {
 namespace {
 
-// Mirror of the `Params` uniform block of shaders/transform_points.comp.
-struct alignas(16) TransformParamsStd430 {
-    VQMStd430 transform;       // offset   0
-    AffineStd430 affine;       // offset  80
-    float normalMatrix[3][4];  // offset 128: columns of R M^-T, w unused
-};
-static_assert(sizeof(TransformParamsStd430) == 176);
-static_assert(alignof(TransformParamsStd430) == 16);
-static_assert(offsetof(TransformParamsStd430, transform) == 0);
-static_assert(offsetof(TransformParamsStd430, affine) == 80);
-static_assert(offsetof(TransformParamsStd430, normalMatrix) == 128);
-
-// Mirror of the `Push` push-constant block.
-struct PushConstants {
-    std::uint32_t count = 0;  // offset 0: points in the chunk
-};
-static_assert(sizeof(PushConstants) == 4);
-static_assert(offsetof(PushConstants, count) == 0);
-
-// Specialization constant ids of transform_points.comp (0 is the workgroup size).
-constexpr std::uint32_t kSpecPointStride = 1;
-constexpr std::uint32_t kSpecForm = 2;
-constexpr std::uint32_t kSpecNormalStride = 3;
-constexpr std::uint32_t kSpecPointsPerInvocation = 4;
+using transform_points_shader::Variant;
 
 // Ring sizes. Direct: the host fills chunk k+1 while the device transforms chunk k and the host
 // drains k-1. Staging: chunk k+1 is copied in while k is transformed and k-1 copied out (three
@@ -51,13 +28,6 @@ constexpr std::size_t kDirectSlots = 3;
 constexpr std::size_t kStagingSlots = 4;
 constexpr std::size_t kMaxSlots = 4;
 
-struct Variant {
-    std::uint32_t pointStride = 3;
-    std::uint32_t form = 0;
-    std::uint32_t normalStride = 0;
-    std::uint32_t pointsPerInvocation = 1;
-    bool operator==(const Variant&) const = default;
-};
 
 VkDeviceSize align16(VkDeviceSize n) {
     return (n + 15) / 16 * 16;
@@ -75,15 +45,11 @@ class TransformPointsState final : public Context::JobState {
 
     static Result<std::unique_ptr<TransformPointsState>> create(Context& ctx) {
         auto s = std::make_unique<TransformPointsState>();
-        auto layout = ComputeLayout::create(
-            ctx,
-            {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-             VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-            sizeof(PushConstants));
+        auto layout = transform_points_shader::createLayout(ctx);
         if (!layout) return layout.error();
         s->layout = std::move(*layout);
         auto params =
-            Buffer::create(ctx, sizeof(TransformParamsStd430), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+            Buffer::create(ctx, sizeof(transform_points_shader::ParamsStd430), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                            ctx.directMemory() ? MemoryUse::shared : MemoryUse::upload);
         if (!params) return params.error();
         s->params = std::move(*params);
@@ -105,17 +71,7 @@ class TransformPointsState final : public Context::JobState {
     }
 
     Result<const ComputePipeline*> pipeline(const Context& ctx, Variant v) {
-        for (const auto& [key, p] : pipelines)
-            if (key == v) return &p;
-        const std::array<SpecConstant, 4> constants{
-            {{kSpecPointStride, v.pointStride},
-             {kSpecForm, v.form},
-             {kSpecNormalStride, v.normalStride},
-             {kSpecPointsPerInvocation, v.pointsPerInvocation}}};
-        auto p = ComputePipeline::create(ctx, layout, shaders::transformPoints(), constants);
-        if (!p) return p.error();
-        pipelines.emplace_back(v, std::move(*p));
-        return &pipelines.back().second;
+        return pipelines.get(ctx, layout, v);
     }
 
     // Makes the first `count` slots hold chunks of `pointBytes` (+ `normalBytes`) on the path
@@ -169,7 +125,7 @@ class TransformPointsState final : public Context::JobState {
     }
 
     ComputeLayout layout;
-    std::vector<std::pair<Variant, ComputePipeline>> pipelines;
+    transform_points_shader::Pipelines pipelines;
     Buffer params;
     Buffer dummy;  // bound to the normal binding of runs without normals; never accessed
     TimestampQueries timestamps;
@@ -286,15 +242,9 @@ class Runner {
     }
 
     Status writeParams() {
-        TransformParamsStd430 p{};
-        p.transform = pack(job_.transform);
-        p.affine = packAffine(job_.transform);
-        Mat3<float> N(1.0f);
-        if (ns_ != 0) N = normalMatrix(job_.transform).value();  // validate() proved M invertible
-        for (int c = 0; c < 3; ++c)
-            for (int r = 0; r < 3; ++r) p.normalMatrix[c][r] = N[c][r];
-        std::memcpy(st_.params.mapped(), &p, sizeof p);
-        return st_.params.flush(0, sizeof p);
+        // validate() proved M invertible when there are normals.
+        return transform_points_shader::writeParams(
+            st_.params, 0, transform_points_shader::params(job_.transform, ns_ != 0));
     }
 
     // Host side of chunk c: inputs into the slot's mapped memory (staging buffer or, on the
@@ -339,13 +289,8 @@ class Runner {
         // BOTTOM_OF_PIPE: "begin" once all earlier work (the barrier's copies included) is done,
         // "end" once the dispatch is.
         if (firstInSub) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, q);
-        pipe_->bind(cb, st_.layout, st_.sets[c % slots_]);
-        PushConstants push;
-        push.count = static_cast<std::uint32_t>(count(c));
-        st_.layout.push(cb, push);
-        const std::size_t invocations = (count(c) + ppi_ - 1) / ppi_;
-        vkCmdDispatch(
-            cb, static_cast<std::uint32_t>(groupCount(invocations, pipe_->workgroupSize())), 1, 1);
+        transform_points_shader::recordDispatch(cb, *pipe_, st_.layout, st_.sets[c % slots_],
+                                                count(c), ppi_);
         ++stats_.dispatches;
         if (lastInSub) {
             st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, q + 1);

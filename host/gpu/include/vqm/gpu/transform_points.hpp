@@ -3,9 +3,14 @@
 // settings are TransformPointsOptions.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <span>
 
+#include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
+#include "vqm/gpu/record.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/result.hpp"
 #include "vqm/vqm.hpp"
@@ -52,5 +57,59 @@ Status validate(const TransformPointsJob<float>& job, const TransformPointsOptio
 // chunking.
 Status run(Context& context, const TransformPointsJob<float>& job,
            const TransformPointsOptions& options = {});
+
+// Device-resident points: `count` records of the recorder's pointStride floats (3: packed x, y,
+// z; 4: x, y, z, w with w kept) in `input`, transformed by `transform` into `output`. The same
+// range in both transforms in place; otherwise the records are copied from input to output and
+// transformed there. Ranges are in bytes (VK_WHOLE_SIZE: to the end of the buffer); `output`'s
+// offset is a multiple of minStorageBufferOffsetAlignment.
+struct DevicePointBatch {
+    VQM transform;
+    BufferBinding input;
+    BufferBinding output;
+    std::size_t count = 0;
+};
+
+struct TransformPointsRecorderOptions {
+    std::uint32_t pointStride = 3;  // 3 or 4
+    TransformForm form = TransformForm::quaternion;
+    FrameRingOptions ring;
+};
+
+// The recording form of the point transform (the contract of vqm/gpu/record.hpp): records
+// batches of device-resident points into the caller's command buffer. Each batch is cut into
+// chunks that fit one storage binding and one dispatch, as gpu::run cuts host arrays; the
+// results equal gpu::run's (TransformForm for TransformForm, pointsPerInvocation 1) bit for bit.
+//
+// Movable; destroyed before its context, once no submitted frame that used it is pending.
+class TransformPointsRecorder {
+  public:
+    // Creates the pipeline, the ring's uniforms and descriptor sets. Errc::invalid_argument for
+    // a pointStride other than 3 or 4, an unknown form, or a ring of 0 frames or 0 dispatches;
+    // a device error from Vulkan.
+    static Result<TransformPointsRecorder> create(Context& context,
+                                                  const TransformPointsRecorderOptions& options);
+
+    TransformPointsRecorder(TransformPointsRecorder&&) noexcept;
+    TransformPointsRecorder& operator=(TransformPointsRecorder&&) noexcept;
+    ~TransformPointsRecorder();
+
+    // Records the transform of every batch for frame `frame` (slot frame % framesInFlight).
+    // Batches of one call are independent: no batch's output overlaps another batch's input or
+    // output. Errc::invalid_argument, with nothing recorded, for a null command buffer or
+    // buffer, an output offset not aligned, a range shorter than count records, an input that
+    // overlaps its output without being the same range, or more chunks than
+    // ring.maxDispatchesPerFrame; Errc::unsupported when one record exceeds a binding.
+    Status record(VkCommandBuffer cb, std::uint64_t frame, std::span<const DevicePointBatch> batches);
+
+    // Dispatches record() takes for `batches` (the chunks), for sizing maxDispatchesPerFrame.
+    std::size_t dispatchesFor(std::span<const DevicePointBatch> batches) const;
+
+    struct Impl;
+
+  private:
+    explicit TransformPointsRecorder(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace vqm::gpu

@@ -1,0 +1,519 @@
+// vqm as a renderer's back end: the test plays the engine. It opens its own instance and device
+// with raw Vulkan calls (validation and synchronization validation on, its own messenger), hands
+// them to Context::adopt, records vqm's jobs into its own command buffers between its own fills
+// and copies, submits on its own queue, and checks the results against the CPU reference. Also:
+// frames in flight with no creation in a steady frame, refusals of the caller's objects, and an
+// adopted context beside one that vqm opened itself. Any validation message fails a test.
+#include <dlfcn.h>
+
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "vqm/gpu/context.hpp"
+#include "vqm/gpu/transform_points.hpp"
+#include "vqm/jobs.hpp"
+#include "vqm_gpu_test_support.hpp"
+#include "vqm_test_support.hpp"
+
+namespace {
+
+using namespace vqm;
+using vqm::gpu::AdoptedDevice;
+using vqm::gpu::Context;
+using vqm::gpu::DevicePointBatch;
+using vqm::gpu::TransformPointsRecorder;
+using vqm::test::gpu::FastRandom;
+using vqm::test::gpu::pointTolerance;
+
+// The engine's Vulkan: functions loaded by the test from the loader, not vqm's.
+struct Fns {
+#define VQM_TEST_FN(name) PFN_vk##name name = nullptr;
+#define VQM_TEST_FNS(X)                                                                        \
+    X(CreateInstance) X(DestroyInstance) X(EnumeratePhysicalDevices)                           \
+    X(GetPhysicalDeviceQueueFamilyProperties) X(GetPhysicalDeviceMemoryProperties)             \
+    X(CreateDevice) X(DestroyDevice) X(GetDeviceQueue) X(DeviceWaitIdle) X(CreateCommandPool)  \
+    X(DestroyCommandPool) X(AllocateCommandBuffers) X(BeginCommandBuffer) X(EndCommandBuffer)  \
+    X(CmdFillBuffer) X(CmdCopyBuffer) X(CmdPipelineBarrier) X(QueueSubmit) X(QueueWaitIdle)    \
+    X(CreateBuffer) X(DestroyBuffer) X(GetBufferMemoryRequirements) X(AllocateMemory)          \
+    X(FreeMemory) X(BindBufferMemory) X(MapMemory) X(CreateDebugUtilsMessengerEXT)             \
+    X(DestroyDebugUtilsMessengerEXT)
+    VQM_TEST_FNS(VQM_TEST_FN)
+    PFN_vkGetInstanceProcAddr getInstanceProcAddr = nullptr;
+};
+
+VKAPI_ATTR VkBool32 VKAPI_CALL collect(VkDebugUtilsMessageSeverityFlagBitsEXT,
+                                       VkDebugUtilsMessageTypeFlagsEXT,
+                                       const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                       void* user) {
+    auto* log = static_cast<vqm::test::gpu::ValidationLog*>(user);
+    std::lock_guard lock(log->mutex);
+    log->messages.push_back(data != nullptr && data->pMessage != nullptr ? data->pMessage : "?");
+    return VK_FALSE;
+}
+
+void require(VkResult r, const char* what) {
+    if (r != VK_SUCCESS) throw std::runtime_error(std::string(what) + " failed: " + std::to_string(r));
+}
+
+// A host-visible, coherent buffer of the engine's, mapped.
+struct EngineBuffer {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    float* data = nullptr;
+    VkDeviceSize bytes = 0;
+};
+
+// The engine: instance (validation, synchronization validation, a messenger into `log`), the
+// first device with a compute queue family, one queue, a command pool and buffers. Destroyed in
+// its destructor, after vqm's objects.
+class Engine {
+  public:
+    explicit Engine(std::uint32_t apiVersion = VK_API_VERSION_1_1) {
+        void* lib = dlopen("libvulkan.so.1", RTLD_NOW | RTLD_LOCAL);
+        if (lib == nullptr) throw std::runtime_error("no libvulkan.so.1");
+        f.getInstanceProcAddr =
+            reinterpret_cast<PFN_vkGetInstanceProcAddr>(dlsym(lib, "vkGetInstanceProcAddr"));
+        f.CreateInstance = reinterpret_cast<PFN_vkCreateInstance>(
+            f.getInstanceProcAddr(VK_NULL_HANDLE, "vkCreateInstance"));
+        createInstance(apiVersion);
+#define VQM_TEST_LOAD(name) \
+    f.name = reinterpret_cast<PFN_vk##name>(f.getInstanceProcAddr(instance, "vk" #name));
+        VQM_TEST_FNS(VQM_TEST_LOAD)
+        VkDebugUtilsMessengerCreateInfoEXT m = messengerInfo();
+        require(f.CreateDebugUtilsMessengerEXT(instance, &m, nullptr, &messenger), "messenger");
+        createDevice();
+    }
+    Engine(const Engine&) = delete;
+    Engine& operator=(const Engine&) = delete;
+    ~Engine() {
+        f.DeviceWaitIdle(device);
+        for (auto& b : buffers) {
+            f.DestroyBuffer(device, b->buffer, nullptr);
+            f.FreeMemory(device, b->memory, nullptr);
+        }
+        f.DestroyCommandPool(device, pool, nullptr);
+        f.DestroyDevice(device, nullptr);
+        f.DestroyDebugUtilsMessengerEXT(instance, messenger, nullptr);
+        f.DestroyInstance(instance, nullptr);
+    }
+
+    AdoptedDevice adopted() const {
+        AdoptedDevice d;
+        d.instance = instance;
+        d.instanceApiVersion = VK_API_VERSION_1_1;
+        d.physicalDevice = physical;
+        d.device = device;
+        d.queueFamily = family;
+        d.queue = queue;
+        d.getInstanceProcAddr = f.getInstanceProcAddr;
+        return d;
+    }
+
+    EngineBuffer& buffer(VkDeviceSize bytes) {
+        auto b = std::make_unique<EngineBuffer>();
+        b->bytes = bytes;
+        VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+        info.size = bytes;
+        info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                     VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+        require(f.CreateBuffer(device, &info, nullptr, &b->buffer), "vkCreateBuffer");
+        VkMemoryRequirements req{};
+        f.GetBufferMemoryRequirements(device, b->buffer, &req);
+        VkPhysicalDeviceMemoryProperties mem{};
+        f.GetPhysicalDeviceMemoryProperties(physical, &mem);
+        const VkMemoryPropertyFlags want =
+            VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+        VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        alloc.allocationSize = req.size;
+        alloc.memoryTypeIndex = UINT32_MAX;
+        for (std::uint32_t i = 0; i < mem.memoryTypeCount && alloc.memoryTypeIndex == UINT32_MAX; ++i)
+            if ((req.memoryTypeBits & (1u << i)) && (mem.memoryTypes[i].propertyFlags & want) == want)
+                alloc.memoryTypeIndex = i;
+        require(f.AllocateMemory(device, &alloc, nullptr, &b->memory), "vkAllocateMemory");
+        require(f.BindBufferMemory(device, b->buffer, b->memory, 0), "vkBindBufferMemory");
+        void* p = nullptr;
+        require(f.MapMemory(device, b->memory, 0, VK_WHOLE_SIZE, 0, &p), "vkMapMemory");
+        b->data = static_cast<float*>(p);
+        buffers.push_back(std::move(b));
+        return *buffers.back();
+    }
+
+    VkCommandBuffer begin() {
+        VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+        alloc.commandPool = pool;
+        alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        alloc.commandBufferCount = 1;
+        VkCommandBuffer cb = VK_NULL_HANDLE;
+        require(f.AllocateCommandBuffers(device, &alloc, &cb), "vkAllocateCommandBuffers");
+        VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+        require(f.BeginCommandBuffer(cb, &info), "vkBeginCommandBuffer");
+        return cb;
+    }
+    void barrier(VkCommandBuffer cb, VkPipelineStageFlags src, VkAccessFlags srcAccess,
+                 VkPipelineStageFlags dst, VkAccessFlags dstAccess) {
+        VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        b.srcAccessMask = srcAccess;
+        b.dstAccessMask = dstAccess;
+        f.CmdPipelineBarrier(cb, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
+    }
+    // Ends every command buffer, submits them in order on the engine's queue, waits.
+    void submitAndWait(const std::vector<VkCommandBuffer>& cbs) {
+        for (VkCommandBuffer cb : cbs) require(f.EndCommandBuffer(cb), "vkEndCommandBuffer");
+        VkSubmitInfo info{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+        info.commandBufferCount = static_cast<std::uint32_t>(cbs.size());
+        info.pCommandBuffers = cbs.data();
+        require(f.QueueSubmit(queue, 1, &info, VK_NULL_HANDLE), "vkQueueSubmit");
+        require(f.QueueWaitIdle(queue), "vkQueueWaitIdle");
+    }
+    // The engine's own work after vqm is gone: fill a buffer and copy it; true when it arrived.
+    bool stillWorks() {
+        EngineBuffer& a = buffer(256);
+        EngineBuffer& b = buffer(256);
+        VkCommandBuffer cb = begin();
+        f.CmdFillBuffer(cb, a.buffer, 0, 256, 0x2a2a2a2au);
+        barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_READ_BIT);
+        const VkBufferCopy region{0, 0, 256};
+        f.CmdCopyBuffer(cb, a.buffer, b.buffer, 1, &region);
+        barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        submitAndWait({cb});
+        std::uint32_t word = 0;
+        std::memcpy(&word, reinterpret_cast<const char*>(b.data) + 252, 4);
+        return word == 0x2a2a2a2au;
+    }
+
+    Fns f;
+    VkInstance instance = VK_NULL_HANDLE;
+    VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
+    VkPhysicalDevice physical = VK_NULL_HANDLE;
+    VkDevice device = VK_NULL_HANDLE;
+    std::uint32_t family = 0;
+    VkQueue queue = VK_NULL_HANDLE;
+    VkCommandPool pool = VK_NULL_HANDLE;
+    std::vector<std::unique_ptr<EngineBuffer>> buffers;
+    std::shared_ptr<vqm::test::gpu::ValidationLog> log =
+        std::make_shared<vqm::test::gpu::ValidationLog>();
+
+  private:
+    VkDebugUtilsMessengerCreateInfoEXT messengerInfo() {
+        VkDebugUtilsMessengerCreateInfoEXT m{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+        m.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                            VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+        m.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                        VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                        VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+        m.pfnUserCallback = &collect;
+        m.pUserData = log.get();
+        return m;
+    }
+
+    void createInstance(std::uint32_t apiVersion) {
+        VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+        app.apiVersion = apiVersion;
+        const char* layer = "VK_LAYER_KHRONOS_validation";
+        const char* extensions[] = {VK_EXT_DEBUG_UTILS_EXTENSION_NAME,
+                                    VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME};
+        const VkValidationFeatureEnableEXT sync =
+            VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+        VkDebugUtilsMessengerCreateInfoEXT m = messengerInfo();
+        VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+        features.pNext = &m;
+        features.enabledValidationFeatureCount = 1;
+        features.pEnabledValidationFeatures = &sync;
+        VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+        info.pNext = &features;
+        info.pApplicationInfo = &app;
+        info.enabledLayerCount = 1;
+        info.ppEnabledLayerNames = &layer;
+        info.enabledExtensionCount = 2;
+        info.ppEnabledExtensionNames = extensions;
+        require(f.CreateInstance(&info, nullptr, &instance), "vkCreateInstance");
+    }
+
+    void createDevice() {
+        std::uint32_t n = 0;
+        f.EnumeratePhysicalDevices(instance, &n, nullptr);
+        std::vector<VkPhysicalDevice> pds(n);
+        f.EnumeratePhysicalDevices(instance, &n, pds.data());
+        for (VkPhysicalDevice pd : pds) {
+            std::uint32_t k = 0;
+            f.GetPhysicalDeviceQueueFamilyProperties(pd, &k, nullptr);
+            std::vector<VkQueueFamilyProperties> fams(k);
+            f.GetPhysicalDeviceQueueFamilyProperties(pd, &k, fams.data());
+            for (std::uint32_t i = 0; i < k && physical == VK_NULL_HANDLE; ++i)
+                if (fams[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
+                    physical = pd;
+                    family = i;
+                }
+        }
+        if (physical == VK_NULL_HANDLE) throw std::runtime_error("no device with compute");
+        const float priority = 1.0f;
+        VkDeviceQueueCreateInfo q{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+        q.queueFamilyIndex = family;
+        q.queueCount = 1;
+        q.pQueuePriorities = &priority;
+        VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+        info.queueCreateInfoCount = 1;
+        info.pQueueCreateInfos = &q;
+        require(f.CreateDevice(physical, &info, nullptr, &device), "vkCreateDevice");
+        f.GetDeviceQueue(device, family, 0, &queue);
+        VkCommandPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+        poolInfo.queueFamilyIndex = family;
+        require(f.CreateCommandPool(device, &poolInfo, nullptr, &pool), "vkCreateCommandPool");
+    }
+};
+
+// The test's frame: an engine, every validation message a failure at the end.
+class GpuBackend : public ::testing::Test {
+  protected:
+    void TearDown() override {
+        engine.reset();
+        for (const auto& m : log->take()) ADD_FAILURE() << "validation message: " << m;
+    }
+    Context adopt(const gpu::ContextOptions& options = {}) {
+        auto c = Context::adopt(engine->adopted(), options);
+        if (!c) throw std::runtime_error("adopt failed: " + c.error().message);
+        return std::move(*c);
+    }
+
+    std::unique_ptr<Engine> engine = std::make_unique<Engine>();
+    std::shared_ptr<vqm::test::gpu::ValidationLog> log = engine->log;
+};
+
+void fillRandom(EngineBuffer& b, std::size_t floats, std::uint64_t seed) {
+    FastRandom rng(seed);
+    for (std::size_t i = 0; i < floats; ++i) b.data[i] = rng.uniform(-100.0f, 100.0f);
+}
+
+// The CPU reference of `t` over `n` packed points of `in`.
+std::vector<float> reference(const VQM& t, const float* in, std::size_t n) {
+    std::vector<float> out(3 * n);
+    TransformPointsJob<float> job;
+    job.transform = t;
+    job.input = {in, n, 3};
+    job.output = {out.data(), n, 3};
+    EXPECT_TRUE(job.run());
+    return out;
+}
+
+void expectNear(const VQM& t, const float* in, const float* gpu, const std::vector<float>& cpu,
+                std::size_t n) {
+    std::size_t bad = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double tol = pointTolerance(t, {in[3 * i], in[3 * i + 1], in[3 * i + 2]});
+        for (int k = 0; k < 3; ++k)
+            if (!(std::abs(double(gpu[3 * i + k]) - double(cpu[3 * i + k])) <= tol)) ++bad;
+    }
+    EXPECT_EQ(bad, 0u) << "of " << n << " points";
+}
+
+TEST_F(GpuBackend, AdoptedContextRecordsBetweenTheCallersCommands) {
+    constexpr std::size_t n = 1009, m = 257;  // n spans several chunks of a 4 KiB binding
+    gpu::ContextOptions options;
+    options.maxBindingBytes = 4096;
+    options.pipelineCache = false;
+    {
+        Context ctx = adopt(options);
+        EXPECT_TRUE(ctx.adopted());
+        vqm::test::Random rng(1301);
+        const VQM ta = rng.vqm(true).cast<float>(), tb = rng.vqm(true).cast<float>();
+        EngineBuffer& src = engine->buffer(n * 12);
+        EngineBuffer& dst = engine->buffer(n * 12);
+        EngineBuffer& back = engine->buffer(n * 12);
+        EngineBuffer& inPlace = engine->buffer(m * 12);
+        fillRandom(src, 3 * n, 1);
+        fillRandom(inPlace, 3 * m, 2);
+        const std::vector<float> srcCopy(src.data, src.data + 3 * n);
+        const std::vector<float> inPlaceCopy(inPlace.data, inPlace.data + 3 * m);
+
+        auto recorder = TransformPointsRecorder::create(ctx, {});
+        ASSERT_TRUE(recorder) << recorder.error().message;
+        const std::vector<DevicePointBatch> batches{
+            {ta, {src.buffer, 0, n * 12}, {dst.buffer, 0, n * 12}, n},
+            {tb, {inPlace.buffer, 0, m * 12}, {inPlace.buffer, 0, m * 12}, m}};
+        EXPECT_GT(recorder->dispatchesFor(batches), 3u);  // chunked
+        VkCommandBuffer cb = engine->begin();
+        // The engine's own commands before vqm's: clear the output...
+        engine->f.CmdFillBuffer(cb, dst.buffer, 0, VK_WHOLE_SIZE, 0xffffffffu);
+        engine->barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT);
+        ASSERT_TRUE(recorder->record(cb, 0, batches));
+        // ...and after: one barrier from the contract's stage and access, then a copy.
+        engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                        VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_HOST_READ_BIT);
+        const VkBufferCopy region{0, 0, n * 12};
+        engine->f.CmdCopyBuffer(cb, dst.buffer, back.buffer, 1, &region);
+        engine->barrier(cb, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        engine->submitAndWait({cb});
+
+        expectNear(ta, srcCopy.data(), back.data, reference(ta, srcCopy.data(), n), n);
+        expectNear(tb, inPlaceCopy.data(), inPlace.data, reference(tb, inPlaceCopy.data(), m), m);
+        EXPECT_EQ(std::memcmp(src.data, srcCopy.data(), n * 12), 0) << "the input changed";
+
+        // The blocking helper on the adopted context (the engine's queue) gives the same bits.
+        std::vector<float> blocking(3 * n);
+        TransformPointsJob<float> job;
+        job.transform = ta;
+        job.input = {srcCopy.data(), n, 3};
+        job.output = {blocking.data(), n, 3};
+        gpu::TransformPointsOptions one;
+        one.pointsPerInvocation = 1;
+        ASSERT_TRUE(gpu::run(ctx, job, one));
+        EXPECT_EQ(std::memcmp(blocking.data(), back.data, n * 12), 0);
+    }
+    // vqm's objects are gone; the engine's device is untouched and still works.
+    EXPECT_TRUE(engine->stillWorks());
+}
+
+TEST_F(GpuBackend, FramesInFlightEachReadBackAndASteadyFrameCreatesNothing) {
+    constexpr std::size_t n = 777, frames = 3;
+    Context ctx = adopt();
+    gpu::TransformPointsRecorderOptions ro;
+    ro.ring.framesInFlight = frames;
+    ro.ring.maxDispatchesPerFrame = 2;
+    auto recorder = TransformPointsRecorder::create(ctx, ro);
+    ASSERT_TRUE(recorder) << recorder.error().message;
+    EngineBuffer& src = engine->buffer(n * 12);
+    fillRandom(src, 3 * n, 3);
+    std::vector<EngineBuffer*> out;
+    std::vector<VQM> transforms;
+    vqm::test::Random rng(77);
+    for (std::size_t k = 0; k <= frames; ++k) {
+        out.push_back(&engine->buffer(n * 12));
+        // "time" k: a rotation about y by 0.3 k after a random shear, so every frame differs.
+        transforms.push_back(VQMd(Vec3<double>(double(k), 0.0, 0.0),
+                                  quatAxisAngle(Vec3<double>(0, 1, 0), 0.3 * double(k)).value(),
+                                  rng.generalMatrix())
+                                 .cast<float>());
+    }
+    const auto recordFrame = [&](std::size_t k) {
+        VkCommandBuffer cb = engine->begin();
+        const DevicePointBatch b{transforms[k], {src.buffer, 0, VK_WHOLE_SIZE},
+                                 {out[k]->buffer, 0, VK_WHOLE_SIZE}, n};
+        EXPECT_TRUE(recorder->record(cb, k, {&b, 1}));
+        engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        return cb;
+    };
+    const std::uint64_t before = gpu::creationCount();
+    std::vector<VkCommandBuffer> cbs;
+    for (std::size_t k = 0; k < frames; ++k) cbs.push_back(recordFrame(k));  // back to back
+    EXPECT_EQ(gpu::creationCount(), before) << "recording a frame created device objects";
+    engine->submitAndWait(cbs);
+    // Frame 3 reuses slot 0, now that frame 0 completed.
+    engine->submitAndWait({recordFrame(frames)});
+    EXPECT_EQ(gpu::creationCount(), before);
+    for (std::size_t k = 0; k <= frames; ++k) {
+        SCOPED_TRACE("frame " + std::to_string(k));
+        expectNear(transforms[k], src.data, out[k]->data, reference(transforms[k], src.data, n), n);
+    }
+}
+
+TEST_F(GpuBackend, RefusesTheCallersObjectsWithReasons) {
+    AdoptedDevice d = engine->adopted();
+    d.instanceApiVersion = VK_API_VERSION_1_0;
+    d.queueFamily = 99;
+    auto refused = Context::adopt(d);
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error().code, Errc::no_suitable_device);
+    ASSERT_EQ(refused.error().refusals.size(), 2u) << refused.error().message;
+    EXPECT_NE(refused.error().refusals[0].find("1.0.0 is below the 1.1"), std::string::npos);
+    EXPECT_NE(refused.error().refusals[1].find("queue family 99 does not exist"), std::string::npos);
+
+    d = engine->adopted();
+    d.device = VK_NULL_HANDLE;
+    d.getInstanceProcAddr = nullptr;
+    auto nulls = Context::adopt(d);
+    ASSERT_FALSE(nulls);
+    EXPECT_EQ(nulls.error().code, Errc::invalid_argument);
+    ASSERT_EQ(nulls.error().refusals.size(), 2u);
+    EXPECT_EQ(nulls.error().refusals[0], "device is VK_NULL_HANDLE");
+
+    d = engine->adopted();
+    d.queue = VK_NULL_HANDLE;  // record only: the blocking helpers refuse
+    auto ctx = Context::adopt(d);
+    ASSERT_TRUE(ctx) << ctx.error().message;
+    std::vector<float> pts(30, 1.0f);
+    TransformPointsJob<float> job;
+    job.input = {pts.data(), 10, 3};
+    job.output = {pts.data(), 10, 3};
+    auto blocking = gpu::run(*ctx, job);
+    ASSERT_FALSE(blocking);
+    EXPECT_EQ(blocking.error().code, Errc::invalid_argument);
+
+    auto recorder = TransformPointsRecorder::create(*ctx, {});
+    ASSERT_TRUE(recorder);
+    EngineBuffer& b = engine->buffer(4096);
+    const auto refuse = [&](VkCommandBuffer cb, DevicePointBatch batch, const char* what) {
+        auto s = recorder->record(cb, 0, {&batch, 1});
+        ASSERT_FALSE(s) << what;
+        EXPECT_EQ(s.error().code, Errc::invalid_argument) << what;
+    };
+    VkCommandBuffer cb = engine->begin();
+    refuse(VK_NULL_HANDLE, {VQM{}, {b.buffer, 0, 1200}, {b.buffer, 0, 1200}, 100}, "null cb");
+    refuse(cb, {VQM{}, {b.buffer, 0, 1200}, {VK_NULL_HANDLE, 0, 1200}, 100}, "null buffer");
+    refuse(cb, {VQM{}, {b.buffer, 0, 1200}, {b.buffer, 4, 1200}, 100}, "overlap");
+    refuse(cb, {VQM{}, {b.buffer, 0, 1200}, {b.buffer, 2048, 1000}, 100}, "short range");
+    const VkDeviceSize align = ctx->limits().minStorageBufferOffsetAlignment;
+    if (align > 4) refuse(cb, {VQM{}, {b.buffer, 0, 12}, {b.buffer, 2048 + 4, 12}, 1}, "misaligned");
+    gpu::TransformPointsRecorderOptions tiny;
+    tiny.ring.maxDispatchesPerFrame = 1;
+    gpu::ContextOptions small;
+    small.maxBindingBytes = 1024;
+    auto smallCtx = Context::adopt(engine->adopted(), small);
+    ASSERT_TRUE(smallCtx);
+    auto one = TransformPointsRecorder::create(*smallCtx, tiny);
+    ASSERT_TRUE(one);
+    const DevicePointBatch big{VQM{}, {b.buffer, 0, 3000}, {b.buffer, 0, 3000}, 250};
+    auto s = one->record(cb, 0, {&big, 1});
+    ASSERT_FALSE(s);
+    EXPECT_NE(s.error().message.find("dispatches"), std::string::npos) << s.error().message;
+    engine->submitAndWait({cb});  // nothing was recorded by the refused calls
+    EXPECT_TRUE(engine->stillWorks());
+}
+
+TEST_F(GpuBackend, AnAdoptedContextBesideOneVqmOpened) {
+    auto ownLog = std::make_shared<vqm::test::gpu::ValidationLog>();
+    auto created = Context::create(vqm::test::gpu::validatedOptions(ownLog));
+    ASSERT_TRUE(created) << created.error().message;
+    std::optional<Context> own(std::move(*created));
+    Context adopted = adopt();
+    vqm::test::Random rng(5);
+    const VQM t = rng.vqm(true).cast<float>();
+    std::vector<float> in(3 * 1000);
+    FastRandom fr(9);
+    for (float& x : in) x = fr.uniform(-10, 10);
+    const std::vector<float> cpu = reference(t, in.data(), 1000);
+    for (Context* ctx : {&*own, &adopted}) {
+        std::vector<float> out(in.size());
+        TransformPointsJob<float> job;
+        job.transform = t;
+        job.input = {in.data(), 1000, 3};
+        job.output = {out.data(), 1000, 3};
+        ASSERT_TRUE(gpu::run(*ctx, job));
+        expectNear(t, in.data(), out.data(), cpu, 1000);
+    }
+    own.reset();  // vqm's own instance and device go first; the adopted context still works
+    for (const auto& m : ownLog->take()) ADD_FAILURE() << "validation message: " << m;
+    std::vector<float> again(in.size());
+    TransformPointsJob<float> job;
+    job.transform = t;
+    job.input = {in.data(), 1000, 3};
+    job.output = {again.data(), 1000, 3};
+    ASSERT_TRUE(gpu::run(adopted, job));
+    expectNear(t, in.data(), again.data(), cpu, 1000);
+    EXPECT_TRUE(engine->stillWorks());
+}
+
+}  // namespace
