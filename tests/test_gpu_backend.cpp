@@ -10,6 +10,7 @@
 #include <cstring>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -18,9 +19,13 @@
 #include <gtest/gtest.h>
 
 #include "vqm/gpu/context.hpp"
+#include "vqm/gpu/local_to_model.hpp"
+#include "vqm/gpu/skinning.hpp"
 #include "vqm/gpu/transform_points.hpp"
 #include "vqm/jobs.hpp"
+#include "vqm/std430.hpp"
 #include "vqm_gpu_test_support.hpp"
+#include "vqm_skinning_test_support.hpp"
 #include "vqm_test_support.hpp"
 
 namespace {
@@ -30,21 +35,23 @@ using vqm::gpu::AdoptedDevice;
 using vqm::gpu::Context;
 using vqm::gpu::DevicePointBatch;
 using vqm::gpu::TransformPointsRecorder;
+using vqm::gpu::VQMStd430;
 using vqm::test::gpu::FastRandom;
 using vqm::test::gpu::pointTolerance;
 
 // The engine's Vulkan: functions loaded by the test from the loader, not vqm's.
 struct Fns {
 #define VQM_TEST_FN(name) PFN_vk##name name = nullptr;
-#define VQM_TEST_FNS(X)                                                                        \
-    X(CreateInstance) X(DestroyInstance) X(EnumeratePhysicalDevices)                           \
-    X(GetPhysicalDeviceQueueFamilyProperties) X(GetPhysicalDeviceMemoryProperties)             \
-    X(CreateDevice) X(DestroyDevice) X(GetDeviceQueue) X(DeviceWaitIdle) X(CreateCommandPool)  \
-    X(DestroyCommandPool) X(AllocateCommandBuffers) X(BeginCommandBuffer) X(EndCommandBuffer)  \
-    X(CmdFillBuffer) X(CmdCopyBuffer) X(CmdPipelineBarrier) X(QueueSubmit) X(QueueWaitIdle)    \
-    X(CreateBuffer) X(DestroyBuffer) X(GetBufferMemoryRequirements) X(AllocateMemory)          \
-    X(FreeMemory) X(BindBufferMemory) X(MapMemory) X(CreateDebugUtilsMessengerEXT)             \
-    X(DestroyDebugUtilsMessengerEXT)
+#define VQM_TEST_FNS(X)                                                                            \
+    X(CreateInstance)                                                                              \
+    X(DestroyInstance) X(EnumeratePhysicalDevices) X(GetPhysicalDeviceQueueFamilyProperties)       \
+        X(GetPhysicalDeviceMemoryProperties) X(CreateDevice) X(DestroyDevice) X(GetDeviceQueue)    \
+            X(DeviceWaitIdle) X(CreateCommandPool) X(DestroyCommandPool) X(AllocateCommandBuffers) \
+                X(BeginCommandBuffer) X(EndCommandBuffer) X(CmdFillBuffer) X(CmdCopyBuffer)        \
+                    X(CmdPipelineBarrier) X(QueueSubmit) X(QueueWaitIdle) X(CreateBuffer)          \
+                        X(DestroyBuffer) X(GetBufferMemoryRequirements) X(AllocateMemory)          \
+                            X(FreeMemory) X(BindBufferMemory) X(MapMemory)                         \
+                                X(CreateDebugUtilsMessengerEXT) X(DestroyDebugUtilsMessengerEXT)
     VQM_TEST_FNS(VQM_TEST_FN)
     PFN_vkGetInstanceProcAddr getInstanceProcAddr = nullptr;
 };
@@ -60,7 +67,8 @@ VKAPI_ATTR VkBool32 VKAPI_CALL collect(VkDebugUtilsMessageSeverityFlagBitsEXT,
 }
 
 void require(VkResult r, const char* what) {
-    if (r != VK_SUCCESS) throw std::runtime_error(std::string(what) + " failed: " + std::to_string(r));
+    if (r != VK_SUCCESS)
+        throw std::runtime_error(std::string(what) + " failed: " + std::to_string(r));
 }
 
 // A host-visible, coherent buffer of the engine's, mapped.
@@ -106,15 +114,14 @@ class Engine {
     }
 
     AdoptedDevice adopted() const {
-        AdoptedDevice d;
-        d.instance = instance;
-        d.instanceApiVersion = VK_API_VERSION_1_1;
-        d.physicalDevice = physical;
-        d.device = device;
-        d.queueFamily = family;
-        d.queue = queue;
-        d.getInstanceProcAddr = f.getInstanceProcAddr;
-        return d;
+        return {.instance = instance,
+                .instanceApiVersion = VK_API_VERSION_1_1,
+                .physicalDevice = physical,
+                .device = device,
+                .queueFamily = family,
+                .queue = queue,
+                .pipelineCache = VK_NULL_HANDLE,
+                .getInstanceProcAddr = f.getInstanceProcAddr};
     }
 
     EngineBuffer& buffer(VkDeviceSize bytes) {
@@ -134,8 +141,10 @@ class Engine {
         VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
         alloc.allocationSize = req.size;
         alloc.memoryTypeIndex = UINT32_MAX;
-        for (std::uint32_t i = 0; i < mem.memoryTypeCount && alloc.memoryTypeIndex == UINT32_MAX; ++i)
-            if ((req.memoryTypeBits & (1u << i)) && (mem.memoryTypes[i].propertyFlags & want) == want)
+        for (std::uint32_t i = 0; i < mem.memoryTypeCount && alloc.memoryTypeIndex == UINT32_MAX;
+             ++i)
+            if ((req.memoryTypeBits & (1u << i)) &&
+                (mem.memoryTypes[i].propertyFlags & want) == want)
                 alloc.memoryTypeIndex = i;
         require(f.AllocateMemory(device, &alloc, nullptr, &b->memory), "vkAllocateMemory");
         require(f.BindBufferMemory(device, b->buffer, b->memory, 0), "vkBindBufferMemory");
@@ -192,20 +201,21 @@ class Engine {
     }
 
     Fns f;
-    VkInstance instance = VK_NULL_HANDLE;
-    VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
-    VkPhysicalDevice physical = VK_NULL_HANDLE;
-    VkDevice device = VK_NULL_HANDLE;
-    std::uint32_t family = 0;
-    VkQueue queue = VK_NULL_HANDLE;
-    VkCommandPool pool = VK_NULL_HANDLE;
+    VkInstance instance{};
+    VkDebugUtilsMessengerEXT messenger{};
+    VkPhysicalDevice physical{};
+    VkDevice device{};
+    std::uint32_t family{};
+    VkQueue queue{};
+    VkCommandPool pool{};
     std::vector<std::unique_ptr<EngineBuffer>> buffers;
     std::shared_ptr<vqm::test::gpu::ValidationLog> log =
         std::make_shared<vqm::test::gpu::ValidationLog>();
 
   private:
     VkDebugUtilsMessengerCreateInfoEXT messengerInfo() {
-        VkDebugUtilsMessengerCreateInfoEXT m{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+        VkDebugUtilsMessengerCreateInfoEXT m{
+            VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
         m.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
                             VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
         m.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
@@ -399,8 +409,8 @@ TEST_F(GpuBackend, FramesInFlightEachReadBackAndASteadyFrameCreatesNothing) {
     }
     const auto recordFrame = [&](std::size_t k) {
         VkCommandBuffer cb = engine->begin();
-        const DevicePointBatch b{transforms[k], {src.buffer, 0, VK_WHOLE_SIZE},
-                                 {out[k]->buffer, 0, VK_WHOLE_SIZE}, n};
+        const DevicePointBatch b{
+            transforms[k], {src.buffer, 0, VK_WHOLE_SIZE}, {out[k]->buffer, 0, VK_WHOLE_SIZE}, n};
         EXPECT_TRUE(recorder->record(cb, k, {&b, 1}));
         engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                         VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
@@ -429,7 +439,8 @@ TEST_F(GpuBackend, RefusesTheCallersObjectsWithReasons) {
     EXPECT_EQ(refused.error().code, Errc::no_suitable_device);
     ASSERT_EQ(refused.error().refusals.size(), 2u) << refused.error().message;
     EXPECT_NE(refused.error().refusals[0].find("1.0.0 is below the 1.1"), std::string::npos);
-    EXPECT_NE(refused.error().refusals[1].find("queue family 99 does not exist"), std::string::npos);
+    EXPECT_NE(refused.error().refusals[1].find("queue family 99 does not exist"),
+              std::string::npos);
 
     d = engine->adopted();
     d.device = VK_NULL_HANDLE;
@@ -466,7 +477,8 @@ TEST_F(GpuBackend, RefusesTheCallersObjectsWithReasons) {
     refuse(cb, {VQM{}, {b.buffer, 0, 1200}, {b.buffer, 4, 1200}, 100}, "overlap");
     refuse(cb, {VQM{}, {b.buffer, 0, 1200}, {b.buffer, 2048, 1000}, 100}, "short range");
     const VkDeviceSize align = ctx->limits().minStorageBufferOffsetAlignment;
-    if (align > 4) refuse(cb, {VQM{}, {b.buffer, 0, 12}, {b.buffer, 2048 + 4, 12}, 1}, "misaligned");
+    if (align > 4)
+        refuse(cb, {VQM{}, {b.buffer, 0, 12}, {b.buffer, 2048 + 4, 12}, 1}, "misaligned");
     gpu::TransformPointsRecorderOptions tiny;
     tiny.ring.maxDispatchesPerFrame = 1;
     gpu::ContextOptions small;
@@ -514,6 +526,166 @@ TEST_F(GpuBackend, AnAdoptedContextBesideOneVqmOpened) {
     ASSERT_TRUE(gpu::run(adopted, job));
     expectNear(t, in.data(), again.data(), cpu, 1000);
     EXPECT_TRUE(engine->stillWorks());
+}
+
+// The CPU reference of pose + skin: local to model space, the skin's joints gathered, skinned.
+std::vector<glm::vec3> referencePoseAndSkin(const std::vector<std::int32_t>& parents,
+                                            const std::vector<std::uint32_t>& jointNodes,
+                                            const std::vector<VQM>& locals, std::size_t instances,
+                                            const vqm::test::TestSkinMesh& mesh,
+                                            const std::vector<Mat4<float>>& binds) {
+    const std::size_t nodes = parents.size(), J = jointNodes.size();
+    std::vector<VQM> models(locals.size());
+    const LocalToModelJob<float> pose{parents, nullptr, instances, locals, models};
+    EXPECT_TRUE(pose.run());
+    std::vector<VQM> globals;
+    for (std::size_t i = 0; i < instances; ++i)
+        for (std::size_t j = 0; j < J; ++j) globals.push_back(models[i * nodes + jointNodes[j]]);
+    std::vector<glm::vec3> positions(instances * mesh.vertexCount);
+    SkinningJob<float> skin;
+    skin.mesh = mesh.view();
+    skin.mesh.normals = {};
+    skin.mesh.tangents = {};
+    skin.jointCount = J;
+    skin.instances = instances;
+    skin.positions = positions;
+    skin.jointGlobals = globals;
+    skin.inverseBindMatrices = binds;
+    EXPECT_TRUE(skin.run());
+    return positions;
+}
+
+// Pose + skin recorded for frames in flight into the engine's buffers: each frame equals the
+// blocking poseAndSkinInto bit for bit (one implementation) and the CPU reference within a
+// relative 1e-4; after the ring's first round, recording creates nothing.
+TEST_F(GpuBackend, PoseAndSkinFramesInFlightMatchTheBlockingCallAndTheReference) {
+    constexpr std::size_t nodes = 24, J = 15, I = 9, V = 301, frames = 3;
+    Context ctx = adopt();
+    vqm::test::Random rng(2024);
+    const std::vector<std::int32_t> parents = vqm::test::randomForest(rng, int(nodes), 0.15);
+    std::vector<std::uint32_t> jointNodes(nodes);
+    std::iota(jointNodes.begin(), jointNodes.end(), 0u);
+    jointNodes.resize(J);
+    const vqm::test::TestSkinMesh meshData = vqm::test::randomSkinMesh(rng, V, 4, J);
+    std::vector<Mat4<float>> binds;
+    for (std::size_t j = 0; j < J; ++j)
+        binds.push_back(Mat4<float>(vqm::test::oracleMatrix(rng.vqm(j % 2 == 0))));
+    auto mesh = gpu::SkinnedMesh::create(ctx, meshData.view(), binds);
+    ASSERT_TRUE(mesh) << mesh.error().message;
+    auto skeleton = gpu::SkinSkeleton::create(ctx, parents, jointNodes);
+    ASSERT_TRUE(skeleton) << skeleton.error().message;
+    auto recorder = gpu::SkinRecorder::create(ctx, {frames, 1});
+    ASSERT_TRUE(recorder) << recorder.error().message;
+
+    const VkDeviceSize bytes = I * mesh->positionBytes();
+    std::vector<std::vector<VQM>> locals(2 * frames);
+    std::vector<EngineBuffer*> out;
+    for (std::size_t k = 0; k < 2 * frames; ++k) {
+        for (std::size_t e = 0; e < nodes * I; ++e)  // "time" k: every frame its own pose
+            locals[k].push_back(
+                VQMd(rng.vec(-1, 1), rng.unitQuat(), rng.diagonalScale(0.8, 1.25)).cast<float>());
+        out.push_back(&engine->buffer(bytes));
+    }
+    std::uint64_t warm = 0;
+    for (std::size_t round = 0; round < 2; ++round) {  // round 1 is steady: the slots are warm
+        if (round == 1) warm = gpu::creationCount();
+        std::vector<VkCommandBuffer> cbs;
+        for (std::size_t k = round * frames; k < (round + 1) * frames; ++k) {
+            VkCommandBuffer cb = engine->begin();
+            const gpu::SkinTargets targets{{out[k]->buffer, 0}, {}, {}};
+            const Status st =
+                recorder->recordPoseAndSkin(cb, k, *mesh, *skeleton, locals[k], I, targets);
+            EXPECT_TRUE(st) << st.error().message;
+            engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                            VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+            cbs.push_back(cb);
+        }
+        if (round == 1) {
+            EXPECT_EQ(gpu::creationCount(), warm) << "a steady frame created objects";
+        }
+        engine->submitAndWait(cbs);
+    }
+    EngineBuffer& blocking = engine->buffer(bytes);
+    for (std::size_t k = 0; k < 2 * frames; ++k) {
+        SCOPED_TRACE("frame " + std::to_string(k));
+        ASSERT_TRUE(gpu::poseAndSkinInto(ctx, *mesh, *skeleton, locals[k], I,
+                                         {{blocking.buffer, 0}, {}, {}}));
+        EXPECT_EQ(std::memcmp(out[k]->data, blocking.data, bytes), 0);
+        const auto cpu = referencePoseAndSkin(parents, jointNodes, locals[k], I, meshData, binds);
+        std::size_t bad = 0;
+        for (std::size_t v = 0; v < cpu.size(); ++v)
+            for (int c = 0; c < 3; ++c)
+                if (!(std::abs(out[k]->data[3 * v + c] - cpu[v][c]) <=
+                      1e-4f * (1.0f + glm::length(cpu[v]))))
+                    ++bad;
+        EXPECT_EQ(bad, 0u);
+    }
+}
+
+// Local to model space recorded for frames in flight into the engine's buffer, chunked (4 KiB
+// bindings hold two instances): each frame against the CPU reference; nothing created per frame.
+TEST_F(GpuBackend, LocalToModelFramesInFlightInTheEnginesBuffers) {
+    constexpr std::size_t joints = 20, I = 7, frames = 3;
+    gpu::ContextOptions options;
+    options.maxBindingBytes = 4096;
+    Context ctx = adopt(options);
+    vqm::test::Random rng(42);
+    const std::vector<std::int32_t> parents = vqm::test::randomForest(rng, int(joints), 0.1);
+    gpu::LocalToModelRecorderOptions ro;
+    ro.ring.framesInFlight = frames;
+    ro.maxInstances = I;
+    auto recorder = gpu::LocalToModelRecorder::create(ctx, parents, ro);
+    ASSERT_TRUE(recorder) << recorder.error().message;
+    std::vector<std::vector<VQM>> locals(frames);
+    std::vector<EngineBuffer*> out;
+    std::vector<VkCommandBuffer> cbs;
+    const std::uint64_t before = gpu::creationCount();
+    for (std::size_t k = 0; k < frames; ++k) {
+        for (std::size_t e = 0; e < joints * I; ++e)
+            locals[k].push_back(
+                VQMd(rng.vec(-1, 1), rng.unitQuat(), rng.diagonalScale(0.8, 1.25)).cast<float>());
+        out.push_back(&engine->buffer(joints * I * sizeof(VQMStd430)));
+    }
+    const std::uint64_t afterBuffers = gpu::creationCount();
+    EXPECT_EQ(afterBuffers, before);  // the engine's buffers are not vqm's
+    for (std::size_t k = 0; k < frames; ++k) {
+        VkCommandBuffer cb = engine->begin();
+        const Status st = recorder->record(cb, k, locals[k], I, {out[k]->buffer, 0, VK_WHOLE_SIZE});
+        EXPECT_TRUE(st) << st.error().message;
+        engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
+        cbs.push_back(cb);
+    }
+    EXPECT_EQ(gpu::creationCount(), before) << "recording a frame created device objects";
+    engine->submitAndWait(cbs);
+    for (std::size_t k = 0; k < frames; ++k) {
+        SCOPED_TRACE("frame " + std::to_string(k));
+        std::vector<VQM> cpu(locals[k].size());
+        ASSERT_TRUE((LocalToModelJob<float>{parents, nullptr, I, locals[k], cpu}.run()));
+        const auto* gpuModels = reinterpret_cast<const VQMStd430*>(out[k]->data);
+        std::size_t bad = 0;
+        const auto near = [&](float g, float c) {
+            if (!(std::abs(g - c) <= 1e-4f * (1.0f + std::abs(c)))) ++bad;
+        };
+        for (std::size_t e = 0; e < cpu.size(); ++e) {
+            const VQMStd430 c = gpu::pack(cpu[e]);
+            for (int i = 0; i < 3; ++i) near(gpuModels[e].v[i], c.v[i]);
+            for (int i = 0; i < 4; ++i) near(gpuModels[e].q[i], c.q[i]);
+            for (int col = 0; col < 3; ++col)
+                for (int r = 0; r < 3; ++r) near(gpuModels[e].M[col][r], c.M[col][r]);
+        }
+        EXPECT_EQ(bad, 0u);
+    }
+    std::vector<VQM> wrong(3);
+    VkCommandBuffer cb = engine->begin();
+    const auto refused = recorder->record(cb, 0, wrong, I, {out[0]->buffer, 0, VK_WHOLE_SIZE});
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error().code, Errc::size_mismatch);
+    const auto tooMany = recorder->record(cb, 0, std::vector<VQM>(joints * (I + 1)), I + 1,
+                                          {out[0]->buffer, 0, VK_WHOLE_SIZE});
+    ASSERT_FALSE(tooMany);
+    EXPECT_EQ(tooMany.error().code, Errc::invalid_argument);
+    engine->submitAndWait({cb});
 }
 
 }  // namespace

@@ -13,6 +13,7 @@ add_library(vqm_gpu
   src/transform_points.cpp
   src/transform_points_record.cpp
   src/local_to_model.cpp
+  src/local_to_model_record.cpp
   src/skinning.cpp)
 add_library(vqm::gpu ALIAS vqm_gpu)
 set_target_properties(vqm_gpu PROPERTIES EXPORT_NAME gpu OUTPUT_NAME vqm_gpu POSITION_INDEPENDENT_CODE ON)

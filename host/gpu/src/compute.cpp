@@ -174,10 +174,6 @@ void DescriptorSets::write(std::size_t set, std::span<const BufferBinding> bindi
 }
 
 Result<Submission> Submission::create(const Context& context) {
-    if (context.queue() == VK_NULL_HANDLE)
-        return makeError(Errc::invalid_argument,
-                         "the context has no queue (adopted without one): a blocking run needs "
-                         "one; record into the caller's command buffer instead");
     countCreation();
     const VkDevice device = context.device();
     Submission s;
@@ -254,6 +250,13 @@ Result<VkCommandBuffer> Submission::begin() {
 Status Submission::submit() {
     if (!recording_)
         return makeError(Errc::invalid_argument, "Submission::submit() without begin()");
+    if (queue_ == VK_NULL_HANDLE) {
+        recording_ = false;
+        (void)vkEndCommandBuffer(cb_);
+        return makeError(Errc::invalid_argument,
+                         "the context has no queue (adopted without one): a blocking run needs "
+                         "one; record into the caller's command buffer instead");
+    }
     recording_ = false;
     if (auto s = check(vkEndCommandBuffer(cb_), "vkEndCommandBuffer"); !s) return s;
     const VkDevice device = pool_.parent();

@@ -659,8 +659,7 @@ std::vector<std::string> adoptionRefusals(const AdoptedDevice& d, const DeviceIn
         out.push_back("queue family " + std::to_string(d.queueFamily) + " has no compute support");
     if (std::min(lim.maxComputeWorkGroupInvocations, lim.maxComputeWorkGroupSize[0]) < 64)
         out.push_back("compute workgroups below 64 invocations");
-    if (lim.maxStorageBufferRange < (1u << 16))
-        out.push_back("storage buffer range below 64 KiB");
+    if (lim.maxStorageBufferRange < (1u << 16)) out.push_back("storage buffer range below 64 KiB");
     if (lim.maxPushConstantsSize < 128) out.push_back("push constants below 128 bytes");
     return out;
 }
@@ -684,8 +683,8 @@ Status describeAdopted(Context::Impl& self, VkPhysicalDevice physical) {
 
 Result<Context> Context::adopt(const AdoptedDevice& device, const ContextOptions& options) {
     if (auto nulls = nullHandles(device); !nulls.empty()) {
-        Error e = makeError(Errc::invalid_argument, "cannot adopt the caller's Vulkan objects: " +
-                                                        nulls.front());
+        Error e = makeError(Errc::invalid_argument,
+                            "cannot adopt the caller's Vulkan objects: " + nulls.front());
         e.refusals = std::move(nulls);
         return e;
     }

@@ -53,11 +53,7 @@ class LocalToModelState final : public Context::JobState {
   public:
     static Result<std::unique_ptr<LocalToModelState>> create(Context& ctx) {
         auto s = std::make_unique<LocalToModelState>();
-        auto layout = ComputeLayout::create(
-            ctx,
-            {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-             VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-            sizeof(PushConstants));
+        auto layout = local_to_model_shader::createLayout(ctx);
         if (!layout) return layout.error();
         s->layout = std::move(*layout);
         if (auto st = job_buffers::createSubmission(ctx, s->timestamps, s->submission); !st)
@@ -68,8 +64,7 @@ class LocalToModelState final : public Context::JobState {
     Result<const ComputePipeline*> pipeline(const Context& ctx, std::uint32_t mode) {
         auto& slot = pipelines[mode];
         if (!slot) {
-            const std::array<SpecConstant, 1> constants{{{kSpecMode, mode}}};
-            auto p = ComputePipeline::create(ctx, layout, shaders::localToModel(), constants);
+            auto p = local_to_model_shader::createPipeline(ctx, layout, mode);
             if (!p) return p.error();
             slot.emplace(std::move(*p));
         }
@@ -401,6 +396,18 @@ class Runner {
 }  // namespace
 
 namespace local_to_model_shader {
+
+Result<ComputeLayout> createLayout(const Context& ctx) {
+    constexpr VkDescriptorType S = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    return ComputeLayout::create(ctx, {S, S, S, S}, sizeof(PushConstants));
+}
+
+Result<ComputePipeline> createPipeline(const Context& ctx, const ComputeLayout& layout,
+                                       std::uint32_t mode) {
+    const std::array<SpecConstant, 1> constants{{{kSpecMode, mode}}};
+    return ComputePipeline::create(ctx, layout, shaders::localToModel(), constants);
+}
+
 namespace {
 
 // Dispatches `invocations` invocations in pieces of at most r.maxInvocations.

@@ -52,6 +52,13 @@ struct Recording {
     }
 };
 
+// The shader's layout: bindings 0-3 storage buffers (data in, data out, index 0, index 1), the
+// push constants above.
+Result<ComputeLayout> createLayout(const Context& ctx);
+// The shader's pipeline in `mode` (kModeLevels or kModeJump).
+Result<ComputePipeline> createPipeline(const Context& ctx, const ComputeLayout& layout,
+                                       std::uint32_t mode);
+
 // Records the levels mode (kModeLevels): one dispatch per depth level d >= 1 of `levelStart`
 // (HierarchyLevels::levelStart) and chunk, in place, with a barrier between levels. The caller
 // orders what comes before and after. Returns the number of dispatches recorded.

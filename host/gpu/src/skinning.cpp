@@ -120,13 +120,11 @@ class SkinningState final : public Context::JobState {
         auto pp = ComputePipeline::create(ctx, s->paletteLayout, shaders::skinPalette(), {});
         if (!pp) return pp.error();
         s->palettePipe.emplace(std::move(*pp));
-        auto hl =
-            ComputeLayout::create(ctx, {S, S, S, S}, sizeof(local_to_model_shader::PushConstants));
+        auto hl = local_to_model_shader::createLayout(ctx);
         if (!hl) return hl.error();
         s->hierarchyLayout = std::move(*hl);
-        const std::array<SpecConstant, 1> mode{
-            {{local_to_model_shader::kSpecMode, local_to_model_shader::kModeLevels}}};
-        auto hp = ComputePipeline::create(ctx, s->hierarchyLayout, shaders::localToModel(), mode);
+        auto hp = local_to_model_shader::createPipeline(ctx, s->hierarchyLayout,
+                                                        local_to_model_shader::kModeLevels);
         if (!hp) return hp.error();
         s->hierarchyPipe.emplace(std::move(*hp));
         if (auto st = job_buffers::createSubmission(ctx, s->timestamps, s->submission); !st)
@@ -218,30 +216,26 @@ class SkinRunner {
           host_(host),
           stats_(stats) {}
 
-    Status run() {
-        stats_.staged = !ctx_.directMemory();
-        if (V_ == 0 || instances_ == 0) return {};
-        if (auto s = planLimits(); !s) return s;
-        if (auto s = planPalette(); !s) return s;
-        if (auto s = planHierarchy(); !s) return s;
-        planSkin();
-        if (auto s = uploadInputs(); !s) return s;
-        if (auto s = prepareState(); !s) return s;
+    // The recording form: plans, writes the inputs into the state's buffers and records
+    // everything into the caller's `cb`, without timestamps or a final barrier (the caller's).
+    Status recordInto(VkCommandBuffer cb) {
+        if (auto s = prepare(); !s) return s;
+        if (V_ != 0 && instances_ != 0) record(cb, false);
+        return {};
+    }
 
+    // The blocking form: the recording form into the state's own submission, submitted and
+    // waited for, then the timestamps and the host outputs.
+    Status run() {
+        if (auto s = prepare(); !s) return s;
+        if (V_ == 0 || instances_ == 0) return {};
         auto cbr = st_.submission.begin();
         if (!cbr) return cbr.error();
-        VkCommandBuffer cb = *cbr;
         const bool timed = st_.timestamps.supported();
-        if (timed) st_.timestamps.reset(cb, 0, 2);
-        if (stats_.staged) recordUpload(cb);
-        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
-        if (sk_) recordPose(cb);
-        if (onDevice_) recordPalette(cb);
-        recordSkin(cb);
-        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-        recordOutputs(cb);
+        if (timed) st_.timestamps.reset(*cbr, 0, 2);
+        record(*cbr, timed);
+        recordOutputs(*cbr);
         ++stats_.submissions;
-        stats_.chunks = hierarchyChunks_ + paletteChunks_ + skinChunks_;
         if (auto s = st_.submission.submit(); !s) return s;
         if (auto s = st_.submission.wait(); !s) return s;
         if (timed) {
@@ -256,6 +250,29 @@ class SkinRunner {
   private:
     using I = SkinnedMesh::Impl;
     using SK = SkinSkeleton::Impl;
+
+    // The plan, the inputs in the state's buffers, its descriptor sets and pipeline.
+    Status prepare() {
+        stats_.staged = !ctx_.directMemory();
+        if (V_ == 0 || instances_ == 0) return {};
+        if (auto s = planLimits(); !s) return s;
+        if (auto s = planPalette(); !s) return s;
+        if (auto s = planHierarchy(); !s) return s;
+        planSkin();
+        if (auto s = uploadInputs(); !s) return s;
+        return prepareState();
+    }
+
+    // The upload (staging path), posing, palette and skinning, with the barriers between them.
+    void record(VkCommandBuffer cb, bool timed) {
+        if (stats_.staged) recordUpload(cb);
+        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
+        if (sk_) recordPose(cb);
+        if (onDevice_) recordPalette(cb);
+        recordSkin(cb);
+        if (timed) st_.timestamps.write(cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
+        stats_.chunks = hierarchyChunks_ + paletteChunks_ + skinChunks_;
+    }
 
     Error skeletonTooLarge() const {
         return makeError(Errc::unsupported, "one instance of the skeleton (" + std::to_string(N_) +
@@ -802,10 +819,10 @@ Result<SkinSkeleton> SkinSkeleton::create(Context& context, std::span<const std:
     }
 }
 
-Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
-                       std::span<const VQM> locals, std::size_t instances,
-                       const SkinTargets& targets) {
-    const auto start = std::chrono::steady_clock::now();
+namespace {
+
+Status checkPose(const Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                 std::span<const VQM> locals, std::size_t instances, const SkinTargets& targets) {
     if (skeleton.jointCount() != mesh.jointCount())
         return makeError(Errc::size_mismatch,
                          "the skeleton has " + std::to_string(skeleton.jointCount()) +
@@ -818,12 +835,80 @@ Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkel
                                                   " nodes x " + std::to_string(instances));
     if (auto s = validateFinite<float>(locals, skeleton.nodeCount(), "node", "local transform"); !s)
         return s;
-    if (auto s = checkTargetBuffers(context, mesh, instances, targets); !s) return s;
+    return checkTargetBuffers(context, mesh, instances, targets);
+}
+
+PaletteSource poseSource(const SkinSkeleton& skeleton, std::span<const VQM> locals) {
     PaletteSource src;
     src.skeleton = &skeleton;
     src.locals = locals;
-    return runOnDevice(context, mesh, src, instances, targets, nullptr, start);
+    return src;
 }
+
+}  // namespace
+
+Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                       std::span<const VQM> locals, std::size_t instances,
+                       const SkinTargets& targets) {
+    const auto start = std::chrono::steady_clock::now();
+    if (auto s = checkPose(context, mesh, skeleton, locals, instances, targets); !s) return s;
+    return runOnDevice(context, mesh, poseSource(skeleton, locals), instances, targets, nullptr,
+                       start);
+}
+
+struct SkinRecorder::Impl {
+    Context* ctx = nullptr;
+    FrameRingOptions ring;
+    std::vector<std::unique_ptr<SkinningState>> slots;
+
+    Status record(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
+                  PaletteSource src, std::size_t instances, const SkinTargets& targets) {
+        if (cb == VK_NULL_HANDLE)
+            return makeError(Errc::invalid_argument, "SkinRecorder: null command buffer");
+        SkinningState& st = *slots[static_cast<std::size_t>(frame % slots.size())];
+        RunStats stats;
+        try {
+            return SkinRunner(*ctx, st, mesh, src, instances, targets, nullptr, stats)
+                .recordInto(cb);
+        } catch (const std::bad_alloc&) {
+            return makeError(Errc::device, "out of host memory while recording skinning");
+        }
+    }
+};
+
+Result<SkinRecorder> SkinRecorder::create(Context& context, const FrameRingOptions& ring) {
+    if (ring.framesInFlight == 0)
+        return makeError(Errc::invalid_argument, "SkinRecorder: a ring of 0 frames");
+    auto impl = std::make_unique<Impl>();
+    impl->ctx = &context;
+    impl->ring = ring;
+    for (std::uint32_t i = 0; i < ring.framesInFlight; ++i) {
+        auto st = SkinningState::create(context);
+        if (!st) return st.error();
+        impl->slots.push_back(std::move(*st));
+    }
+    return SkinRecorder(std::move(impl));
+}
+
+Status SkinRecorder::recordSkin(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
+                                std::span<const VQM> jointGlobals, std::size_t instances,
+                                const SkinTargets& targets) {
+    if (auto s = checkTargets(*impl_->ctx, mesh, jointGlobals, instances, targets); !s) return s;
+    return impl_->record(cb, frame, mesh, {jointGlobals, {}}, instances, targets);
+}
+
+Status SkinRecorder::recordPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame,
+                                       const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                                       std::span<const VQM> locals, std::size_t instances,
+                                       const SkinTargets& targets) {
+    if (auto s = checkPose(*impl_->ctx, mesh, skeleton, locals, instances, targets); !s) return s;
+    return impl_->record(cb, frame, mesh, poseSource(skeleton, locals), instances, targets);
+}
+
+SkinRecorder::SkinRecorder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SkinRecorder::SkinRecorder(SkinRecorder&&) noexcept = default;
+SkinRecorder& SkinRecorder::operator=(SkinRecorder&&) noexcept = default;
+SkinRecorder::~SkinRecorder() = default;
 
 Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> jointGlobals,
                 std::size_t instances, const SkinTargets& targets) {

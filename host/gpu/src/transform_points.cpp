@@ -28,7 +28,6 @@ constexpr std::size_t kDirectSlots = 3;
 constexpr std::size_t kStagingSlots = 4;
 constexpr std::size_t kMaxSlots = 4;
 
-
 VkDeviceSize align16(VkDeviceSize n) {
     return (n + 15) / 16 * 16;
 }
@@ -48,14 +47,10 @@ class TransformPointsState final : public Context::JobState {
         auto layout = transform_points_shader::createLayout(ctx);
         if (!layout) return layout.error();
         s->layout = std::move(*layout);
-        auto params =
-            Buffer::create(ctx, sizeof(transform_points_shader::ParamsStd430), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
-                           ctx.directMemory() ? MemoryUse::shared : MemoryUse::upload);
-        if (!params) return params.error();
-        s->params = std::move(*params);
-        auto dummy = Buffer::create(ctx, 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryUse::device);
-        if (!dummy) return dummy.error();
-        s->dummy = std::move(*dummy);
+        if (auto st = transform_points_shader::createParamsAndDummy(
+                ctx, sizeof(transform_points_shader::ParamsStd430), s->params, s->dummy);
+            !st)
+            return st.error();
         auto ts = TimestampQueries::create(ctx, 2 * kMaxSlots);
         if (!ts) return ts.error();
         s->timestamps = std::move(*ts);

@@ -51,11 +51,12 @@ bool sameRange(const BufferBinding& a, const BufferBinding& b) {
 // Points per chunk: within one binding and one dispatch, and a whole number of the storage
 // offset alignment so that every chunk's offset stays aligned. 0 when one point exceeds a binding.
 std::size_t pointsPerChunk(const Context& ctx, VkDeviceSize pointBytes) {
-    const VkDeviceSize align = std::max<VkDeviceSize>(1, ctx.limits().minStorageBufferOffsetAlignment);
+    const VkDeviceSize align =
+        std::max<VkDeviceSize>(1, ctx.limits().minStorageBufferOffsetAlignment);
     const VkDeviceSize step = std::lcm(align, pointBytes) / pointBytes;  // points per aligned step
-    VkDeviceSize n = std::min<VkDeviceSize>(ctx.maxBindingBytes() / pointBytes,
-                                            VkDeviceSize(ctx.maxGroupsPerDispatch()) *
-                                                ctx.workgroupSize());
+    VkDeviceSize n =
+        std::min<VkDeviceSize>(ctx.maxBindingBytes() / pointBytes,
+                               VkDeviceSize(ctx.maxGroupsPerDispatch()) * ctx.workgroupSize());
     if (n >= step) n -= n % step;
     return static_cast<std::size_t>(n);
 }
@@ -71,7 +72,8 @@ Status TransformPointsRecorder::Impl::check(VkCommandBuffer cb,
                                             std::span<const DevicePointBatch> batches) const {
     if (cb == VK_NULL_HANDLE)
         return makeError(Errc::invalid_argument, "TransformPointsRecorder: null command buffer");
-    const VkDeviceSize align = std::max<VkDeviceSize>(1, ctx->limits().minStorageBufferOffsetAlignment);
+    const VkDeviceSize align =
+        std::max<VkDeviceSize>(1, ctx->limits().minStorageBufferOffsetAlignment);
     std::size_t dispatches = 0;
     for (std::size_t i = 0; i < batches.size(); ++i) {
         const DevicePointBatch& b = batches[i];
@@ -85,8 +87,9 @@ Status TransformPointsRecorder::Impl::check(VkCommandBuffer cb,
         const VkDeviceSize bytes = b.count * pointBytes;
         for (const BufferBinding* r : {&b.input, &b.output})
             if (r->range != VK_WHOLE_SIZE && r->range < bytes)
-                return invalid(i, "a range of " + std::to_string(r->range) + " bytes holds fewer than " +
-                                      std::to_string(b.count) + " records");
+                return invalid(i, "a range of " + std::to_string(r->range) +
+                                      " bytes holds fewer than " + std::to_string(b.count) +
+                                      " records");
         if (b.input.buffer == b.output.buffer && !sameRange(b.input, b.output) &&
             b.input.offset < b.output.offset + bytes && b.output.offset < b.input.offset + bytes)
             return invalid(i, "input and output overlap without being the same range");
@@ -128,32 +131,34 @@ void TransformPointsRecorder::Impl::forEachChunk(std::size_t slot,
 
 Status TransformPointsRecorder::Impl::writeFrame(std::size_t slot,
                                                  std::span<const DevicePointBatch> batches) const {
-    forEachChunk(slot, batches, [&](std::size_t d, const DevicePointBatch& b, std::size_t first,
-                                    std::size_t k) {
-        const VkDeviceSize at = d * paramStride;
-        const tps::ParamsStd430 p = tps::params(b.transform, false);
-        std::memcpy(params.mapped() + at, &p, sizeof p);
-        sets.write(d, {{params.handle(), at, sizeof(tps::ParamsStd430)},
-                       {b.output.buffer, b.output.offset + first * pointBytes, k * pointBytes},
-                       {dummy.handle(), 0, VK_WHOLE_SIZE}});
-    });
+    forEachChunk(
+        slot, batches,
+        [&](std::size_t d, const DevicePointBatch& b, std::size_t first, std::size_t k) {
+            const VkDeviceSize at = d * paramStride;
+            const tps::ParamsStd430 p = tps::params(b.transform, false);
+            std::memcpy(params.mapped() + at, &p, sizeof p);
+            sets.write(d, {{params.handle(), at, sizeof(tps::ParamsStd430)},
+                           {b.output.buffer, b.output.offset + first * pointBytes, k * pointBytes},
+                           {dummy.handle(), 0, VK_WHOLE_SIZE}});
+        });
     const std::size_t first = slot * options.ring.maxDispatchesPerFrame;
     return params.flush(first * paramStride, options.ring.maxDispatchesPerFrame * paramStride);
 }
 
 void TransformPointsRecorder::Impl::recordDispatches(
     VkCommandBuffer cb, std::size_t slot, std::span<const DevicePointBatch> batches) const {
-    forEachChunk(slot, batches, [&](std::size_t d, const DevicePointBatch&, std::size_t,
-                                    std::size_t k) {
-        tps::recordDispatch(cb, *pipe, layout, sets[d], k, 1);
-    });
+    forEachChunk(slot, batches,
+                 [&](std::size_t d, const DevicePointBatch&, std::size_t, std::size_t k) {
+                     tps::recordDispatch(cb, *pipe, layout, sets[d], k, 1);
+                 });
 }
 
 Result<TransformPointsRecorder> TransformPointsRecorder::create(
     Context& context, const TransformPointsRecorderOptions& options) {
     const FrameRingOptions& ring = options.ring;
     if (options.pointStride != 3 && options.pointStride != 4)
-        return makeError(Errc::invalid_argument, "TransformPointsRecorder: pointStride must be 3 or 4");
+        return makeError(Errc::invalid_argument,
+                         "TransformPointsRecorder: pointStride must be 3 or 4");
     if (options.form != TransformForm::quaternion && options.form != TransformForm::affine)
         return makeError(Errc::invalid_argument, "TransformPointsRecorder: unknown TransformForm");
     if (ring.framesInFlight == 0 || ring.maxDispatchesPerFrame == 0)
@@ -169,20 +174,19 @@ Result<TransformPointsRecorder> TransformPointsRecorder::create(
     auto layout = tps::createLayout(context);
     if (!layout) return layout.error();
     impl->layout = std::move(*layout);
-    const tps::Variant v{options.pointStride, options.form == TransformForm::affine ? 1u : 0u, 0, 1};
+    const tps::Variant v{options.pointStride, options.form == TransformForm::affine ? 1u : 0u, 0,
+                         1};
     auto pipe = impl->pipelines.get(context, impl->layout, v);
     if (!pipe) return pipe.error();
     impl->pipe = *pipe;
     const std::size_t slots = std::size_t(ring.framesInFlight) * ring.maxDispatchesPerFrame;
-    impl->paramStride = roundUp(sizeof(tps::ParamsStd430),
-                                std::max<VkDeviceSize>(1, context.limits().minUniformBufferOffsetAlignment));
-    auto params = Buffer::create(context, slots * impl->paramStride, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
-                                 context.directMemory() ? MemoryUse::shared : MemoryUse::upload);
-    if (!params) return params.error();
-    impl->params = std::move(*params);
-    auto dummy = Buffer::create(context, 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryUse::device);
-    if (!dummy) return dummy.error();
-    impl->dummy = std::move(*dummy);
+    impl->paramStride =
+        roundUp(sizeof(tps::ParamsStd430),
+                std::max<VkDeviceSize>(1, context.limits().minUniformBufferOffsetAlignment));
+    if (auto s = tps::createParamsAndDummy(context, slots * impl->paramStride, impl->params,
+                                           impl->dummy);
+        !s)
+        return s.error();
     auto sets = DescriptorSets::create(context, impl->layout, static_cast<std::uint32_t>(slots));
     if (!sets) return sets.error();
     impl->sets = std::move(*sets);
@@ -200,15 +204,18 @@ Status TransformPointsRecorder::record(VkCommandBuffer cb, std::uint64_t frame,
     return {};
 }
 
-std::size_t TransformPointsRecorder::dispatchesFor(std::span<const DevicePointBatch> batches) const {
+std::size_t TransformPointsRecorder::dispatchesFor(
+    std::span<const DevicePointBatch> batches) const {
     std::size_t n = 0;
     for (const DevicePointBatch& b : batches) n += b.count == 0 ? 0 : impl_->chunks(b);
     return n;
 }
 
-TransformPointsRecorder::TransformPointsRecorder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+TransformPointsRecorder::TransformPointsRecorder(std::unique_ptr<Impl> impl)
+    : impl_(std::move(impl)) {}
 TransformPointsRecorder::TransformPointsRecorder(TransformPointsRecorder&&) noexcept = default;
-TransformPointsRecorder& TransformPointsRecorder::operator=(TransformPointsRecorder&&) noexcept = default;
+TransformPointsRecorder& TransformPointsRecorder::operator=(TransformPointsRecorder&&) noexcept =
+    default;
 TransformPointsRecorder::~TransformPointsRecorder() = default;
 
 }  // namespace vqm::gpu

@@ -48,11 +48,11 @@ struct Variant {
 
 // Bindings: 0 the Params uniform, 1 the points, 2 the normals.
 inline Result<ComputeLayout> createLayout(const Context& ctx) {
-    return ComputeLayout::create(ctx,
-                                 {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
-                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                 sizeof(PushConstants));
+    return ComputeLayout::create(
+        ctx,
+        {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+         VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+        sizeof(PushConstants));
 }
 
 // The pipelines of the variants used so far, created on first use.
@@ -72,6 +72,20 @@ class Pipelines {
   private:
     std::vector<std::pair<Variant, ComputePipeline>> pipelines_;
 };
+
+// The uniform buffer of `bytes` (host-visible: the host writes it at record time) and the 16-byte
+// buffer bound to the normal binding of runs without normals (never accessed).
+inline Status createParamsAndDummy(const Context& ctx, VkDeviceSize bytes, Buffer& params,
+                                   Buffer& dummy) {
+    auto p = Buffer::create(ctx, bytes, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+                            ctx.directMemory() ? MemoryUse::shared : MemoryUse::upload);
+    if (!p) return p.error();
+    params = std::move(*p);
+    auto d = Buffer::create(ctx, 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, MemoryUse::device);
+    if (!d) return d.error();
+    dummy = std::move(*d);
+    return {};
+}
 
 // The uniform block for `transform`; the normal matrix only `withNormals` (M then invertible).
 inline ParamsStd430 params(const VQM& transform, bool withNormals) {
@@ -100,8 +114,8 @@ inline void recordDispatch(VkCommandBuffer cb, const ComputePipeline& pipe,
     push.count = static_cast<std::uint32_t>(count);
     layout.push(cb, push);
     const std::size_t invocations = (count + pointsPerInvocation - 1) / pointsPerInvocation;
-    vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(invocations, pipe.workgroupSize())),
-                  1, 1);
+    vkCmdDispatch(cb, static_cast<std::uint32_t>(groupCount(invocations, pipe.workgroupSize())), 1,
+                  1);
 }
 
 }  // namespace vqm::gpu::transform_points_shader

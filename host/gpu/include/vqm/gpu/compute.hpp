@@ -128,7 +128,8 @@ class Submission {
 
     // Waits for the previous submission, resets the command buffer and begins recording.
     Result<VkCommandBuffer> begin();
-    // Ends recording and submits to the context's queue, signalling the fence.
+    // Ends recording and submits to the context's queue, signalling the fence;
+    // Errc::invalid_argument on a context adopted without a queue.
     Status submit();
     // Waits for the fence (the context's fenceTimeoutNs; a timeout is Errc::device). No-op when
     // nothing is pending.

@@ -5,9 +5,12 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 
+#include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
+#include "vqm/gpu/record.hpp"
 #include "vqm/hierarchy.hpp"
 #include "vqm/jobs.hpp"
 #include "vqm/result.hpp"
@@ -77,5 +80,44 @@ Status validate(const LocalToModelJob<float>& job, const LocalToModelOptions& op
 // dispatch, chunk and submission counts and whether it staged.
 Status run(Context& context, const LocalToModelJob<float>& job,
            const LocalToModelOptions& options = {});
+
+struct LocalToModelRecorderOptions {
+    FrameRingOptions ring;  // maxDispatchesPerFrame is not used: the chunks follow maxInstances
+    std::size_t maxInstances = 1;  // instances one frame may record
+};
+
+// The recording form of the local-to-model job (the contract of vqm/gpu/record.hpp), by levels:
+// for one hierarchy, made once, each frame's locals (instances x joints, instance-major) are
+// packed at record time into the frame's slot of a ring, copied into the caller's `models`
+// range and composed there in place, chunked per storage binding, by the commands gpu::run
+// records for HierarchyStrategy::levels (the same function, shader and law). `models` receives
+// instances x joints transforms in the shader's layout, vqm::VQMStd430 (80 bytes each,
+// vqm/std430.hpp); its offset is a multiple of minStorageBufferOffsetAlignment.
+//
+// Movable; destroyed before its context, once no submitted frame that used it is pending.
+class LocalToModelRecorder {
+  public:
+    // Errors: analyzeHierarchy()'s for `parents`; invalid_argument for a ring of 0 frames;
+    // unsupported when one instance does not fit a storage binding; a device error.
+    static Result<LocalToModelRecorder> create(Context& context,
+                                               std::span<const std::int32_t> parents,
+                                               const LocalToModelRecorderOptions& options);
+
+    LocalToModelRecorder(LocalToModelRecorder&&) noexcept;
+    LocalToModelRecorder& operator=(LocalToModelRecorder&&) noexcept;
+    ~LocalToModelRecorder();
+
+    // Errors, with nothing recorded: size_mismatch when locals.size() != instances x joints;
+    // invalid_argument for a null command buffer or models buffer, more instances than
+    // maxInstances, a misaligned offset or a range too short. Non-finite locals pass through.
+    Status record(VkCommandBuffer cb, std::uint64_t frame, std::span<const VQM> locals,
+                  std::size_t instances, const BufferBinding& models);
+
+    struct Impl;
+
+  private:
+    explicit LocalToModelRecorder(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace vqm::gpu

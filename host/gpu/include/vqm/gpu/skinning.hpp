@@ -19,11 +19,13 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "vqm/gpu/buffer.hpp"
 #include "vqm/gpu/context.hpp"
+#include "vqm/gpu/record.hpp"
 #include "vqm/gpu/vk.hpp"
 #include "vqm/result.hpp"
 #include "vqm/skinning.hpp"
@@ -129,6 +131,42 @@ Status skinInto(Context& context, const SkinnedMesh& mesh, std::span<const VQM> 
 Status poseAndSkinInto(Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
                        std::span<const VQM> locals, std::size_t instances,
                        const SkinTargets& targets);
+
+// The recording forms of skinInto and poseAndSkinInto, under the contract of vqm/gpu/record.hpp:
+// the same validation, plan, inputs and commands (one implementation: the blocking calls record
+// the same commands into their own submission), recorded into the caller's command buffer, the
+// outputs written into the caller's SkinTargets. Per-frame inputs (the joint globals or locals)
+// are written at record time into the buffers of frame slot frame % ring.framesInFlight; each
+// slot keeps its own buffers and descriptor sets.
+//
+// Creation: the first frame of a slot at a given mesh, skeleton and instance count (or more
+// instances than before, or new outputs) creates the slot's buffers, descriptor sets and the
+// skinning pipeline of that variant; every later frame at no larger a size creates nothing
+// (gpu::creationCount() unchanged). ring.maxDispatchesPerFrame is not used here.
+//
+// Errors: those of skinInto / poseAndSkinInto, Errc::invalid_argument for a null command buffer;
+// on any error nothing is recorded.
+class SkinRecorder {
+  public:
+    static Result<SkinRecorder> create(Context& context, const FrameRingOptions& ring);
+
+    SkinRecorder(SkinRecorder&&) noexcept;
+    SkinRecorder& operator=(SkinRecorder&&) noexcept;
+    ~SkinRecorder();
+
+    Status recordSkin(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
+                      std::span<const VQM> jointGlobals, std::size_t instances,
+                      const SkinTargets& targets);
+    Status recordPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
+                             const SkinSkeleton& skeleton, std::span<const VQM> locals,
+                             std::size_t instances, const SkinTargets& targets);
+
+    struct Impl;
+
+  private:
+    explicit SkinRecorder(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
 
 // The same into buffers the call creates and returns: device-local, and also host-visible and
 // mapped on unified-memory devices (Buffer::mapped() non-null). Usage: storage, transfer src,

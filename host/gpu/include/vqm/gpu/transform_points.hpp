@@ -100,7 +100,8 @@ class TransformPointsRecorder {
     // buffer, an output offset not aligned, a range shorter than count records, an input that
     // overlaps its output without being the same range, or more chunks than
     // ring.maxDispatchesPerFrame; Errc::unsupported when one record exceeds a binding.
-    Status record(VkCommandBuffer cb, std::uint64_t frame, std::span<const DevicePointBatch> batches);
+    Status record(VkCommandBuffer cb, std::uint64_t frame,
+                  std::span<const DevicePointBatch> batches);
 
     // Dispatches record() takes for `batches` (the chunks), for sizing maxDispatchesPerFrame.
     std::size_t dispatchesFor(std::span<const DevicePointBatch> batches) const;
