@@ -8,6 +8,12 @@
 //                      (packing and uploading the joint globals, submission, wait).
 //   GpuPoseAndSkin     vqm::gpu::poseAndSkinInto from the sampled local transforms of every node:
 //                      hierarchy, palette and skinning in one submission (manual time).
+//   GpuRecordPoseAndSkin/K   vqm::gpu::SkinRecorder::recordPoseAndSkin of K instances (the
+//                      1,000 scene's locals repeated) into a command buffer, three frames in
+//                      flight: the row's time is the host time of the record call alone (manual
+//                      time), device_s the device time of the recorded work (timestamps).
+//   GpuPoseAndSkinAt/K the blocking poseAndSkinInto of the same K instances, beside it (manual
+//                      time from the timestamps, wall_s the whole call).
 //   CpuMatrixLbs        the loop engines use: per instance the 4x4 joint matrices global *
 //                      inverseBind (glm::mat4), per vertex the weighted sum of the 4x4 matrices,
 //                      position by it, normal by its 3x3 (no inverse transpose), renormalised.
@@ -17,6 +23,8 @@
 // CPU rows run on one thread. items/s are skinned vertices; bytes/s count what one vertex of one
 // instance reads from the mesh (12 position + 12 normal + 16 joints + 16 weights) and writes (24).
 #include <benchmark/benchmark.h>
+
+#include <chrono>
 
 #include <cstdint>
 #include <cstdio>
@@ -28,6 +36,7 @@
 #include "bench_context.hpp"
 #include "vqm/gltf/model.hpp"
 #include "vqm/gltf/pose.hpp"
+#include "vqm/gpu/compute.hpp"
 #include "vqm/gpu/context.hpp"
 #include "vqm/gpu/skinning.hpp"
 #include "vqm/skinning.hpp"
@@ -188,6 +197,102 @@ void BM_GpuPoseAndSkin(benchmark::State& state) {
     state.counters["nodes"] = static_cast<double>(s->parents.size());
 }
 
+// K instances for the rows at K: the mesh, targets of K instances and the scene's locals
+// repeated to K instances (nothing where one is missing).
+struct ScaledScene {
+    std::optional<GpuScene> g;
+    std::optional<vqm::gpu::SkinSkeleton> skeleton;
+    std::vector<vqm::VQM> locals;
+    std::size_t instances = 0;
+};
+std::optional<ScaledScene> scaledScene(benchmark::State& state) {
+    ScaledScene sc;
+    sc.g = gpuScene(state);
+    if (!sc.g) return std::nullopt;
+    const Scene& s = *sc.g->scene;
+    sc.instances = static_cast<std::size_t>(state.range(0));
+    auto out = vqm::gpu::skin(*sc.g->ctx, sc.g->mesh,
+                              std::vector<vqm::VQM>(s.jointCount * sc.instances), sc.instances);
+    auto skeleton = vqm::gpu::SkinSkeleton::create(*sc.g->ctx, s.parents, s.jointNodes);
+    if (!out || !skeleton) {
+        state.SkipWithError(!out ? out.error().message.c_str() : skeleton.error().message.c_str());
+        return std::nullopt;
+    }
+    sc.g->out = std::move(*out);
+    sc.g->targets = {{sc.g->out.positions.handle(), 0}, {sc.g->out.normals.handle(), 0}, {}};
+    sc.skeleton.emplace(std::move(*skeleton));
+    for (std::size_t i = 0; i < sc.instances; i += kInstances)
+        sc.locals.insert(
+            sc.locals.end(), s.locals.begin(),
+            s.locals.begin() + s.parents.size() * std::min(kInstances, sc.instances - i));
+    return sc;
+}
+
+void setScaledCounts(benchmark::State& state, const ScaledScene& sc) {
+    const auto vertices = static_cast<std::int64_t>(sc.g->scene->vertexCount * sc.instances);
+    state.SetItemsProcessed(state.iterations() * vertices);
+    state.counters["vertices"] = static_cast<double>(vertices);
+    state.SetLabel(sc.g->ctx->deviceInfo().name);
+}
+
+// One frame recorded as an engine would (its command buffer, its submission), three in flight.
+void BM_GpuRecordPoseAndSkin(benchmark::State& state) {
+    auto sc = scaledScene(state);
+    if (!sc) return;
+    vqm::gpu::Context& ctx = *sc->g->ctx;
+    auto recorder = vqm::gpu::SkinRecorder::create(ctx, {3, 1});
+    auto sub = vqm::gpu::Submission::create(ctx);
+    auto ts = vqm::gpu::TimestampQueries::create(ctx, 2);
+    if (!recorder || !sub || !ts) {
+        state.SkipWithError("cannot create the recorder, its submission or timestamps");
+        return;
+    }
+    double device = 0;
+    std::uint64_t frame = 0;
+    for (auto _ : state) {
+        auto cb = sub->begin();
+        if (!cb) {
+            state.SkipWithError(cb.error().message.c_str());
+            return;
+        }
+        ts->reset(*cb, 0, 2);
+        ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
+        const auto t0 = std::chrono::steady_clock::now();
+        const vqm::Status st = recorder->recordPoseAndSkin(
+            *cb, frame++, sc->g->mesh, *sc->skeleton, sc->locals, sc->instances, sc->g->targets);
+        const auto t1 = std::chrono::steady_clock::now();
+        ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
+        if (!st || !sub->submit() || !sub->wait()) {
+            state.SkipWithError("recording or submitting failed");
+            return;
+        }
+        state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+        if (auto t = ts->elapsedSeconds(0, 1)) device += *t;
+    }
+    setScaledCounts(state, *sc);
+    state.counters["device_s"] = benchmark::Counter(device, benchmark::Counter::kAvgIterations);
+}
+
+void BM_GpuPoseAndSkinAt(benchmark::State& state) {
+    auto sc = scaledScene(state);
+    if (!sc) return;
+    vqm::gpu::Context& ctx = *sc->g->ctx;
+    double wall = 0;
+    for (auto _ : state) {
+        if (auto st = vqm::gpu::poseAndSkinInto(ctx, sc->g->mesh, *sc->skeleton, sc->locals,
+                                                sc->instances, sc->g->targets);
+            !st) {
+            state.SkipWithError(st.error().message.c_str());
+            return;
+        }
+        const auto& rs = ctx.lastRunStats();
+        state.SetIterationTime(rs.timed ? rs.kernelSeconds : rs.wallSeconds);
+        wall += rs.wallSeconds;
+    }
+    setScaledCounts(state, *sc);
+    state.counters["wall_s"] = benchmark::Counter(wall, benchmark::Counter::kAvgIterations);
+}
+
 void BM_CpuMatrixLbs(benchmark::State& state) {
     const Scene* s = scene();
     if (s == nullptr) {
@@ -242,6 +347,19 @@ void BM_CpuReference(benchmark::State& state) {
 
 BENCHMARK(BM_GpuSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GpuPoseAndSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
+// Three iterations: the record time is small, so a time goal would run the device for minutes.
+BENCHMARK(BM_GpuRecordPoseAndSkin)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GpuPoseAndSkinAt)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CpuMatrixLbs)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CpuReference)->UseRealTime()->Unit(benchmark::kMillisecond);
 

@@ -16,6 +16,11 @@
 
 namespace vqm::gpu::job_buffers {
 
+// `n` rounded up to a multiple of 16 (a vec4: where the next array of a shared buffer starts).
+constexpr VkDeviceSize align16(VkDeviceSize n) {
+    return (n + 15) / 16 * 16;
+}
+
 // Grows `b` to at least `bytes` of `use` memory; `held` is the memory `b` was made with (set
 // here). A buffer that is too small or of other memory is replaced, and freed before its
 // replacement is allocated so that memory stays bounded by one set.

@@ -45,9 +45,7 @@ constexpr std::size_t kMaxLevelDispatches = 16384;
 // buffer); larger jobs take several submissions in a row, reusing the buffers.
 constexpr std::size_t kBatchChunkBudgets = 8;
 
-VkDeviceSize align16(VkDeviceSize n) {
-    return (n + 15) / 16 * 16;
-}
+using job_buffers::align16;
 
 class LocalToModelState final : public Context::JobState {
   public:

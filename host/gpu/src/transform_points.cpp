@@ -28,9 +28,7 @@ constexpr std::size_t kDirectSlots = 3;
 constexpr std::size_t kStagingSlots = 4;
 constexpr std::size_t kMaxSlots = 4;
 
-VkDeviceSize align16(VkDeviceSize n) {
-    return (n + 15) / 16 * 16;
-}
+using job_buffers::align16;
 
 class TransformPointsState final : public Context::JobState {
   public:
