@@ -37,12 +37,9 @@ struct PushConstants {
 static_assert(sizeof(PushConstants) == 4);
 static_assert(offsetof(PushConstants, count) == 0);
 
-// Specialization constants of the shader (0 is the workgroup size).
+// Specialization constants 1-4 of the shader, in order (0 is the workgroup size).
 struct Variant {
-    std::uint32_t pointStride = 3;          // constant 1
-    std::uint32_t form = 0;                 // constant 2
-    std::uint32_t normalStride = 0;         // constant 3
-    std::uint32_t pointsPerInvocation = 1;  // constant 4
+    std::uint32_t pointStride = 3, form = 0, normalStride = 0, pointsPerInvocation = 1;
     bool operator==(const Variant&) const = default;
 };
 
