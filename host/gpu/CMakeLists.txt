@@ -11,7 +11,9 @@ vqm_library(vqm_gpu gpu vqm_gpu
   src/compute.cpp
   src/shaders.cpp
   src/transform_points.cpp
+  src/transform_points_record.cpp
   src/local_to_model.cpp
+  src/local_to_model_record.cpp
   src/skinning.cpp)
 # The public headers use Vulkan types (the compute helpers are for other jobs too).
 target_link_libraries(vqm_gpu PUBLIC vqm::vqm Vulkan::Headers ${CMAKE_DL_LIBS}
