@@ -4,7 +4,7 @@
 #                     command shares, --device and the transform chain (no main(), no I/O, no
 #                     Vulkan): for commands, tests and fuzzers
 #   vqm_cli_commands  the command table (command_table.cpp) and one file per command (apply,
-#                     transform, devices, bench, pose, skin), the point text reader/writer, the
+#                     transform, devices, bench, pose, skin, render), the point text reader/writer, the
 #                     PointEngine seam and its engines: the CPU reference, the native CPU path
 #                     and, with VQM_BUILD_GPU=ON, the Vulkan engine
 #   vqm_cli           the executable `vqm`
@@ -15,7 +15,7 @@ target_link_libraries(vqm_cli_options PUBLIC vqm::vqm vqm_sanitizers PRIVATE vqm
 
 add_library(vqm_cli_commands STATIC command_table.cpp output.cpp apply.cpp point_text.cpp
   reference_engine.cpp engines.cpp devices.cpp native_engine.cpp transform.cpp bench_command.cpp pose.cpp
-  skin.cpp)
+  skin.cpp render.cpp)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(vqm_cli_commands PUBLIC vqm_cli_options vqm::io vqm::gltf Threads::Threads PRIVATE vqm_warnings
   nlohmann_json::nlohmann_json)
@@ -28,6 +28,14 @@ if(TARGET vqm_gpu)
   target_compile_definitions(vqm_cli_commands PUBLIC VQM_CLI_GPU=1)
 else()
   target_compile_definitions(vqm_cli_commands PUBLIC VQM_CLI_GPU=0)
+endif()
+# vqm render draws through host/render (built with VQM_BUILD_RENDER); without it the command
+# says so and fails.
+if(TARGET vqm_render)
+  target_link_libraries(vqm_cli_commands PUBLIC vqm::render)
+  target_compile_definitions(vqm_cli_commands PRIVATE VQM_CLI_RENDER=1)
+else()
+  target_compile_definitions(vqm_cli_commands PRIVATE VQM_CLI_RENDER=0)
 endif()
 
 add_executable(vqm_cli main.cpp)

@@ -43,6 +43,12 @@ constexpr Command kCommands[] = {
      "skin a glTF model's meshes at an animation time into a PLY or OBJ file, or many\n"
      "instances on the device with a throughput report",
      skinHelp, skinCommand},
+    {"render",
+     "vqm render MODEL OUT.png [--animation NAME|INDEX] [--time S] [--instances K] [--size WxH]\n"
+     "                 [--view EX,EY,EZ,TX,TY,TZ] [--fov DEG] [--frames F] [--device D] ...",
+     "render K skinned instances of a glTF model into an RGBA PNG on a Vulkan device;\n"
+     "vqm render --help says more",
+     renderHelp, renderCommand},
 };
 
 constexpr std::string_view kVqmIntro =

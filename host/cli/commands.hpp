@@ -1,10 +1,12 @@
 // The vqm tool without main(): runVqm() dispatches argv through the command table
-// (command_table.hpp: apply, transform, devices, bench, pose, skin), and what every command
-// shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
+// (command_table.hpp: apply, transform, devices, bench, pose, skin, render), and what every
+// command shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
 // x y z points from standard input to standard output through a PointEngine.
 #pragma once
 
 #include <cstddef>
+#include <functional>
+#include <string>
 #include <memory>
 #include <span>
 #include <string_view>
@@ -124,5 +126,12 @@ void reportError(int fd, std::string_view message);
 ExitCode writeText(const StreamFds& fds, std::string_view text);
 // Writes all of `text` to `fd`, retrying short writes and EINTR; false on any other failure.
 bool writeAll(int fd, std::string_view text);
+
+// Writes the file `out` whole or not at all: `write` fills a new temporary file beside it (open
+// as `fd`, named `path`; by fd or by name), which is renamed onto `out` once `write` succeeded
+// and the file is closed. On any failure (the message names `out`; `write`'s own error as it is)
+// the temporary file is removed and `out` is left as it was.
+Status writeFileAtomically(const std::string& out,
+                           const std::function<Status(int fd, const std::string& path)>& write);
 
 }  // namespace vqm::cli

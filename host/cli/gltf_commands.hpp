@@ -1,8 +1,10 @@
-// `vqm pose` and `vqm skin`: a glTF model (vqm/gltf) posed at an animation time and printed as
-// JSON, or skinned and written as PLY/OBJ, or skinned for many instances on the device with a
-// throughput report. The options both share are parsed by parseGltfOptions.
+// `vqm pose`, `vqm skin` and `vqm render`: a glTF model (vqm/gltf) posed at an animation time and
+// printed as JSON, or skinned and written as PLY/OBJ, or skinned for many instances on the device
+// with a throughput report, or rendered into a PNG. The options pose and skin share are parsed by
+// parseGltfOptions; render's table reuses their rows' setters (gltfRow, setGltf*).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -13,6 +15,8 @@
 
 #include "commands.hpp"
 #include "device_option.hpp"
+#include "number_text.hpp"
+#include "option_table.hpp"
 #include "vqm/gltf/model.hpp"
 #include "vqm/gltf/pose.hpp"
 
@@ -37,6 +41,36 @@ struct GltfOptions {
     bool help = false;
 };
 
+// A glTF command's row: a flag may be repeated, an option given twice is refused before its value.
+constexpr OptionSpec gltfRow(std::string_view name, std::string_view value,
+                             std::string_view defaultValue, std::string_view help) {
+    return option(name, value, defaultValue, help)
+        .withRepeat(value.empty() ? Repeat::allowed : Repeat::refusedBeforeValue);
+}
+
+// The setters of the rows the glTF commands share (--animation, --time, --instances,
+// --time-step, --device); their messages name the option. Every error is a usage error.
+Status setGltfAnimation(GltfOptions& o, std::string_view v);
+Status setGltfTime(GltfOptions& o, std::string_view v);
+Status setGltfInstances(GltfOptions& o, std::string_view v);
+Status setGltfTimeStep(GltfOptions& o, std::string_view v);
+Status setGltfDevice(GltfOptions& o, std::string_view v);
+
+// A count option (--skin, --instances, --frames): a whole number below 2^32 that `accept` takes,
+// else `refusal`; "NAME: 'V' is not a count" when it is no whole number.
+template <class T>
+Status setCount(T& out, std::string_view name, std::string_view v, bool (*accept)(std::uint64_t),
+                const char* refusal) {
+    double d = 0;
+    if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
+        !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
+        return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
+    const auto k = static_cast<std::uint64_t>(d);
+    if (!accept(k)) return usage(refusal);
+    out = static_cast<T>(k);
+    return {};
+}
+
 // `skin`: true for vqm skin (OUT, --instances and --time-step allowed), false for vqm pose
 // (--skin allowed). Every error is a usage error.
 Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin);
@@ -58,6 +92,9 @@ struct GltfCommandStart {
 };
 std::optional<GltfCommandStart> startGltfCommand(std::span<const std::string_view> args, bool skin,
                                                  const StreamFds& fds, ExitCode& code);
+// The same after the parse and --help: load, --animation, --device (vqm render parses its own).
+std::optional<GltfCommandStart> startGltfCommand(GltfOptions options, const StreamFds& fds,
+                                                 ExitCode& code);
 
 struct ValidationSink;
 // The device a command opened: the CPU (no context) or a Vulkan context, validated when
@@ -76,7 +113,9 @@ Result<GltfDevice> openGltfDevice(const DevicePlan& plan, const StreamFds& fds);
 
 ExitCode poseCommand(std::span<const std::string_view> args, const StreamFds& fds);
 ExitCode skinCommand(std::span<const std::string_view> args, const StreamFds& fds);
+ExitCode renderCommand(std::span<const std::string_view> args, const StreamFds& fds);
 std::string_view poseHelp();
 std::string_view skinHelp();
+std::string_view renderHelp();
 
 }  // namespace vqm::cli

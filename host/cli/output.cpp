@@ -1,5 +1,8 @@
 // What every command writes: error lines, texts on standard output (commands.hpp).
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <cerrno>
 #include <cstring>
@@ -30,6 +33,32 @@ void reportError(int fd, std::string_view message) {
     line += message;
     line += '\n';
     (void)writeAll(fd, line);  // if standard error fails, nothing is left to tell
+}
+
+Status writeFileAtomically(const std::string& out,
+                           const std::function<Status(int fd, const std::string& path)>& write) {
+    const std::size_t slash = out.rfind('/');
+    std::string tmpl = (slash == std::string::npos ? std::string() : out.substr(0, slash + 1)) +
+                       "." + (slash == std::string::npos ? out : out.substr(slash + 1)) +
+                       ".vqm-XXXXXX";
+    const int fd = ::mkstemp(tmpl.data());
+    if (fd < 0)
+        return makeError(
+            Errc::io, out + ": cannot create a temporary file beside it: " + std::strerror(errno));
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    (void)::fchmod(fd, 0666 & ~mask);
+    if (auto s = write(fd, tmpl); !s) {
+        ::close(fd);
+        ::unlink(tmpl.c_str());
+        return s;
+    }
+    if (::close(fd) != 0 || ::rename(tmpl.c_str(), out.c_str()) != 0) {
+        const std::string why = std::strerror(errno);
+        ::unlink(tmpl.c_str());
+        return makeError(Errc::io, out + ": write failed: " + why);
+    }
+    return {};
 }
 
 }  // namespace vqm::cli

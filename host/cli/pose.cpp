@@ -87,46 +87,10 @@ Status setSeconds(double& out, std::string_view name, std::string_view v) {
     return {};
 }
 
-// A count option (--skin, --instances): a whole number below 2^32 that `accept` takes, else
-// `refusal`.
-template <class T>
-Status setCount(T& out, std::string_view name, std::string_view v, bool (*accept)(std::uint64_t),
-                const char* refusal) {
-    double d = 0;
-    if (parseNumber(v.data(), v.data() + v.size(), d) != NumberParse::ok ||
-        !(d >= 0 && d < 4294967296.0) || d != std::floor(d))
-        return usage(std::string(name) + ": '" + printable(v) + "' is not a count");
-    const auto k = static_cast<std::uint64_t>(d);
-    if (!accept(k)) return usage(refusal);
-    out = static_cast<T>(k);
-    return {};
-}
-
-constexpr OptionSpec gltfRow(std::string_view name, std::string_view value,
-                             std::string_view defaultValue, std::string_view help) {
-    return option(name, value, defaultValue, help)
-        .withRepeat(value.empty() ? Repeat::allowed : Repeat::refusedBeforeValue);
-}
-
-Status setAnimation(GltfOptions& o, std::string_view v) {
-    o.animation = std::string(v);
-    return {};
-}
-Status setTime(GltfOptions& o, std::string_view v) {
-    return setSeconds(o.time, "--time", v);
-}
 Status setSkinIndex(GltfOptions& o, std::string_view v) {
     return setCount(
         o.skin, "--skin", v, [](std::uint64_t k) { return k <= 0x7fffffff; },
         "--skin: index too large");
-}
-Status setInstances(GltfOptions& o, std::string_view v) {
-    return setCount(
-        o.instances, "--instances", v, [](std::uint64_t k) { return k != 0; },
-        "--instances: at least 1");
-}
-Status setDevice(GltfOptions& o, std::string_view v) {
-    return setDeviceChoice(o.device, v);
 }
 
 // vqm pose's options; --help lists them at column 26.
@@ -134,18 +98,18 @@ constexpr OptionRow<GltfOptions> kPoseOptions[] = {
     {gltfRow("--animation", "NAME|INDEX", "0",
              "the clip, by name or index (default: the first; 'rest': no animation,\n"
              "the nodes' own transforms)"),
-     setAnimation},
+     setGltfAnimation},
     {gltfRow("--time", "SECONDS", "0",
              "the time to sample (default 0), clamped to the clip's first and last\n"
              "key unless --loop"),
-     setTime},
+     setGltfTime},
     {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"),
      setFlag<GltfOptions, &GltfOptions::loop>},
     {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"), setSkinIndex},
     {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
                       "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
                       "a real GPU when there is one"),
-     setDevice},
+     setGltfDevice},
     {helpOptionSpec()},
 };
 
@@ -153,24 +117,21 @@ constexpr OptionRow<GltfOptions> kPoseOptions[] = {
 constexpr OptionRow<GltfOptions> kSkinOptions[] = {
     {gltfRow("--animation", "NAME|INDEX", "0",
              "the clip, by name or index (default: the first; 'rest': the rest pose)"),
-     setAnimation},
+     setGltfAnimation},
     {gltfRow("--time", "SECONDS", "0",
              "the time to sample (default 0), clamped to the clip unless --loop"),
-     setTime},
+     setGltfTime},
     {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"),
      setFlag<GltfOptions, &GltfOptions::loop>},
     {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
-     setInstances},
+     setGltfInstances},
     {gltfRow("--time-step", "DT", "0",
              "with --instances: instance i is sampled at i * DT seconds (default 0)"),
-     [](GltfOptions& o, std::string_view v) -> Status {
-         o.timeStepGiven = true;
-         return setSeconds(o.timeStep, "--time-step", v);
-     }},
+     setGltfTimeStep},
     {deviceOptionSpec("where posing and skinning run: cpu (the CPU reference, float), gpu\n"
                       "or a Vulkan device (see vqm --help); auto takes a real GPU when there\n"
                       "is one"),
-     setDevice},
+     setGltfDevice},
     {helpOptionSpec()},
 };
 
@@ -195,6 +156,26 @@ Status takeGltfPositionals(GltfOptions& o, std::span<const std::string_view> pos
 }
 
 }  // namespace
+
+Status setGltfAnimation(GltfOptions& o, std::string_view v) {
+    o.animation = std::string(v);
+    return {};
+}
+Status setGltfTime(GltfOptions& o, std::string_view v) {
+    return setSeconds(o.time, "--time", v);
+}
+Status setGltfInstances(GltfOptions& o, std::string_view v) {
+    return setCount(
+        o.instances, "--instances", v, [](std::uint64_t k) { return k != 0; },
+        "--instances: at least 1");
+}
+Status setGltfTimeStep(GltfOptions& o, std::string_view v) {
+    o.timeStepGiven = true;
+    return setSeconds(o.timeStep, "--time-step", v);
+}
+Status setGltfDevice(GltfOptions& o, std::string_view v) {
+    return setDeviceChoice(o.device, v);
+}
 
 Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, bool skin) {
     GltfOptions o;
@@ -257,8 +238,18 @@ std::optional<GltfCommandStart> startGltfCommand(std::span<const std::string_vie
         code = writeText(fds, skin ? skinHelp() : poseHelp());
         return std::nullopt;
     }
+    return startGltfCommand(std::move(*options), fds, code);
+}
+
+std::optional<GltfCommandStart> startGltfCommand(GltfOptions options, const StreamFds& fds,
+                                                 ExitCode& code) {
+    const auto fail = [&](const Error& e, ExitCode c) -> std::optional<GltfCommandStart> {
+        reportError(fds.err, e.message);
+        code = c;
+        return std::nullopt;
+    };
     GltfCommandStart start;
-    start.options = std::move(*options);
+    start.options = std::move(options);
     auto model = gltf::load(start.options.model);
     if (!model) return fail(model.error(), ExitCode::failure);
     start.model = std::move(*model);

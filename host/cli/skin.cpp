@@ -1,8 +1,5 @@
 // `vqm skin MODEL OUT.ply|OUT.obj [--animation ...] [--time ...] [--loop] [--device D]` and
 // `vqm skin MODEL --instances K [--time-step DT] ...`.
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -88,40 +85,6 @@ std::string meshText(const SkinnedMesh& m, bool obj, const std::string& comment)
         s += "3 " + std::to_string(m.triangles[t]) + ' ' + std::to_string(m.triangles[t + 1]) +
              ' ' + std::to_string(m.triangles[t + 2]) + '\n';
     return s;
-}
-
-// Writes `text` to a temporary file beside `out` and renames it into place once whole; on any
-// failure the temporary file is removed and `out` is left as it was.
-Status writeFileAtomically(const std::string& out, const std::string& text) {
-    const std::size_t slash = out.rfind('/');
-    std::string tmpl = (slash == std::string::npos ? std::string() : out.substr(0, slash + 1)) +
-                       "." + (slash == std::string::npos ? out : out.substr(slash + 1)) +
-                       ".vqm-XXXXXX";
-    const int fd = ::mkstemp(tmpl.data());
-    if (fd < 0)
-        return makeError(
-            Errc::io, out + ": cannot create a temporary file beside it: " + std::strerror(errno));
-    const mode_t mask = ::umask(0);
-    ::umask(mask);
-    (void)::fchmod(fd, 0666 & ~mask);
-    std::size_t done = 0;
-    while (done < text.size()) {
-        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const std::string why = std::strerror(errno);
-            ::close(fd);
-            ::unlink(tmpl.c_str());
-            return makeError(Errc::io, out + ": write failed: " + why);
-        }
-        done += static_cast<std::size_t>(n);
-    }
-    if (::close(fd) != 0 || ::rename(tmpl.c_str(), out.c_str()) != 0) {
-        const std::string why = std::strerror(errno);
-        ::unlink(tmpl.c_str());
-        return makeError(Errc::io, out + ": write failed: " + why);
-    }
-    return {};
 }
 
 // Poses `requests` (node model transforms, instance-major) on the device or the CPU (float).
@@ -248,7 +211,11 @@ ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const Str
         return ExitCode::failure;
     }
     const std::string text = meshText(mesh, options.obj, meshComment(start, device.name));
-    if (auto s = writeFileAtomically(options.out, text); !s) {
+    if (auto s = writeFileAtomically(options.out, [&](int fd, const std::string&) -> Status {
+            if (writeAll(fd, text)) return {};
+            return makeError(Errc::io, options.out + ": write failed: " + std::strerror(errno));
+        });
+        !s) {
         reportError(fds.err, s.error().message);
         return ExitCode::failure;
     }
