@@ -116,7 +116,8 @@ void expectGolden(const std::string& file, const std::string& actual) {
                                     << actual;
 }
 
-const char* const kCommands[] = {"apply", "transform", "devices", "bench", "pose", "skin"};
+const char* const kCommands[] = {"apply", "transform", "devices", "bench",
+                                 "pose",  "skin",      "render"};
 
 std::vector<Case> helpCases() {
     std::vector<Case> cases = {
@@ -321,6 +322,21 @@ std::vector<Case> usageCases() {
         {"skin_skin_option", {"skin", "a.glb", "out.ply", "--skin", "0"}},
         {"skin_animation_twice",
          {"skin", "a.glb", "out.ply", "--animation", "0", "--animation", "1"}},
+        {"render_no_out", {"render", "a.glb"}},
+        {"render_bad_extension", {"render", "a.glb", "out.ply"}},
+        {"render_size_bad", {"render", "a.glb", "out.png", "--size", "0x5"}},
+        {"render_size_text", {"render", "a.glb", "out.png", "--size", "big"}},
+        {"render_view_bad", {"render", "a.glb", "out.png", "--view", "1,2,3"}},
+        {"render_view_degenerate", {"render", "a.glb", "out.png", "--view", "0,0,0,0,0,0"}},
+        {"render_fov_bad", {"render", "a.glb", "out.png", "--fov", "180"}},
+        {"render_instances_zero", {"render", "a.glb", "out.png", "--instances", "0"}},
+        {"render_frames_zero", {"render", "a.glb", "out.png", "--frames", "0"}},
+        {"render_device_cpu", {"render", "a.glb", "out.png", "--device", "cpu"}},
+        {"render_skin_option", {"render", "a.glb", "out.png", "--skin", "0"}},
+        {"render_time_twice", {"render", "a.glb", "out.png", "--time", "1", "--time", "2"}},
+        {"render_unknown_animation",
+         {"render", "@DATA@/RiggedSimple.glb", "@OUT@/never.png", "--animation", "nosuch"}},
+        {"render_missing_model", {"render", "@OUT@/nosuch.glb", "@OUT@/never.png"}},
     };
     std::vector<Case> cases;
     for (auto& [name, args] : u) cases.push_back({"usage_" + name, args, {}, {}});
