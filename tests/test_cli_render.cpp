@@ -4,18 +4,16 @@
 // summary line on standard error, and every bad input is one "vqm: ..." line with its exit code
 // and leaves no file (neither OUT.png nor a temporary one) behind. Without a Vulkan device these
 // cases fail; they never skip.
-#include <stdlib.h>
-
 #include <filesystem>
 #include <fstream>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "vqm/render/image.hpp"
+#include "vqm_file_test_support.hpp"
 #include "vqm_process_test_support.hpp"
 
 #ifndef VQM_CLI_PATH
@@ -33,16 +31,13 @@ struct RenderRun {
     std::string out, err;
 };
 
+// Each case in a directory of its own (under the process's tempDir, removed when it ends).
 class cli_render : public ::testing::Test {
   protected:
     void SetUp() override {
-        std::string tmpl = (fs::temp_directory_path() / "vqm-cli-render-XXXXXX").string();
-        ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
-        dir_ = tmpl;
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
+        dir_ = fs::path(vqm::test::tempDir("vqm_cli_render")) /
+               ::testing::UnitTest::GetInstance()->current_test_info()->name();
+        ASSERT_TRUE(fs::create_directory(dir_)) << dir_;
     }
 
     // `vqm render ARGS` with VQM_VALIDATION=1; standard error kept apart from standard output.
@@ -50,11 +45,9 @@ class cli_render : public ::testing::Test {
         const fs::path err = dir_ / "stderr.txt";
         const auto run = vqm::test::runCommand("{ VQM_VALIDATION=1 " + std::string(VQM_CLI_PATH) +
                                                " render " + args + " 2>'" + err.string() + "'; }");
-        std::ifstream f(err, std::ios::binary);
-        std::ostringstream s;
-        s << f.rdbuf();
+        RenderRun r{run.code, run.out, vqm::test::readBytes(err)};
         fs::remove(err);
-        return {run.code, run.out, s.str()};
+        return r;
     }
 
     // The names in the test's directory (what a run left behind).

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <string>
 #include <memory>
 #include <span>
@@ -126,6 +127,19 @@ void reportError(int fd, std::string_view message);
 ExitCode writeText(const StreamFds& fds, std::string_view text);
 // Writes all of `text` to `fd`, retrying short writes and EINTR; false on any other failure.
 bool writeAll(int fd, std::string_view text);
+
+// What a command does first: `options` is its parse of the arguments (with a `help` flag). A
+// usage error is one line and ExitCode::usage, --help writes `help`; either way `code` is set
+// and nothing is returned. Otherwise the options, for the command to go on.
+template <class O>
+std::optional<O> startCommand(Result<O> options, std::string_view help, const StreamFds& fds,
+                              ExitCode& code) {
+    if (!options) reportError(fds.err, options.error().message);
+    if (!options) code = ExitCode::usage;
+    if (options && options->help) code = writeText(fds, help);
+    if (!options || options->help) return std::nullopt;
+    return std::move(*options);
+}
 
 // Writes the file `out` whole or not at all: `write` fills a new temporary file beside it (open
 // as `fd`, named `path`; by fd or by name), which is renamed onto `out` once `write` succeeded

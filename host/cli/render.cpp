@@ -288,19 +288,15 @@ Status renderToFile(const GltfCommandStart& start, const RenderOptions& o,
 }  // namespace
 
 ExitCode renderCommand(std::span<const std::string_view> args, const StreamFds& fds) {
-    auto options = parseRenderOptions(args);
-    if (!options) {
-        reportError(fds.err, options.error().message);
-        return ExitCode::usage;
-    }
-    if (options->help) return writeText(fds, renderHelp());
+    ExitCode code = ExitCode::success;
+    auto options = startCommand(parseRenderOptions(args), renderHelp(), fds, code);
+    if (!options) return code;
 #if VQM_CLI_RENDER
     auto camera = cameraOptions(*options);
     if (!camera) {
         reportError(fds.err, camera.error().message);
         return ExitCode::usage;
     }
-    ExitCode code = ExitCode::success;
     auto start = startGltfCommand(options->gltf, fds, code);
     if (!start) return code;
     for (const std::string& w : start->model.warnings) reportError(fds.err, "warning: " + w);
