@@ -1,10 +1,13 @@
 // The vqm tool without main(): runVqm() dispatches argv through the command table
-// (command_table.hpp: apply, transform, devices, bench, pose, skin), and what every command
-// shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
+// (command_table.hpp: apply, transform, devices, bench, pose, skin, render), and what every
+// command shares (exit codes, writing text and errors, the PointEngine seam). `vqm apply` streams
 // x y z points from standard input to standard output through a PointEngine.
 #pragma once
 
 #include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
 #include <memory>
 #include <span>
 #include <string_view>
@@ -124,5 +127,25 @@ void reportError(int fd, std::string_view message);
 ExitCode writeText(const StreamFds& fds, std::string_view text);
 // Writes all of `text` to `fd`, retrying short writes and EINTR; false on any other failure.
 bool writeAll(int fd, std::string_view text);
+
+// What a command does first: `options` is its parse of the arguments (with a `help` flag). A
+// usage error is one line and ExitCode::usage, --help writes `help`; either way `code` is set
+// and nothing is returned. Otherwise the options, for the command to go on.
+template <class O>
+std::optional<O> startCommand(Result<O> options, std::string_view help, const StreamFds& fds,
+                              ExitCode& code) {
+    if (!options) reportError(fds.err, options.error().message);
+    if (!options) code = ExitCode::usage;
+    if (options && options->help) code = writeText(fds, help);
+    if (!options || options->help) return std::nullopt;
+    return std::move(*options);
+}
+
+// Writes the file `out` whole or not at all: `write` fills a new temporary file beside it (open
+// as `fd`, named `path`; by fd or by name), which is renamed onto `out` once `write` succeeded
+// and the file is closed. On any failure (the message names `out`; `write`'s own error as it is)
+// the temporary file is removed and `out` is left as it was.
+Status writeFileAtomically(const std::string& out,
+                           const std::function<Status(int fd, const std::string& path)>& write);
 
 }  // namespace vqm::cli
