@@ -12,9 +12,13 @@
 
 #include <gtest/gtest.h>
 
+#include "vqm/gltf/model.hpp"
+#include "vqm/render/camera.hpp"
+#include "vqm/render/crowd.hpp"
 #include "vqm/render/image.hpp"
 #include "vqm_file_test_support.hpp"
 #include "vqm_process_test_support.hpp"
+#include "vqm_render_test_support.hpp"
 
 #ifndef VQM_CLI_PATH
 #error "VQM_CLI_PATH must name the vqm binary (tests/cli_render.cmake)"
@@ -102,6 +106,52 @@ TEST_F(cli_render, FramesReportTheirSummaryLine) {
     ASSERT_TRUE(image) << image.error().message;
     EXPECT_EQ(image->width, 128u);
     EXPECT_EQ(image->height, 96u);
+}
+
+// What vqm render draws (vqm's pose + skin recorded into the renderer's frame on the device)
+// against the CPU reference: render::skinCrowdOnCpu's triangles under the framing camera of
+// their bounds, rasterised in double. At most 0.5 % of the pixels differ.
+struct CrowdCase {
+    std::string file;
+    std::uint32_t instances;
+    double time, step;
+};
+
+TEST_F(cli_render, DeviceSkinnedSilhouettesEqualTheCpuReference) {
+    const vqm::render::ImageSize size{160, 120};
+    for (const CrowdCase& c :
+         {CrowdCase{"CesiumMan.glb", 1, 1.0, 0.0}, CrowdCase{"CesiumMan.glb", 4, 0.5, 0.3},
+          CrowdCase{"Fox.glb", 1, 0.7, 0.0}}) {
+        SCOPED_TRACE(c.file + ", " + std::to_string(c.instances) + " instances");
+        const std::string model = std::string(VQM_SOURCE_DIR) + "/tests/data/" + c.file;
+        const fs::path out = dir_ / "crowd.png";
+        const RenderRun r =
+            render("'" + model + "' '" + out.string() + "' --size 160x120 --time " +
+                   std::to_string(c.time) + " --instances " + std::to_string(c.instances) +
+                   " --time-step " + std::to_string(c.step));
+        ASSERT_EQ(r.code, 0) << r.err;
+        auto image = vqm::render::readPng(out);
+        ASSERT_TRUE(image) << image.error().message;
+        auto loaded = vqm::gltf::load(model);
+        ASSERT_TRUE(loaded) << loaded.error().message;
+        vqm::render::CrowdOptions options;
+        options.animation = 0;
+        options.time = c.time;
+        options.timeStep = c.step;
+        options.instances = c.instances;
+        auto crowd = vqm::render::skinCrowdOnCpu(*loaded, options);
+        ASSERT_TRUE(crowd) << crowd.error().message;
+        vqm::render::CameraOptions framing;
+        framing.size = size;
+        auto camera = vqm::render::makeCamera(framing, vqm::render::boundsOf(crowd->positions));
+        ASSERT_TRUE(camera) << camera.error().message;
+        const auto compared = vqm::test::compare(*image, vqm::test::silhouette(*crowd, *camera));
+        const std::size_t pixels = std::size_t(size.width) * size.height;
+        EXPECT_EQ(compared.otherAlpha, 0u);
+        EXPECT_GT(compared.drawn, pixels / 50) << "too little drawn to compare";
+        EXPECT_LE(double(compared.differing), 0.005 * double(pixels))
+            << compared.differing << " of " << pixels << " pixels differ";
+    }
 }
 
 // Each bad input: its exit code, one "vqm: " line that contains `says`, and no file left.

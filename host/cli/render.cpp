@@ -15,7 +15,11 @@
 #if VQM_CLI_RENDER
 #include <atomic>
 #include <memory>
+#include <vector>
 
+#include "vqm/gltf/pose.hpp"
+#include "vqm/gpu/context.hpp"
+#include "vqm/gpu/skinning.hpp"
 #include "vqm/render/crowd.hpp"
 #include "vqm/render/options.hpp"
 #include "vqm/render/renderer.hpp"
@@ -36,7 +40,7 @@ pixels have alpha 0 and drawn pixels alpha 255. OUT.png is written through a tem
 renamed into place when complete.
 
 The camera is a right-handed look-at (up +Y) with a perspective projection, image row 0 at the
-top; without --view it frames the bounding box of what is drawn.
+top; without --view it frames the bounding box of what is drawn (in the first frame).
 
 Options:
 )";
@@ -46,7 +50,7 @@ With --frames F, the F frames' times advance by 1/30 s a frame and end at SECOND
 0 .. F-1 at SECONDS - (F - 1 - f) / 30), and one line on standard error reports them:
   vqm render: F frames, K instances, WxH on DEVICE: R frames/s; record H us/frame (host),
   device D us/frame
-(one line; R counts the whole frame: CPU skinning, upload, record, submit, wait, read back; H
+(one line; R counts the whole frame: sampling locals, record, submit, wait, read back; H
 is the host time to record a frame's command buffer; D the device time per frame, or "n/a"
 when the queue has no timestamps).
 
@@ -175,23 +179,154 @@ Result<render::CameraOptions> cameraOptions(const RenderOptions& o) {
     return camera;
 }
 
-// The skinning step of one frame. For now vqm's CPU reference (skinCrowdOnCpu) and an upload
-// into the renderer's vertex buffers, with `hook` left a no-op; when host/gpu records pose +
-// skin into a caller's command buffer, this function sets `hook` to record them over
-// renderer.vertexBuffers() (gpu::SkinTargets{{positions, 0}, {normals, 0}}) instead, and the
-// upload goes. Returns the bounds of the drawn vertices, for the framing camera.
-Result<render::Bounds> skinFrame(render::Renderer& renderer, const gltf::Model& model,
-                                 const render::CrowdOptions& crowd, bool first,
-                                 render::RecordHook& hook) {
-    auto c = render::skinCrowdOnCpu(model, crowd);
-    if (!c) return c.error();
-    if (first)
-        if (auto s = renderer.setMesh(c->vertexCount, c->instances, c->indices); !s)
-            return s.error();
-    if (auto s = renderer.uploadVertices(c->positions, c->normals); !s) return s.error();
-    hook = [](VkCommandBuffer) -> Status { return {}; };
-    return render::boundsOf(c->positions);
+// vqm's pose + skin recorded into the renderer's frames, as an engine does: a gpu::Context
+// adopted from the renderer's instance, device and queue; each drawable skinned primitive
+// (render::skinCrowdOnCpu's order) uploaded once with its skin's skeleton; per frame the locals of
+// every instance sampled on the host and recorded into the renderer's vertex buffers by the
+// frame's RecordHook.
+//
+// The grid: the CPU path adds gridOffset(i) to instance i's skinned vertices. Here it is added to
+// the translation of every root node's sampled local (parents[n] == -1), so that every node's
+// model transform, and so every joint global, is the grid translation after the pose: every
+// node descends from some root. Skinning then gives offset + sum_j w_j (G_j B_j v) with the
+// weights divided by their sum (SkinnedMesh), the CPU path's vertex; normals are unchanged by a
+// translation. The spacing and the framing bounds come from the CPU skin of the first frame only.
+//
+// The one case kept on the CPU: several drawable primitives with more than one instance.
+// gpu::SkinTargets places instance i of a primitive at offset + i x that primitive's vertex
+// count, while the renderer interleaves all primitives per instance (stride = their sum).
+struct DevicePrimitive {
+    gpu::SkinnedMesh mesh;
+    gpu::SkinSkeleton skeleton;
+    gpu::SkinRecorder recorder;
+    VkDeviceSize offset = 0;  // bytes: the primitive's first vertex in instance 0
+};
+
+struct DeviceSkin {
+    gpu::Context context;
+    std::vector<DevicePrimitive> primitives;
+    std::vector<std::int32_t> parents;
+    std::vector<gltf::PoseRequest> requests;
+    std::vector<VQM> locals;  // instances x nodes, the current frame's
+};
+
+Result<DevicePrimitive> uploadPrimitive(gpu::Context& ctx, const gltf::Model& model,
+                                        const gltf::SkinnedPrimitive& p,
+                                        const std::vector<std::int32_t>& parents,
+                                        std::size_t base) {
+    const gltf::Skin& skin = model.skins[std::size_t(p.skin)];
+    auto mesh = gpu::SkinnedMesh::create(ctx, p.view(), skin.inverseBindMatricesFloat);
+    if (!mesh) return mesh.error();
+    const std::vector<std::uint32_t> jointNodes(skin.joints.begin(), skin.joints.end());
+    auto skeleton = gpu::SkinSkeleton::create(ctx, parents, jointNodes);
+    if (!skeleton) return skeleton.error();
+    auto recorder = gpu::SkinRecorder::create(ctx, {1, 1});  // renderFrame waits for each frame
+    if (!recorder) return recorder.error();
+    return DevicePrimitive{std::move(*mesh), std::move(*skeleton), std::move(*recorder),
+                           12 * VkDeviceSize(base)};
 }
+
+// The device path for `model`, or nullptr where it cannot serve (see above).
+Result<std::unique_ptr<DeviceSkin>> makeDeviceSkin(render::Renderer& renderer,
+                                                   const gltf::Model& model,
+                                                   std::uint32_t instances) {
+    std::size_t drawable = 0;
+    for (const auto& p : model.primitives) drawable += p.mode == 4 && !p.indices.empty();
+    if (drawable > 1 && instances > 1) return std::unique_ptr<DeviceSkin>();
+    gpu::AdoptedDevice adopted{
+        renderer.instance(), renderer.apiVersion(),         renderer.physicalDevice(),
+        renderer.device(),   renderer.queueFamily(),        renderer.queue(),
+        VK_NULL_HANDLE,      renderer.getInstanceProcAddr()};
+    auto ctx = gpu::Context::adopt(adopted);
+    if (!ctx) return ctx.error();
+    auto skin =
+        std::make_unique<DeviceSkin>(DeviceSkin{std::move(*ctx), {}, model.parents(), {}, {}});
+    std::size_t base = 0;
+    for (const auto& p : model.primitives) {
+        if (p.mode != 4 || p.indices.empty()) continue;
+        auto prim = uploadPrimitive(skin->context, model, p, skin->parents, base);
+        if (!prim) return prim.error();
+        skin->primitives.push_back(std::move(*prim));
+        base += p.vertexCount;
+    }
+    skin->requests.resize(instances);
+    skin->locals.resize(std::size_t(instances) * model.nodes.size());
+    return skin;
+}
+
+// Samples every instance's locals at its time and moves its roots to its grid cell.
+Status sampleCrowd(DeviceSkin& d, const gltf::Model& model, const render::CrowdOptions& crowd,
+                   double spacing) {
+    for (std::uint32_t i = 0; i < crowd.instances; ++i)
+        d.requests[i] = {crowd.animation, crowd.time + i * crowd.timeStep};
+    if (auto s = gltf::sampleLocals(model, d.requests, crowd.mode, d.locals); !s) return s;
+    const std::size_t nodes = model.nodes.size();
+    for (std::uint32_t i = 0; i < crowd.instances; ++i) {
+        const glm::vec3 offset(render::gridOffset(i, crowd.instances, spacing));
+        for (std::size_t n = 0; n < nodes; ++n)
+            if (d.parents[n] < 0) {
+                VQM& root = d.locals[i * nodes + n];  // sampled: finite, q unit
+                root = VQM(VQM::Unchecked{}, root.v() + offset, root.q(), root.M());
+            }
+    }
+    return {};
+}
+
+// The hook that records this frame's pose + skin of every primitive into the vertex buffers.
+render::RecordHook recordHook(DeviceSkin& d, const render::Renderer& renderer,
+                              std::uint32_t instances, std::uint64_t frame) {
+    return
+        [&d, buffers = renderer.vertexBuffers(), instances, frame](VkCommandBuffer cb) -> Status {
+            for (DevicePrimitive& p : d.primitives) {
+                const gpu::SkinTargets targets{
+                    {buffers.positions, p.offset},
+                    {p.mesh.hasNormals() ? buffers.normals : VK_NULL_HANDLE, p.offset},
+                    {}};
+                if (auto s = p.recorder.recordPoseAndSkin(cb, frame, p.mesh, p.skeleton, d.locals,
+                                                          instances, targets);
+                    !s)
+                    return s;
+            }
+            return {};
+        };
+}
+
+// The skinning of a run: the first frame's CPU skin (mesh, spacing, framing bounds), then the
+// device path, or the CPU path for every frame where the device path cannot serve.
+class FrameSkinner {
+  public:
+    Result<render::Bounds> skin(render::Renderer& renderer, const gltf::Model& model,
+                                const render::CrowdOptions& crowd, std::uint64_t frame,
+                                render::RecordHook& hook) {
+        hook = [](VkCommandBuffer) -> Status { return {}; };
+        if (frame == 0 || !device_) {
+            auto c = render::skinCrowdOnCpu(model, crowd);
+            if (!c) return c.error();
+            if (frame == 0) {
+                if (auto s = renderer.setMesh(c->vertexCount, c->instances, c->indices); !s)
+                    return s.error();
+                auto d = makeDeviceSkin(renderer, model, crowd.instances);
+                if (!d) return d.error();
+                device_ = std::move(*d);
+                spacing_ = c->spacing;
+                bounds_ = render::boundsOf(c->positions);
+            }
+            if (!device_) {
+                if (auto s = renderer.uploadVertices(c->positions, c->normals); !s)
+                    return s.error();
+                return render::boundsOf(c->positions);
+            }
+        }
+        if (auto s = sampleCrowd(*device_, model, crowd, spacing_); !s) return s.error();
+        hook = recordHook(*device_, renderer, crowd.instances, frame);
+        return bounds_;
+    }
+
+  private:
+    std::unique_ptr<DeviceSkin> device_;
+    double spacing_ = 1.0;
+    render::Bounds bounds_;
+};
 
 struct FrameTotals {
     double recordUs = 0, deviceUs = 0, seconds = 0;
@@ -205,11 +340,12 @@ Result<render::Image> renderFrames(render::Renderer& renderer, const GltfCommand
     render::CrowdOptions crowd{start.animation, 0.0, start.options.timeStep, start.mode,
                                static_cast<std::uint32_t>(start.options.instances)};
     render::Image image;
+    FrameSkinner skinner;  // destroyed before the renderer: it holds the adopted context
     const auto t0 = std::chrono::steady_clock::now();
     for (std::uint32_t f = 0; f < o.frames; ++f) {
         crowd.time = start.options.time - static_cast<double>(o.frames - 1 - f) / 30.0;
         render::RecordHook hook;
-        auto bounds = skinFrame(renderer, start.model, crowd, f == 0, hook);
+        auto bounds = skinner.skin(renderer, start.model, crowd, f, hook);
         if (!bounds) return bounds.error();
         auto cam = render::makeCamera(camera, *bounds);
         if (!cam) return cam.error();
