@@ -12,6 +12,9 @@
 //                      1,000 scene's locals repeated) into a command buffer, three frames in
 //                      flight: the row's time is the host time of the record call alone (manual
 //                      time), device_s the device time of the recorded work (timestamps).
+//   GpuRecordMappedPoseAndSkin/K   the same frame with the locals written into the ring's mapped
+//                      slot first (SkinRecorder::mapLocals, not timed) and recordMappedPoseAndSkin
+//                      timed: the record call copies nothing per instance.
 //   GpuPoseAndSkinAt/K the blocking poseAndSkinInto of the same K instances, beside it (manual
 //                      time from the timestamps, wall_s the whole call).
 //   CpuMatrixLbs        the loop engines use: per instance the 4x4 joint matrices global *
@@ -236,7 +239,9 @@ void setScaledCounts(benchmark::State& state, const ScaledScene& sc) {
 }
 
 // One frame recorded as an engine would (its command buffer, its submission), three in flight.
-void BM_GpuRecordPoseAndSkin(benchmark::State& state) {
+// With `mapped`, the locals are written into the ring's mapped slot first (mapLocals, outside
+// the timed call, as an engine's sampler writes them) and recordMappedPoseAndSkin is timed.
+void recordPoseAndSkinRows(benchmark::State& state, bool mapped) {
     auto sc = scaledScene(state);
     if (!sc) return;
     vqm::gpu::Context& ctx = *sc->g->ctx;
@@ -257,10 +262,23 @@ void BM_GpuRecordPoseAndSkin(benchmark::State& state) {
         }
         ts->reset(*cb, 0, 2);
         ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
+        if (mapped) {
+            auto ring = recorder->mapLocals(frame, *sc->skeleton, sc->instances);
+            if (!ring) {
+                state.SkipWithError(ring.error().message.c_str());
+                return;
+            }
+            for (std::size_t e = 0; e < ring->size(); ++e)
+                (*ring)[e] = vqm::gpu::pack(sc->locals[e]);
+        }
         const auto t0 = std::chrono::steady_clock::now();
-        const vqm::Status st = recorder->recordPoseAndSkin(
-            *cb, frame++, sc->g->mesh, *sc->skeleton, sc->locals, sc->instances, sc->g->targets);
+        const vqm::Status st =
+            mapped ? recorder->recordMappedPoseAndSkin(*cb, frame, sc->g->mesh, *sc->skeleton,
+                                                       sc->instances, sc->g->targets)
+                   : recorder->recordPoseAndSkin(*cb, frame, sc->g->mesh, *sc->skeleton, sc->locals,
+                                                 sc->instances, sc->g->targets);
         const auto t1 = std::chrono::steady_clock::now();
+        ++frame;
         ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
         if (!st || !sub->submit() || !sub->wait()) {
             state.SkipWithError("recording or submitting failed");
@@ -271,6 +289,13 @@ void BM_GpuRecordPoseAndSkin(benchmark::State& state) {
     }
     setScaledCounts(state, *sc);
     state.counters["device_s"] = benchmark::Counter(device, benchmark::Counter::kAvgIterations);
+}
+
+void BM_GpuRecordPoseAndSkin(benchmark::State& state) {
+    recordPoseAndSkinRows(state, false);
+}
+void BM_GpuRecordMappedPoseAndSkin(benchmark::State& state) {
+    recordPoseAndSkinRows(state, true);
 }
 
 void BM_GpuPoseAndSkinAt(benchmark::State& state) {
@@ -349,6 +374,12 @@ BENCHMARK(BM_GpuSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GpuPoseAndSkin)->UseManualTime()->Unit(benchmark::kMillisecond);
 // Three iterations: the record time is small, so a time goal would run the device for minutes.
 BENCHMARK(BM_GpuRecordPoseAndSkin)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GpuRecordMappedPoseAndSkin)
     ->Arg(1000)
     ->Arg(10000)
     ->Iterations(3)

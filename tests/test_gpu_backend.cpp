@@ -44,7 +44,8 @@ struct Fns {
 #define VQM_TEST_FN(name) PFN_vk##name name = nullptr;
 #define VQM_TEST_FNS(X)                                                                            \
     X(CreateInstance)                                                                              \
-    X(DestroyInstance) X(EnumeratePhysicalDevices) X(GetPhysicalDeviceQueueFamilyProperties)       \
+    X(DestroyInstance)                                                                             \
+    X(EnumeratePhysicalDevices) X(GetPhysicalDeviceQueueFamilyProperties)                          \
         X(GetPhysicalDeviceMemoryProperties) X(CreateDevice) X(DestroyDevice) X(GetDeviceQueue)    \
             X(DeviceWaitIdle) X(CreateCommandPool) X(DestroyCommandPool) X(AllocateCommandBuffers) \
                 X(BeginCommandBuffer) X(EndCommandBuffer) X(CmdFillBuffer) X(CmdCopyBuffer)        \
@@ -555,46 +556,79 @@ std::vector<glm::vec3> referencePoseAndSkin(const std::vector<std::int32_t>& par
     return positions;
 }
 
+// A random skeleton and skinned mesh on `ctx`, and per-frame locals: every frame its own pose.
+struct PoseSkinScene {
+    static constexpr std::size_t nodes = 24, J = 15, I = 9, V = 301;
+    std::vector<std::int32_t> parents;
+    std::vector<std::uint32_t> jointNodes;
+    vqm::test::TestSkinMesh meshData;
+    std::vector<Mat4<float>> binds;
+    std::optional<gpu::SkinnedMesh> mesh;
+    std::optional<gpu::SkinSkeleton> skeleton;
+    std::vector<std::vector<VQM>> locals;
+
+    PoseSkinScene(Context& ctx, std::size_t frames) {
+        vqm::test::Random rng(2024);
+        parents = vqm::test::randomForest(rng, int(nodes), 0.15);
+        jointNodes.resize(nodes);
+        std::iota(jointNodes.begin(), jointNodes.end(), 0u);
+        jointNodes.resize(J);
+        meshData = vqm::test::randomSkinMesh(rng, V, 4, J);
+        for (std::size_t j = 0; j < J; ++j)
+            binds.push_back(Mat4<float>(vqm::test::oracleMatrix(rng.vqm(j % 2 == 0))));
+        auto m = gpu::SkinnedMesh::create(ctx, meshData.view(), binds);
+        EXPECT_TRUE(m) << m.error().message;
+        if (m) mesh.emplace(std::move(*m));
+        auto k = gpu::SkinSkeleton::create(ctx, parents, jointNodes);
+        EXPECT_TRUE(k) << k.error().message;
+        if (k) skeleton.emplace(std::move(*k));
+        locals.resize(frames);
+        for (auto& frame : locals)
+            for (std::size_t e = 0; e < nodes * I; ++e)
+                frame.push_back(VQMd(rng.vec(-1, 1), rng.unitQuat(), rng.diagonalScale(0.8, 1.25))
+                                    .cast<float>());
+    }
+    bool ready() const { return mesh && skeleton; }
+};
+
 // Pose + skin recorded for frames in flight into the engine's buffers: each frame equals the
 // blocking poseAndSkinInto bit for bit (one implementation) and the CPU reference within a
-// relative 1e-4; after the ring's first round, recording creates nothing.
-TEST_F(GpuBackend, PoseAndSkinFramesInFlightMatchTheBlockingCallAndTheReference) {
-    constexpr std::size_t nodes = 24, J = 15, I = 9, V = 301, frames = 3;
+// relative 1e-4; after the ring's first round, recording creates nothing. With `mapped` the
+// locals are written into the ring's mapped slot (mapLocals) and recordMappedPoseAndSkin records
+// them: the same bits.
+class GpuBackendPoseAndSkin : public GpuBackend, public ::testing::WithParamInterface<bool> {};
+
+TEST_P(GpuBackendPoseAndSkin, FramesInFlightMatchTheBlockingCallAndTheReference) {
+    constexpr std::size_t frames = 3;
+    const bool mapped = GetParam();
     Context ctx = adopt();
-    vqm::test::Random rng(2024);
-    const std::vector<std::int32_t> parents = vqm::test::randomForest(rng, int(nodes), 0.15);
-    std::vector<std::uint32_t> jointNodes(nodes);
-    std::iota(jointNodes.begin(), jointNodes.end(), 0u);
-    jointNodes.resize(J);
-    const vqm::test::TestSkinMesh meshData = vqm::test::randomSkinMesh(rng, V, 4, J);
-    std::vector<Mat4<float>> binds;
-    for (std::size_t j = 0; j < J; ++j)
-        binds.push_back(Mat4<float>(vqm::test::oracleMatrix(rng.vqm(j % 2 == 0))));
-    auto mesh = gpu::SkinnedMesh::create(ctx, meshData.view(), binds);
-    ASSERT_TRUE(mesh) << mesh.error().message;
-    auto skeleton = gpu::SkinSkeleton::create(ctx, parents, jointNodes);
-    ASSERT_TRUE(skeleton) << skeleton.error().message;
+    PoseSkinScene sc(ctx, 2 * frames);
+    ASSERT_TRUE(sc.ready());
+    constexpr std::size_t I = PoseSkinScene::I;
     auto recorder = gpu::SkinRecorder::create(ctx, {frames, 1});
     ASSERT_TRUE(recorder) << recorder.error().message;
 
-    const VkDeviceSize bytes = I * mesh->positionBytes();
-    std::vector<std::vector<VQM>> locals(2 * frames);
+    const VkDeviceSize bytes = I * sc.mesh->positionBytes();
     std::vector<EngineBuffer*> out;
-    for (std::size_t k = 0; k < 2 * frames; ++k) {
-        for (std::size_t e = 0; e < nodes * I; ++e)  // "time" k: every frame its own pose
-            locals[k].push_back(
-                VQMd(rng.vec(-1, 1), rng.unitQuat(), rng.diagonalScale(0.8, 1.25)).cast<float>());
-        out.push_back(&engine->buffer(bytes));
-    }
+    for (std::size_t k = 0; k < 2 * frames; ++k) out.push_back(&engine->buffer(bytes));
+    const auto record = [&](VkCommandBuffer cb, std::size_t k) -> Status {
+        const gpu::SkinTargets targets{{out[k]->buffer, 0}, {}, {}};
+        if (!mapped)
+            return recorder->recordPoseAndSkin(cb, k, *sc.mesh, *sc.skeleton, sc.locals[k], I,
+                                               targets);
+        auto ring = recorder->mapLocals(k, *sc.skeleton, I);
+        if (!ring) return ring.error();
+        EXPECT_EQ(ring->size(), sc.locals[k].size());
+        for (std::size_t e = 0; e < ring->size(); ++e) (*ring)[e] = gpu::pack(sc.locals[k][e]);
+        return recorder->recordMappedPoseAndSkin(cb, k, *sc.mesh, *sc.skeleton, I, targets);
+    };
     std::uint64_t warm = 0;
     for (std::size_t round = 0; round < 2; ++round) {  // round 1 is steady: the slots are warm
         if (round == 1) warm = gpu::creationCount();
         std::vector<VkCommandBuffer> cbs;
         for (std::size_t k = round * frames; k < (round + 1) * frames; ++k) {
             VkCommandBuffer cb = engine->begin();
-            const gpu::SkinTargets targets{{out[k]->buffer, 0}, {}, {}};
-            const Status st =
-                recorder->recordPoseAndSkin(cb, k, *mesh, *skeleton, locals[k], I, targets);
+            const Status st = record(cb, k);
             EXPECT_TRUE(st) << st.error().message;
             engine->barrier(cb, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
                             VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_HOST_READ_BIT);
@@ -608,10 +642,11 @@ TEST_F(GpuBackend, PoseAndSkinFramesInFlightMatchTheBlockingCallAndTheReference)
     EngineBuffer& blocking = engine->buffer(bytes);
     for (std::size_t k = 0; k < 2 * frames; ++k) {
         SCOPED_TRACE("frame " + std::to_string(k));
-        ASSERT_TRUE(gpu::poseAndSkinInto(ctx, *mesh, *skeleton, locals[k], I,
+        ASSERT_TRUE(gpu::poseAndSkinInto(ctx, *sc.mesh, *sc.skeleton, sc.locals[k], I,
                                          {{blocking.buffer, 0}, {}, {}}));
         EXPECT_EQ(std::memcmp(out[k]->data, blocking.data, bytes), 0);
-        const auto cpu = referencePoseAndSkin(parents, jointNodes, locals[k], I, meshData, binds);
+        const auto cpu =
+            referencePoseAndSkin(sc.parents, sc.jointNodes, sc.locals[k], I, sc.meshData, sc.binds);
         std::size_t bad = 0;
         for (std::size_t v = 0; v < cpu.size(); ++v)
             for (int c = 0; c < 3; ++c)
@@ -620,6 +655,44 @@ TEST_F(GpuBackend, PoseAndSkinFramesInFlightMatchTheBlockingCallAndTheReference)
                     ++bad;
         EXPECT_EQ(bad, 0u);
     }
+}
+
+INSTANTIATE_TEST_SUITE_P(GpuBackend, GpuBackendPoseAndSkin, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& p) {
+                             return p.param ? "mapped" : "copied";
+                         });
+
+// A slot that was not mapped, or mapped for fewer instances, is refused before anything is
+// recorded; so are a skeleton of another joint count and a short target.
+TEST_F(GpuBackend, MappedPoseAndSkinRefusesAnUnmappedOrSmallerSlot) {
+    Context ctx = adopt();
+    PoseSkinScene sc(ctx, 1);
+    ASSERT_TRUE(sc.ready());
+    constexpr std::size_t I = PoseSkinScene::I;
+    auto recorder = gpu::SkinRecorder::create(ctx, {2, 1});
+    ASSERT_TRUE(recorder) << recorder.error().message;
+    EngineBuffer& out = engine->buffer(I * sc.mesh->positionBytes());
+    const gpu::SkinTargets targets{{out.buffer, 0}, {}, {}};
+    VkCommandBuffer cb = engine->begin();
+    Status st = recorder->recordMappedPoseAndSkin(cb, 0, *sc.mesh, *sc.skeleton, I, targets);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, vqm::Errc::invalid_argument);
+    EXPECT_NE(st.error().message.find("mapLocals"), std::string::npos) << st.error().message;
+    ASSERT_TRUE(recorder->mapLocals(1, *sc.skeleton, I - 1));
+    st = recorder->recordMappedPoseAndSkin(cb, 1, *sc.mesh, *sc.skeleton, I, targets);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, vqm::Errc::invalid_argument);
+    ASSERT_TRUE(recorder->mapLocals(2, *sc.skeleton, I));  // slot 0 again
+    const std::vector<std::uint32_t> fewer(sc.jointNodes.begin(), sc.jointNodes.end() - 1);
+    auto other = gpu::SkinSkeleton::create(ctx, sc.parents, fewer);
+    ASSERT_TRUE(other) << other.error().message;
+    st = recorder->recordMappedPoseAndSkin(cb, 2, *sc.mesh, *other, I, targets);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, vqm::Errc::size_mismatch);
+    st = recorder->recordMappedPoseAndSkin(cb, 2, *sc.mesh, *sc.skeleton, 2 * I, targets);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, vqm::Errc::invalid_argument);  // mapped for I, not 2 I
+    engine->submitAndWait({cb});  // nothing was recorded: an empty command buffer runs
 }
 
 // Local to model space recorded for frames in flight into the engine's buffer, chunked (4 KiB

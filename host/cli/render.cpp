@@ -77,8 +77,9 @@ Status onGltf(RenderOptions& o, std::string_view v) {
 Status setRenderDevice(RenderOptions& o, std::string_view v) {
     if (auto s = setGltfDevice(o.gltf, v); !s) return s;
     if (o.gltf.device.by == DeviceChoice::By::cpu)
-        return usage("--device cpu: vqm render needs a Vulkan device (auto, gpu, an index or a "
-                     "name; see vqm devices)");
+        return usage(
+            "--device cpu: vqm render needs a Vulkan device (auto, gpu, an index or a "
+            "name; see vqm devices)");
     return {};
 }
 
@@ -108,10 +109,10 @@ constexpr OptionRow<RenderOptions> kRenderOptions[] = {
      onGltf<setFlag<GltfOptions, &GltfOptions::loop>>},
     {gltfRow("--instances", "K", "1", "draw K instances (at least 1) on a square grid (default 1)"),
      onGltf<setGltfInstances>},
-    {gltfRow("--time-step", "DT", "0",
-             "instance i is sampled at SECONDS + i * DT (default 0)"),
+    {gltfRow("--time-step", "DT", "0", "instance i is sampled at SECONDS + i * DT (default 0)"),
      onGltf<setGltfTimeStep>},
-    {gltfRow("--size", "WxH", "512x512", "the image's width and height in pixels (default 512x512)"),
+    {gltfRow("--size", "WxH", "512x512",
+             "the image's width and height in pixels (default 512x512)"),
      setText<&RenderOptions::size>},
     {gltfRow("--view", "EX,EY,EZ,TX,TY,TZ", "",
              "the eye and the target in scene space (default: frame what is drawn)")
@@ -254,9 +255,11 @@ Result<std::unique_ptr<DeviceSkin>> makeDeviceSkin(render::Renderer& renderer,
     return skin;
 }
 
-// Samples every instance's locals at its time and moves its roots to its grid cell.
+// Samples every instance's locals at its time, moves its roots to its grid cell, and writes
+// them into each primitive's ring slot of `frame` (SkinRecorder::mapLocals), as an engine's
+// sampler does, so that recording copies nothing.
 Status sampleCrowd(DeviceSkin& d, const gltf::Model& model, const render::CrowdOptions& crowd,
-                   double spacing) {
+                   double spacing, std::uint64_t frame) {
     for (std::uint32_t i = 0; i < crowd.instances; ++i)
         d.requests[i] = {crowd.animation, crowd.time + i * crowd.timeStep};
     if (auto s = gltf::sampleLocals(model, d.requests, crowd.mode, d.locals); !s) return s;
@@ -268,6 +271,11 @@ Status sampleCrowd(DeviceSkin& d, const gltf::Model& model, const render::CrowdO
                 VQM& root = d.locals[i * nodes + n];  // sampled: finite, q unit
                 root = VQM(VQM::Unchecked{}, root.v() + offset, root.q(), root.M());
             }
+    }
+    for (DevicePrimitive& p : d.primitives) {
+        auto ring = p.recorder.mapLocals(frame, p.skeleton, crowd.instances);
+        if (!ring) return ring.error();
+        for (std::size_t e = 0; e < ring->size(); ++e) (*ring)[e] = gpu::pack(d.locals[e]);
     }
     return {};
 }
@@ -282,8 +290,8 @@ render::RecordHook recordHook(DeviceSkin& d, const render::Renderer& renderer,
                     {buffers.positions, p.offset},
                     {p.mesh.hasNormals() ? buffers.normals : VK_NULL_HANDLE, p.offset},
                     {}};
-                if (auto s = p.recorder.recordPoseAndSkin(cb, frame, p.mesh, p.skeleton, d.locals,
-                                                          instances, targets);
+                if (auto s = p.recorder.recordMappedPoseAndSkin(cb, frame, p.mesh, p.skeleton,
+                                                                instances, targets);
                     !s)
                     return s;
             }
@@ -317,7 +325,7 @@ class FrameSkinner {
                 return render::boundsOf(c->positions);
             }
         }
-        if (auto s = sampleCrowd(*device_, model, crowd, spacing_); !s) return s.error();
+        if (auto s = sampleCrowd(*device_, model, crowd, spacing_, frame); !s) return s.error();
         hook = recordHook(*device_, renderer, crowd.instances, frame);
         return bounds_;
     }
@@ -357,8 +365,7 @@ Result<render::Image> renderFrames(render::Renderer& renderer, const GltfCommand
         totals.deviceUs += std::chrono::duration<double, std::micro>(t.device).count();
         totals.timed = totals.timed && t.device.count() >= 0;
     }
-    totals.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    totals.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return image;
 }
 
@@ -409,10 +416,9 @@ Status renderToFile(const GltfCommandStart& start, const RenderOptions& o,
     if (messages->load() != 0)
         return makeError(Errc::device, "the Vulkan validation layer reported " +
                                            std::to_string(messages->load()) + " message(s)");
-    if (auto s = writeFileAtomically(o.gltf.out,
-                                     [&](int, const std::string& path) {
-                                         return render::writePng(path, *image);
-                                     });
+    if (auto s = writeFileAtomically(
+            o.gltf.out,
+            [&](int, const std::string& path) { return render::writePng(path, *image); });
         !s)
         return s;
     if (o.framesGiven) (void)writeAll(fds.err, framesReport(o, *image, device, totals) + "\n");

@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <new>
 #include <numeric>
@@ -196,7 +197,26 @@ struct PaletteSource {
     std::span<const SkinPaletteStd430> palette;
     const SkinSkeleton* skeleton = nullptr;
     std::span<const VQM> locals;  // with a skeleton: nodes x instances
+    bool localsMapped = false;  // with a skeleton: the caller wrote them (SkinRecorder::mapLocals)
 };
+
+// The buffer the host writes a run's input into, made large enough for `bytes`: `globals`
+// (shader memory) when the palette is made on the device, else the palette itself; on the
+// staging path the upload buffer that is copied into it.
+Result<const Buffer*> ensureInputBuffer(const Context& ctx, SkinningState& st, VkDeviceSize bytes,
+                                        bool onDevice) {
+    if (onDevice)
+        if (auto s = st.globals.ensure(ctx, bytes, kShaderUsage, shaderMemory(ctx)); !s)
+            return s.error();
+    if (!ctx.directMemory()) {
+        if (auto s =
+                st.upload.ensure(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
+            !s)
+            return s.error();
+        return &st.upload.buffer;
+    }
+    return onDevice ? &st.globals.buffer : &st.palette.buffer;
+}
 
 // One run: posing (with a skeleton), palette (unless given) and skinning of every instance, in
 // one submission. run() reads as its steps: plan the chunks, upload the inputs, record posing,
@@ -358,23 +378,19 @@ class SkinRunner {
         const VkDeviceSize paletteBytes = entries_ * kPaletteBytes;
         inputBytes_ = sk_ ? N_ * instances_ * kGlobalBytes
                           : (onDevice_ ? entries_ * kGlobalBytes : paletteBytes);
-        const MemoryUse use = shaderMemory(ctx_);
         if (auto s = st_.palette.ensure(ctx_, paletteBytes, kShaderUsage,
-                                        onDevice_ ? MemoryUse::device : use);
+                                        onDevice_ ? MemoryUse::device : shaderMemory(ctx_));
             !s)
             return s;
-        if (onDevice_)
-            if (auto s = st_.globals.ensure(ctx_, inputBytes_, kShaderUsage, use); !s) return s;
-        if (stats_.staged)
-            if (auto s = st_.upload.ensure(ctx_, inputBytes_, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                                           MemoryUse::upload);
-                !s)
-                return s;
-        const Buffer& inputHost = stats_.staged ? st_.upload.buffer : inputTarget();
+        auto input = ensureInputBuffer(ctx_, st_, inputBytes_, onDevice_);
+        if (!input) return input.error();
+        const Buffer& inputHost = **input;
         auto* packed = reinterpret_cast<VQMStd430*>(inputHost.mapped());
-        if (sk_)
-            for (std::size_t e = 0; e < src_.locals.size(); ++e) packed[e] = pack(src_.locals[e]);
-        else if (onDevice_)
+        if (sk_) {
+            if (!src_.localsMapped)
+                for (std::size_t e = 0; e < src_.locals.size(); ++e)
+                    packed[e] = pack(src_.locals[e]);
+        } else if (onDevice_)
             for (std::size_t e = 0; e < entries_; ++e) packed[e] = pack(src_.globals[e]);
         else
             std::memcpy(inputHost.mapped(), src_.palette.data(), inputBytes_);
@@ -821,14 +837,24 @@ Result<SkinSkeleton> SkinSkeleton::create(Context& context, std::span<const std:
 
 namespace {
 
-Status checkPose(const Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
-                 std::span<const VQM> locals, std::size_t instances, const SkinTargets& targets) {
+// The skeleton against the mesh, and nodes x instances; the node-instance count, or an error.
+Result<std::size_t> checkPoseShape(const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                                   std::size_t instances) {
     if (skeleton.jointCount() != mesh.jointCount())
         return makeError(Errc::size_mismatch,
                          "the skeleton has " + std::to_string(skeleton.jointCount()) +
                              " joints, the mesh's skin " + std::to_string(mesh.jointCount()));
     std::size_t n = 0;
-    if (__builtin_mul_overflow(skeleton.nodeCount(), instances, &n) || locals.size() != n)
+    if (__builtin_mul_overflow(skeleton.nodeCount(), instances, &n))
+        return makeError(Errc::size_mismatch, "node count times instances overflows");
+    return n;
+}
+
+Status checkPose(const Context& context, const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                 std::span<const VQM> locals, std::size_t instances, const SkinTargets& targets) {
+    auto n = checkPoseShape(mesh, skeleton, instances);
+    if (!n) return n.error();
+    if (locals.size() != *n)
         return makeError(Errc::size_mismatch, "locals hold " + std::to_string(locals.size()) +
                                                   " transforms, expected " +
                                                   std::to_string(skeleton.nodeCount()) +
@@ -860,6 +886,7 @@ struct SkinRecorder::Impl {
     Context* ctx = nullptr;
     FrameRingOptions ring;
     std::vector<std::unique_ptr<SkinningState>> slots;
+    std::vector<std::size_t> mappedNodes;  // per slot: locals its last mapLocals made room for
 
     Status record(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
                   PaletteSource src, std::size_t instances, const SkinTargets& targets) {
@@ -887,6 +914,7 @@ Result<SkinRecorder> SkinRecorder::create(Context& context, const FrameRingOptio
         if (!st) return st.error();
         impl->slots.push_back(std::move(*st));
     }
+    impl->mappedNodes.assign(ring.framesInFlight, 0);
     return SkinRecorder(std::move(impl));
 }
 
@@ -903,6 +931,43 @@ Status SkinRecorder::recordPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame,
                                        const SkinTargets& targets) {
     if (auto s = checkPose(*impl_->ctx, mesh, skeleton, locals, instances, targets); !s) return s;
     return impl_->record(cb, frame, mesh, poseSource(skeleton, locals), instances, targets);
+}
+
+Result<std::span<VQMStd430>> SkinRecorder::mapLocals(std::uint64_t frame,
+                                                     const SkinSkeleton& skeleton,
+                                                     std::size_t instances) {
+    std::size_t n = 0;
+    if (__builtin_mul_overflow(skeleton.nodeCount(), instances, &n) ||
+        n > std::numeric_limits<std::size_t>::max() / kGlobalBytes)
+        return makeError(Errc::size_mismatch, "node count times instances overflows");
+    const std::size_t slot = static_cast<std::size_t>(frame % impl_->slots.size());
+    impl_->mappedNodes[slot] = 0;
+    try {
+        auto buffer = ensureInputBuffer(*impl_->ctx, *impl_->slots[slot], n * kGlobalBytes, true);
+        if (!buffer) return buffer.error();
+        impl_->mappedNodes[slot] = n;
+        return std::span<VQMStd430>(reinterpret_cast<VQMStd430*>((*buffer)->mapped()), n);
+    } catch (const std::bad_alloc&) {
+        return makeError(Errc::device, "out of host memory while mapping locals");
+    }
+}
+
+Status SkinRecorder::recordMappedPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame,
+                                             const SkinnedMesh& mesh, const SkinSkeleton& skeleton,
+                                             std::size_t instances, const SkinTargets& targets) {
+    auto n = checkPoseShape(mesh, skeleton, instances);
+    if (!n) return n.error();
+    const std::size_t mapped =
+        impl_->mappedNodes[static_cast<std::size_t>(frame % impl_->slots.size())];
+    if (*n > mapped)
+        return makeError(Errc::invalid_argument,
+                         "frame " + std::to_string(frame) + " needs " + std::to_string(*n) +
+                             " mapped locals, but its slot's mapLocals made room for " +
+                             std::to_string(mapped));
+    if (auto s = checkTargetBuffers(*impl_->ctx, mesh, instances, targets); !s) return s;
+    PaletteSource src = poseSource(skeleton, {});
+    src.localsMapped = true;
+    return impl_->record(cb, frame, mesh, src, instances, targets);
 }
 
 SkinRecorder::SkinRecorder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

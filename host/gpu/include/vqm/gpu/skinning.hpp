@@ -29,6 +29,7 @@
 #include "vqm/gpu/vk.hpp"
 #include "vqm/result.hpp"
 #include "vqm/skinning.hpp"
+#include "vqm/std430.hpp"
 #include "vqm/vqm.hpp"
 
 namespace vqm::gpu {
@@ -160,6 +161,29 @@ class SkinRecorder {
     Status recordPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
                              const SkinSkeleton& skeleton, std::span<const VQM> locals,
                              std::size_t instances, const SkinTargets& targets);
+
+    // The engine's form of recordPoseAndSkin, whose record time does not grow with the
+    // instances: the caller writes the frame's locals straight into the slot's mapped memory
+    // and record copies nothing.
+    //
+    // mapLocals(frame, skeleton, instances) returns the nodeCount x instances locals of slot
+    // frame % framesInFlight (entry i * nodeCount + n, vqm::pack of the VQM), host-visible and
+    // mapped; the caller writes every entry (after waiting for the slot's previous frame, as for
+    // record), then recordMappedPoseAndSkin(cb, frame, ...) records the frame from them with the
+    // same plan, commands and results as recordPoseAndSkin of the same locals. The span stays
+    // valid until the slot's next mapLocals. A first map of a slot at a size (or a larger one)
+    // creates its buffer; later ones create nothing.
+    //
+    // vqm does not read the mapped values on the host, so it cannot check them: a non-finite or
+    // non-unit local gives non-finite or wrong vertices of that instance (never an access out of
+    // bounds: every index comes from the mesh and the skeleton). Errors: those of
+    // recordPoseAndSkin except non_finite, and Errc::invalid_argument when the slot was not
+    // mapped for this skeleton and at least `instances` instances.
+    Result<std::span<VQMStd430>> mapLocals(std::uint64_t frame, const SkinSkeleton& skeleton,
+                                           std::size_t instances);
+    Status recordMappedPoseAndSkin(VkCommandBuffer cb, std::uint64_t frame, const SkinnedMesh& mesh,
+                                   const SkinSkeleton& skeleton, std::size_t instances,
+                                   const SkinTargets& targets);
 
     struct Impl;
 
