@@ -11,7 +11,9 @@
 //   GpuRecordPoseAndSkin/K   vqm::gpu::SkinRecorder::recordPoseAndSkin of K instances (the
 //                      1,000 scene's locals repeated) into a command buffer, three frames in
 //                      flight: the row's time is the host time of the record call alone (manual
-//                      time), device_s the device time of the recorded work (timestamps).
+//                      time) in the steady state (each slot's first frame, which creates its
+//                      buffers and pipeline, is recorded once before and not timed), device_s
+//                      the device time of the recorded work (timestamps).
 //   GpuRecordMappedPoseAndSkin/K   the same frame with the locals written into the ring's mapped
 //                      slot first (SkinRecorder::mapLocals, not timed) and recordMappedPoseAndSkin
 //                      timed: the record call copies nothing per instance.
@@ -245,15 +247,45 @@ void recordPoseAndSkinRows(benchmark::State& state, bool mapped) {
     auto sc = scaledScene(state);
     if (!sc) return;
     vqm::gpu::Context& ctx = *sc->g->ctx;
-    auto recorder = vqm::gpu::SkinRecorder::create(ctx, {3, 1});
+    constexpr std::uint32_t kFramesInFlight = 3;
+    auto recorder = vqm::gpu::SkinRecorder::create(ctx, {kFramesInFlight, 1});
     auto sub = vqm::gpu::Submission::create(ctx);
     auto ts = vqm::gpu::TimestampQueries::create(ctx, 2);
     if (!recorder || !sub || !ts) {
         state.SkipWithError("cannot create the recorder, its submission or timestamps");
         return;
     }
-    double device = 0;
+    // Writes frame `frame`'s locals (mapped: into its slot, not timed) and records it; returns
+    // the host time of the record call.
+    const auto recordFrame = [&](VkCommandBuffer cb, std::uint64_t frame) -> vqm::Result<double> {
+        if (mapped) {
+            auto ring = recorder->mapLocals(frame, *sc->skeleton, sc->instances);
+            if (!ring) return ring.error();
+            for (std::size_t e = 0; e < ring->size(); ++e)
+                (*ring)[e] = vqm::gpu::pack(sc->locals[e]);
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        const vqm::Status st =
+            mapped ? recorder->recordMappedPoseAndSkin(cb, frame, sc->g->mesh, *sc->skeleton,
+                                                       sc->instances, sc->g->targets)
+                   : recorder->recordPoseAndSkin(cb, frame, sc->g->mesh, *sc->skeleton, sc->locals,
+                                                 sc->instances, sc->g->targets);
+        const auto t1 = std::chrono::steady_clock::now();
+        if (!st) return st.error();
+        return std::chrono::duration<double>(t1 - t0).count();
+    };
+    // The steady state: the first frame of each slot creates its buffers, descriptor sets and
+    // skinning pipeline (SkinRecorder's contract); those frames are recorded, not submitted
+    // (begin() resets the command buffer), and not timed.
     std::uint64_t frame = 0;
+    for (; frame < kFramesInFlight; ++frame) {
+        auto cb = sub->begin();
+        if (!cb || !recordFrame(*cb, frame)) {
+            state.SkipWithError("warming the ring failed");
+            return;
+        }
+    }
+    double device = 0;
     for (auto _ : state) {
         auto cb = sub->begin();
         if (!cb) {
@@ -262,29 +294,13 @@ void recordPoseAndSkinRows(benchmark::State& state, bool mapped) {
         }
         ts->reset(*cb, 0, 2);
         ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0);
-        if (mapped) {
-            auto ring = recorder->mapLocals(frame, *sc->skeleton, sc->instances);
-            if (!ring) {
-                state.SkipWithError(ring.error().message.c_str());
-                return;
-            }
-            for (std::size_t e = 0; e < ring->size(); ++e)
-                (*ring)[e] = vqm::gpu::pack(sc->locals[e]);
-        }
-        const auto t0 = std::chrono::steady_clock::now();
-        const vqm::Status st =
-            mapped ? recorder->recordMappedPoseAndSkin(*cb, frame, sc->g->mesh, *sc->skeleton,
-                                                       sc->instances, sc->g->targets)
-                   : recorder->recordPoseAndSkin(*cb, frame, sc->g->mesh, *sc->skeleton, sc->locals,
-                                                 sc->instances, sc->g->targets);
-        const auto t1 = std::chrono::steady_clock::now();
-        ++frame;
+        auto recorded = recordFrame(*cb, frame++);
         ts->write(*cb, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 1);
-        if (!st || !sub->submit() || !sub->wait()) {
+        if (!recorded || !sub->submit() || !sub->wait()) {
             state.SkipWithError("recording or submitting failed");
             return;
         }
-        state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+        state.SetIterationTime(*recorded);
         if (auto t = ts->elapsedSeconds(0, 1)) device += *t;
     }
     setScaledCounts(state, *sc);
