@@ -110,7 +110,8 @@ TEST_F(cli_render, FramesReportTheirSummaryLine) {
 
 // What vqm render draws (vqm's pose + skin recorded into the renderer's frame on the device)
 // against the CPU reference: render::skinCrowdOnCpu's triangles under the framing camera of
-// their bounds, rasterised in double. At most 0.5 % of the pixels differ.
+// their bounds, rasterised in double. At most 0.5 % of the pixels differ. One instance of each of
+// two models at two times, and a crowd of four at their own times.
 struct CrowdCase {
     std::string file;
     std::uint32_t instances;
@@ -120,8 +121,9 @@ struct CrowdCase {
 TEST_F(cli_render, DeviceSkinnedSilhouettesEqualTheCpuReference) {
     const vqm::render::ImageSize size{160, 120};
     for (const CrowdCase& c :
-         {CrowdCase{"CesiumMan.glb", 1, 1.0, 0.0}, CrowdCase{"CesiumMan.glb", 4, 0.5, 0.3},
-          CrowdCase{"Fox.glb", 1, 0.7, 0.0}}) {
+         {CrowdCase{"CesiumMan.glb", 1, 1.0, 0.0}, CrowdCase{"CesiumMan.glb", 1, 0.25, 0.0},
+          CrowdCase{"CesiumMan.glb", 4, 0.5, 0.3}, CrowdCase{"Fox.glb", 1, 0.7, 0.0},
+          CrowdCase{"Fox.glb", 1, 2.1, 0.0}}) {
         SCOPED_TRACE(c.file + ", " + std::to_string(c.instances) + " instances");
         const std::string model = std::string(VQM_SOURCE_DIR) + "/tests/data/" + c.file;
         const fs::path out = dir_ / "crowd.png";
