@@ -364,7 +364,7 @@ TEST(gltf_pose, AlternatingSignRotationKeysInEveryInterpolation) {
         g.json["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
         const int in = g.floats({0.0f, 1.0f, 2.0f, 3.0f}, "SCALAR", 1);
         std::vector<int> outs;
-        for (const glm::dvec3 axis : {glm::dvec3(0, 0, 1), glm::dvec3(1, -2, 3)}) {
+        for (const glm::dvec3& axis : {glm::dvec3(0, 0, 1), glm::dvec3(1, -2, 3)}) {
             std::vector<float> rot;
             for (int k = 0; k < 4; ++k) {
                 const double sign = k % 2 == 0 ? 1.0 : -1.0;

@@ -492,6 +492,18 @@ TEST_P(gpu_skinning, RefusesBadInput) {
         job.positions = job.positions.first(99);
         refusedBoth(job, Errc::size_mismatch, "output positions");
     }
+    {
+        // Dual-quaternion skinning is the CPU reference's alone: the device says so, the
+        // reference runs the same job.
+        auto job = gpuJob(s, out, true);
+        job.method = vqm::SkinningMethod::dualQuaternion;
+        refused(vqm::gpu::run(ctx, job), Errc::unsupported, "dual-quaternion");
+        for (const auto& p : out.positions) EXPECT_EQ(p, glm::vec3(-3));  // nothing written
+        ASSERT_TRUE(job.run().ok());
+        for (auto& p : out.positions) p = glm::vec3(-3);
+        for (auto& n : out.normals) n = glm::vec3(-3);
+        for (auto& t : out.tangents) t = glm::vec4(-3);
+    }
     for (const auto& p : out.positions) EXPECT_EQ(p, glm::vec3(-3));  // nothing written
 
     TestSkinMesh plain = s.mesh;

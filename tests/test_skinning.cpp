@@ -6,6 +6,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -468,6 +469,241 @@ TYPED_TEST(Skinning, MakeSkinPaletteRefusesBadInput) {
         EXPECT_NE(s.error().message.find("float"), std::string::npos) << s.error().message;
     }
     EXPECT_TRUE(untouched());
+}
+
+// ---- Dual-quaternion skinning with scale (SkinningMethod::dualQuaternion)
+
+// A palette entry from a transform given as [v, q, M] (double), and a DQS job over `pal`.
+SkinPaletteStd430 entryOf(const VQMd& t) {
+    auto e = makeSkinPaletteEntry<double>(toMatrix(t));
+    EXPECT_TRUE(e) << e.error().message;
+    return e ? *e : SkinPaletteStd430{};
+}
+template <typename T>
+SkinningJob<T> dqsJobFor(const TestSkinMesh& mesh, std::size_t joints, std::size_t instances,
+                         const std::vector<SkinPaletteStd430>& pal, SkinOutputs& out) {
+    SkinningJob<T> job = jobFor<T>(mesh, joints, instances, pal, out);
+    job.method = SkinningMethod::dualQuaternion;
+    return job;
+}
+
+// A figure for RecordProperty, in %.3g.
+std::string sci(double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3g", x);
+    return b;
+}
+
+// The Hamilton product by components, for the oracle (not glm's operator*).
+Quat<double> hamilton(const Quat<double>& a, const Quat<double>& b) {
+    return Quat<double>(a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+                        a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                        a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+                        a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w);
+}
+
+// The DQS vertex in double from the joints' known [v, q, M] (not from the palette): Kavan's blend
+// of (q, (1/2)(0, v) q) with signs aligned to the heaviest influence, M blended linearly.
+struct DqsOracle {
+    Vec3<double> position, normal;
+};
+DqsOracle oracleDqsVertex(const TestSkinMesh& mesh, std::size_t v,
+                          const std::vector<VQMd>& joints) {
+    const std::uint32_t K = mesh.influences;
+    double sum = 0;
+    std::uint32_t heaviest = 0;
+    for (std::uint32_t k = 0; k < K; ++k) {
+        sum += mesh.weights[v * K + k];
+        if (mesh.weights[v * K + k] > mesh.weights[v * K + heaviest]) heaviest = k;
+    }
+    const Quat<double> pivot = joints[mesh.joints[v * K + heaviest]].q();
+    double r[4] = {0, 0, 0, 0}, d[4] = {0, 0, 0, 0};
+    Mat3<double> M(0.0);
+    for (std::uint32_t k = 0; k < K; ++k) {
+        const VQMd& j = joints[mesh.joints[v * K + k]];
+        const double w = mesh.weights[v * K + k] / sum;
+        const Quat<double> q = j.q();
+        const double align =
+            q.w * pivot.w + q.x * pivot.x + q.y * pivot.y + q.z * pivot.z < 0 ? -w : w;
+        const Quat<double> dual = hamilton(Quat<double>(0, j.v().x, j.v().y, j.v().z), q);
+        const double qc[4] = {q.w, q.x, q.y, q.z}, dc[4] = {dual.w, dual.x, dual.y, dual.z};
+        for (int c = 0; c < 4; ++c) {
+            r[c] += align * qc[c];
+            d[c] += align * 0.5 * dc[c];
+        }
+        M += w * j.M();
+    }
+    const double n = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
+    const Quat<double> q(r[0] / n, r[1] / n, r[2] / n, r[3] / n);
+    const Quat<double> dq(d[0] / n, d[1] / n, d[2] / n, d[3] / n);
+    const Quat<double> t = hamilton(dq, Quat<double>(q.w, -q.x, -q.y, -q.z));
+    const Vec3<double> p = M * Vec3<double>(mesh.positions[v]);
+    const Quat<double> rotated =
+        hamilton(hamilton(q, Quat<double>(0, p.x, p.y, p.z)), Quat<double>(q.w, -q.x, -q.y, -q.z));
+    DqsOracle o;
+    o.position = Vec3<double>(rotated.x, rotated.y, rotated.z) + 2.0 * Vec3<double>(t.x, t.y, t.z);
+    const Vec3<double> nm = glm::transpose(glm::inverse(M)) * Vec3<double>(mesh.normals[v]);
+    const Quat<double> nr = hamilton(hamilton(q, Quat<double>(0, nm.x, nm.y, nm.z)),
+                                     Quat<double>(q.w, -q.x, -q.y, -q.z));
+    o.normal = glm::normalize(Vec3<double>(nr.x, nr.y, nr.z));
+    return o;
+}
+
+// Random joints [v, q, M] with M symmetric positive definite (a rotated non-uniform scale, so
+// fromMatrix recovers it), 1..8 influences: positions and normals against the double oracle.
+// The palette is float (entries rounded to 2^-24 relative), the blend in T. Measured: float
+// positions 1.1e-6 (1 + |p'|), normals 4.4e-7; double (the palette's rounding alone) 8.2e-8 and
+// 8.7e-8. The bounds are about 3.5x those.
+TYPED_TEST(Skinning, DualQuaternionMatchesADoubleOracle) {
+    using T = TypeParam;
+    Random rng(71);
+    const std::size_t J = 6, V = 89;
+    const double tolP = std::is_same_v<T, float> ? 4e-6 : 3e-7;
+    const double tolN = std::is_same_v<T, float> ? 1.5e-6 : 3e-7;
+    double worstP = 0, worstN = 0;
+    for (std::uint32_t K = 1; K <= kMaxSkinInfluences; ++K) {
+        const auto mesh = randomSkinMesh(rng, V, K, J);
+        std::vector<VQMd> joints;
+        std::vector<SkinPaletteStd430> pal;
+        for (std::size_t j = 0; j < J; ++j) {
+            const Mat3<double> S = glm::mat3_cast(rng.unitQuat());
+            const Mat3<double> M = S * rng.diagonalScale(0.5, 2.0) * glm::transpose(S);
+            joints.push_back(VQMd(rng.vec(-3, 3), rng.unitQuat(), 0.5 * (M + glm::transpose(M))));
+            pal.push_back(entryOf(joints.back()));
+        }
+        SkinOutputs out(V);
+        const Status st = dqsJobFor<T>(mesh, J, 1, pal, out).run();
+        ASSERT_TRUE(st) << st.error().message;
+        for (std::size_t v = 0; v < V; ++v) {
+            const DqsOracle o = oracleDqsVertex(mesh, v, joints);
+            const double eP = glm::length(Vec3<double>(out.positions[v]) - o.position);
+            const double eN = glm::length(Vec3<double>(out.normals[v]) - o.normal);
+            worstP = std::max(worstP, eP / (1 + glm::length(o.position)));
+            worstN = std::max(worstN, eN);
+            EXPECT_LE(eP, tolP * (1 + glm::length(o.position))) << "K " << K << " vertex " << v;
+            EXPECT_LE(eN, tolN) << "K " << K << " vertex " << v;
+        }
+    }
+    this->RecordProperty("worst_position_error", vqm::test::sci(worstP));
+    this->RecordProperty("worst_normal_error", vqm::test::sci(worstN));
+}
+
+// One influence a vertex: DQS is that joint's transform, as LBS, under non-uniform scale and a
+// reflection (M negative definite keeps it): positions, normals and tangents agree.
+TYPED_TEST(Skinning, DualQuaternionOfOneJointEqualsLinearBlendSkinning) {
+    using T = TypeParam;
+    Random rng(72);
+    const std::size_t J = 5, V = 64;
+    const auto mesh = randomSkinMesh(rng, V, 1, J);
+    std::vector<SkinPaletteStd430> pal;
+    for (std::size_t j = 0; j < J; ++j) {
+        Mat3<double> M = rng.diagonalScale(0.4, 2.5);
+        if (j % 2 == 1) M[0][0] = -M[0][0];  // a mirrored joint
+        pal.push_back(entryOf(VQMd(rng.vec(-3, 3), rng.unitQuat(), M)));
+    }
+    SkinOutputs lbs(V), dqs(V);
+    ASSERT_TRUE(jobFor<T>(mesh, J, 1, pal, lbs).run());
+    ASSERT_TRUE(dqsJobFor<T>(mesh, J, 1, pal, dqs).run());
+    for (std::size_t v = 0; v < V; ++v) {
+        const double scale = 1 + glm::length(Vec3<double>(lbs.positions[v]));
+        EXPECT_LE(glm::length(Vec3<double>(dqs.positions[v] - lbs.positions[v])), 1e-5 * scale)
+            << v;
+        EXPECT_LE(glm::length(Vec3<double>(dqs.normals[v] - lbs.normals[v])), 1e-5) << v;
+        EXPECT_LE(glm::length(Vec3<double>(glm::vec3(dqs.tangents[v] - lbs.tangents[v]))), 1e-5)
+            << v;
+        EXPECT_EQ(dqs.tangents[v].w, mesh.tangents[v].w);
+    }
+}
+
+// The sign alignment: fromMatrix returns the rotation of 170 degrees about x and that of 180
+// degrees about (-0.6, 0.8, 0) as quaternions with a negative dot product (checked first, it is
+// the premise), so half and half they must blend as q1 - q2, not q1 + q2 (a rotation about 100
+// degrees away). Expected: the aligned blend, normalised, applied to (1, 2, 3) by GLM.
+TYPED_TEST(Skinning, DualQuaternionAlignsOppositeHemispheres) {
+    using T = TypeParam;
+    TestSkinMesh mesh;
+    mesh.vertexCount = 1;
+    mesh.influences = 2;
+    mesh.positions = {glm::vec3(1, 2, 3)};
+    mesh.normals = {glm::normalize(glm::vec3(1, 0, 1))};
+    mesh.tangents = {glm::vec4(glm::normalize(glm::vec3(1, 0, -1)), 1)};
+    mesh.joints = {0, 1};
+    mesh.weights = {0.5f, 0.5f};
+    const VQMd a(Vec3<double>(0),
+                 quatAxisAngle(Vec3<double>(1, 0, 0), 170.0 * M_PI / 180.0).value(),
+                 Mat3<double>(1));
+    const VQMd b(Vec3<double>(0), quatAxisAngle(Vec3<double>(-0.6, 0.8, 0), M_PI).value(),
+                 Mat3<double>(1));
+    const std::vector<SkinPaletteStd430> pal = {entryOf(a), entryOf(b)};
+    const auto qa = fromMatrix(toMatrix(a)), qb = fromMatrix(toMatrix(b));
+    ASSERT_TRUE(qa && qb);
+    ASSERT_LT(glm::dot(qa->q(), qb->q()), -0.5) << "the premise: opposite hemispheres";
+    const Quat<double> aligned = glm::normalize(qa->q() - qb->q());
+    const Quat<double> unaligned = glm::normalize(qa->q() + qb->q());
+    const Vec3<double> p(1, 2, 3);
+    const Vec3<double> expected = aligned * p;
+    ASSERT_GT(glm::length(expected - unaligned * p), 1.0) << "the test must tell them apart";
+    SkinOutputs out(1);
+    ASSERT_TRUE(dqsJobFor<T>(mesh, 2, 1, pal, out).run());
+    EXPECT_LE(glm::length(Vec3<double>(out.positions[0]) - expected), 1e-5);
+    EXPECT_LE(glm::length(Vec3<double>(out.normals[0]) - aligned * Vec3<double>(mesh.normals[0])),
+              1e-6);
+}
+
+// A cylinder of radius 1 along x, joint 1 twisted 150 degrees about x against joint 0, the
+// weights ramping from joint 0 to joint 1 over x in [0.5, 1.5]: LBS collapses the cross-section
+// at the joint (the mean of two rotations 150 degrees apart has radius cos 75 = 0.26), DQS keeps
+// every vertex's radius within 5 % (it is a rotation there) and its x unchanged.
+TYPED_TEST(Skinning, DualQuaternionKeepsATwistedCylindersRadius) {
+    using T = TypeParam;
+    TestSkinMesh mesh;
+    mesh.influences = 2;
+    for (int ring = 0; ring <= 20; ++ring)
+        for (int s = 0; s < 24; ++s) {
+            const double x = 2.0 * ring / 20, phi = 2 * M_PI * s / 24;
+            mesh.positions.push_back(
+                glm::vec3(float(x), float(std::cos(phi)), float(std::sin(phi))));
+            mesh.normals.push_back(glm::vec3(0.0f, float(std::cos(phi)), float(std::sin(phi))));
+            mesh.tangents.push_back(glm::vec4(1, 0, 0, 1));
+            const float w1 = float(std::clamp(x - 0.5, 0.0, 1.0));
+            mesh.joints.insert(mesh.joints.end(), {0u, 1u});
+            mesh.weights.insert(mesh.weights.end(), {1.0f - w1, w1});
+        }
+    mesh.vertexCount = mesh.positions.size();
+    const std::vector<SkinPaletteStd430> pal = {
+        entryOf(VQMd()),
+        entryOf(VQMd(Vec3<double>(0),
+                     quatAxisAngle(Vec3<double>(1, 0, 0), 150.0 * M_PI / 180.0).value(),
+                     Mat3<double>(1)))};
+    SkinOutputs lbs(mesh.vertexCount), dqs(mesh.vertexCount);
+    ASSERT_TRUE(jobFor<T>(mesh, 2, 1, pal, lbs).run());
+    ASSERT_TRUE(dqsJobFor<T>(mesh, 2, 1, pal, dqs).run());
+    double lbsMin = 2, dqsWorst = 0;
+    for (std::size_t v = 0; v < mesh.vertexCount; ++v) {
+        const auto radius = [&](const glm::vec3& p) {
+            return std::hypot(double(p.y), double(p.z));
+        };
+        lbsMin = std::min(lbsMin, radius(lbs.positions[v]));
+        dqsWorst = std::max(dqsWorst, std::abs(radius(dqs.positions[v]) - 1.0));
+        EXPECT_NEAR(dqs.positions[v].x, mesh.positions[v].x, 1e-5f) << v;
+    }
+    EXPECT_LT(lbsMin, 0.3) << "the LBS collapse this test is about did not happen";
+    EXPECT_LE(dqsWorst, 0.05);
+    EXPECT_LE(dqsWorst, 1e-5) << "a blend of two rotations about x is a rotation about x";
+}
+
+// The method is validated; the device kernel refuses DQS (test_gpu_skinning), the CPU runs it.
+TYPED_TEST(Skinning, DualQuaternionUnknownMethodIsRefused) {
+    using T = TypeParam;
+    const auto scene = randomSkinScene<T>(74, 3, 10, 1);
+    SkinOutputs out(10);
+    SkinningJob<T> job = jobFor<T>(scene.mesh, 3, 1, scene.palette, out);
+    job.method = static_cast<SkinningMethod>(7);
+    const Status st = job.run();
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, Errc::invalid_argument);
+    EXPECT_NE(st.error().message.find("method"), std::string::npos) << st.error().message;
+    EXPECT_EQ(out.positions[0], glm::vec3(-7)) << "a refused job wrote its outputs";
 }
 
 }  // namespace

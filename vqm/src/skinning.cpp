@@ -185,6 +185,9 @@ Status validateWithoutPalette(const SkinningJob<T>& job) {
     const std::size_t jointCount = job.jointCount, instances = job.instances;
     const std::span<glm::vec3> positions = job.positions, normals = job.normals;
     const std::span<glm::vec4> tangents = job.tangents;
+    if (job.method != SkinningMethod::linear && job.method != SkinningMethod::dualQuaternion)
+        return makeError(Errc::invalid_argument,
+                         "unknown skinning method " + std::to_string(int(job.method)));
     if (auto s = mesh.validate(jointCount); !s) return s;
     std::size_t nOut = 0;
     if (!mulFits(mesh.vertexCount, instances, nOut))
@@ -299,6 +302,95 @@ void skinWith(const SkinningJob<T>& job, std::span<const SkinPaletteStd430> pale
     }
 }
 
+// A palette entry as dual-quaternion skinning blends it: the unit dual quaternion of its rigid
+// part [v, q] (real q, dual (1/2)(0, v) q) and its M, from fromMatrix of the entry's affine.
+template <typename T>
+struct DualQuaternionJoint {
+    Quat<T> real, dual;
+    Mat3<T> M;
+};
+
+template <typename T>
+DualQuaternionJoint<T> dualQuaternionJoint(const SkinPaletteStd430& e) {
+    Mat4<T> A(T(1));
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) A[c][r] = T(e.affine[r][c]);
+    // The palette is finite and affine (makeSkinPaletteEntry, or validated), so this succeeds.
+    const Result<BasicVQM<T>> t = fromMatrix(A);
+    const BasicVQM<T> j = t ? *t : BasicVQM<T>();
+    const Quat<T> pureV(T(0), j.v().x, j.v().y, j.v().z);
+    return {j.q(), T(0.5) * (pureV * j.q()), j.M()};
+}
+
+// det(M) M^-T without a division: the cofactor matrix, defined for a singular M too.
+template <typename T>
+Mat3<T> cofactor(const Mat3<T>& m) {
+    Mat3<T> c;
+    c[0] = glm::cross(m[1], m[2]);
+    c[1] = glm::cross(m[2], m[0]);
+    c[2] = glm::cross(m[0], m[1]);
+    return c;
+}
+
+// Dual-quaternion skinning (the header's formulas) of a validated job from its palette.
+template <typename T>
+void skinDualQuaternion(const SkinningJob<T>& job, std::span<const SkinPaletteStd430> palette) {
+    const SkinnedMeshView& mesh = job.mesh;
+    const std::size_t J = job.jointCount, V = mesh.vertexCount;
+    const std::uint32_t K = mesh.influencesPerVertex;
+    std::vector<DualQuaternionJoint<T>> joints(J);
+    for (std::size_t i = 0; i < job.instances; ++i) {
+        for (std::size_t j = 0; j < J; ++j) joints[j] = dualQuaternionJoint<T>(palette[i * J + j]);
+        for (std::size_t v = 0; v < V; ++v) {
+            const float* w = mesh.weights.data() + v * K;
+            const std::uint32_t* jv = mesh.joints.data() + v * K;
+            T sum = T(0);
+            std::uint32_t first = 0;
+            for (std::uint32_t k = 0; k < K; ++k) {
+                sum += T(w[k]);
+                if (w[k] > w[first]) first = k;
+            }
+            const Quat<T> pivot = joints[jv[first]].real;
+            Quat<T> real(T(0), T(0), T(0), T(0)), dual(T(0), T(0), T(0), T(0));
+            Mat3<T> M(T(0));
+            for (std::uint32_t k = 0; k < K; ++k) {
+                if (w[k] == 0.0f) continue;
+                const DualQuaternionJoint<T>& d = joints[jv[k]];
+                const T wk = T(w[k]) / sum;
+                const T signed_ = glm::dot(d.real, pivot) < T(0) ? -wk : wk;
+                real = real + signed_ * d.real;
+                dual = dual + signed_ * d.dual;
+                M += wk * d.M;
+            }
+            const T norm = glm::length(real);
+            const Quat<T> q = real / norm;
+            const Quat<T> tq = (dual / norm) * glm::conjugate(q);  // (0, v/2) for a unit blend
+            const Vec3<T> t(T(2) * tq.x, T(2) * tq.y, T(2) * tq.z);
+            const Mat3<T> R = glm::mat3_cast(q);
+            const std::size_t o = i * V + v;
+            job.positions[o] = glm::vec3(R * (M * Vec3<T>(mesh.positions[v])) + t);
+            if (!job.normals.empty()) {
+                const T sign = glm::determinant(M) < T(0) ? T(-1) : T(1);
+                job.normals[o] = glm::vec3(
+                    normalizedOrZero(R * (sign * (cofactor(M) * Vec3<T>(mesh.normals[v])))));
+            }
+            if (!job.tangents.empty()) {
+                const Vec3<T> s = R * (M * Vec3<T>(mesh.tangents[v]));
+                job.tangents[o] = glm::vec4(glm::vec3(normalizedOrZero(s)), mesh.tangents[v].w);
+            }
+        }
+    }
+}
+
+// The skinning of a validated job by its method.
+template <typename T>
+void skinBy(const SkinningJob<T>& job, std::span<const SkinPaletteStd430> palette) {
+    if (job.method == SkinningMethod::dualQuaternion)
+        skinDualQuaternion(job, palette);
+    else
+        skinWith(job, palette);
+}
+
 }  // namespace
 
 template <typename T>
@@ -324,13 +416,13 @@ template <typename T>
 Status SkinningJob<T>::run() const {
     if (auto s = validate(); !s) return s;
     if (!paletteFromGlobals()) {
-        skinWith(*this, palette);
+        skinBy(*this, palette);
         return {};
     }
     std::vector<SkinPaletteStd430> made(jointCount * instances);
     if (auto s = makeSkinPalette<T>(jointGlobals, inverseBindMatrices, instances, made); !s)
         return s;
-    skinWith(*this, std::span<const SkinPaletteStd430>(made));
+    skinBy(*this, std::span<const SkinPaletteStd430>(made));
     return {};
 }
 

@@ -1022,6 +1022,10 @@ Result<SkinnedBuffers> skin(Context& context, const SkinnedMesh& mesh,
 Status run(Context& context, const SkinningJob<float>& job) {
     const auto start = std::chrono::steady_clock::now();
     if (auto s = job.validate(); !s) return s;
+    if (job.method != SkinningMethod::linear)
+        return makeError(Errc::unsupported,
+                         "dual-quaternion skinning runs on the CPU reference only; the device "
+                         "kernel is linear blend skinning");
     if (job.mesh.vertexCount == 0 || job.instances == 0) {
         context.setLastRunStats(RunStats{});
         return {};

@@ -11,6 +11,19 @@
 //   tangent'  = (normalize((sum_i w_i A3_i) tangent.xyz), tangent.w)   (w, the handedness, kept)
 // Exact under non-uniform and negative scale for a vertex bound to one joint (normals stay
 // perpendicular to the surface); a blend of different joints is the usual LBS approximation.
+//
+// Dual-quaternion skinning with scale (SkinningMethod::dualQuaternion; Kavan et al. 2008, with
+// VQM's M in place of their separate scale/shear pass): each palette entry's affine A is split by
+// fromMatrix into [v, q, M] (a reflection stays in M, which is then negative definite); per vertex
+// the rigid parts are blended as unit dual quaternions (q, (1/2)(0, v) q), each q sign-aligned to
+// the q of the influence with the largest weight (the first such), the blend divided by the norm
+// of its real part, and the M parts blended linearly:
+//   position' = q_b (M_b position) q_b^-1 + v_b
+//   normal'   = normalize(R_b M_b^-T normal)   (a singular M_b: its cofactor matrix, the same
+//                                               direction where M_b is invertible)
+//   tangent'  = (normalize(R_b M_b tangent.xyz), tangent.w)
+// A vertex bound to one joint gets exactly that joint's transform, as with LBS; a blend of
+// rotations keeps its volume where LBS collapses it (a twisted joint keeps its radius).
 #pragma once
 
 #include <cstddef>
@@ -21,6 +34,12 @@
 #include "vqm/vqm.hpp"
 
 namespace vqm {
+
+// How a vertex blends its joints' transforms.
+enum class SkinningMethod : std::uint8_t {
+    linear,          // linear blend skinning: the weighted sum of the joint matrices
+    dualQuaternion,  // dual-quaternion skinning with scale (the header's comment)
+};
 
 // The most joints one vertex may blend (JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1 of glTF).
 inline constexpr std::uint32_t kMaxSkinInfluences = 8;
@@ -101,6 +120,7 @@ Status validateFinite(std::span<const BasicVQM<T>> transforms, std::size_t perIn
 //     vertexCount, or normals (tangents) are asked of a mesh without them (size_mismatch,
 //     invalid_argument);
 //   - an output overlaps the mesh, another output or the palette (invalid_argument);
+//   - `method` is not a SkinningMethod (invalid_argument);
 //   - with a palette: it holds another count than jointCount * instances (size_mismatch), or
 //     joint globals or inverse binds are given too (invalid_argument);
 //   - with joint globals: their count or the inverse binds' is wrong (size_mismatch), an inverse
@@ -120,6 +140,7 @@ struct SkinningJob {
     // With an empty palette: jointCount * instances joint globals and jointCount inverse binds.
     std::span<const BasicVQM<T>> jointGlobals = {};
     std::span<const glm::mat<4, 4, T, glm::defaultp>> inverseBindMatrices = {};
+    SkinningMethod method = SkinningMethod::linear;
 
     // True when the palette is to be made from jointGlobals and inverseBindMatrices.
     bool paletteFromGlobals() const noexcept {

@@ -206,7 +206,8 @@ Result<SkinnedBuffers> skin(Context& context, const SkinnedMesh& mesh,
 // reference's up to float rounding (tests state the bounds). With a palette, it is uploaded as
 // it is; with joint globals and inverse binds, the palette is made on the device. Each run
 // uploads the mesh (SkinnedMesh) and downloads the results; a renderer keeps a SkinnedMesh and
-// calls skinInto() instead. Errors: validate()'s (nothing written); unsupported (a limit above);
+// calls skinInto() instead. Errors: validate()'s (nothing written); unsupported (a limit above,
+// or job.method dualQuaternion: the device kernel is linear blend skinning);
 // a device error (Error::vkResult holds the failed call's VkResult), after which the outputs may
 // hold partial results. On success lastRunStats() holds the kernel time.
 Status run(Context& context, const SkinningJob<float>& job);
