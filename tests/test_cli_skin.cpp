@@ -36,7 +36,7 @@ bool exists(const std::string& path) {
 
 // The library's skinned positions (and normals) of primitive 0, in double.
 void librarySkin(const gltf::Model& m, int animation, double time, std::vector<glm::vec3>& pos,
-                 std::vector<glm::vec3>& nrm) {
+                 std::vector<glm::vec3>& nrm, SkinningMethod method = SkinningMethod::linear) {
     auto pose = gltf::poseNodes(m, {animation, time}, gltf::TimeMode::clamp);
     ASSERT_TRUE(pose);
     const auto& p = m.primitives[0];
@@ -53,6 +53,7 @@ void librarySkin(const gltf::Model& m, int animation, double time, std::vector<g
     job.palette = palette;
     job.positions = pos;
     job.normals = nrm;
+    job.method = method;
     ASSERT_TRUE(job.run());
 }
 
@@ -158,15 +159,18 @@ TEST(cli_pose, DeviceJsonMatchesTheCpuReference) {
 
 // `vqm skin MODEL OUT.ply` on `device`, read back by vqm_io's PLY reader, against the library's
 // double-precision posing and skinning.
-void checkPly(const char* device, double tol) {
-    const std::string out = test::tempDir("vqm_cli_skin") + "/cesium_" + device + ".ply";
-    const auto r = test::runTool(
-        {"skin", dataPath("CesiumMan.glb"), out, "--time", "1.25", "--device", device});
+void checkPly(const char* device, double tol, const char* method = "lbs") {
+    const std::string out =
+        test::tempDir("vqm_cli_skin") + "/cesium_" + device + "_" + method + ".ply";
+    const auto r = test::runTool({"skin", dataPath("CesiumMan.glb"), out, "--time", "1.25",
+                                  "--device", device, "--method", method});
     ASSERT_EQ(r.code, cli::ExitCode::success) << r.err;
     EXPECT_TRUE(r.err.empty()) << r.err;
     const gltf::Model m = gltf::load(dataPath("CesiumMan.glb")).value();
     std::vector<glm::vec3> pos, nrm;
-    librarySkin(m, 0, 1.25, pos, nrm);
+    librarySkin(
+        m, 0, 1.25, pos, nrm,
+        std::string(method) == "dqs" ? SkinningMethod::dualQuaternion : SkinningMethod::linear);
 
     const int fd = ::open(out.c_str(), O_RDONLY);
     ASSERT_GE(fd, 0);
@@ -194,6 +198,21 @@ void checkPly(const char* device, double tol) {
 
 TEST(cli_skin, PlyReadsBackAsTheLibrarysSkinnedMesh) {
     checkPly("cpu", 1e-5);
+}
+
+// --method dqs: the library's dual-quaternion skin (in double) of the same pose; and it differs
+// from the linear blend where CesiumMan's joints blend rotations (so the option is not ignored).
+TEST(cli_skin, DqsPlyReadsBackAsTheLibrarysDualQuaternionSkin) {
+    checkPly("cpu", 1e-5, "dqs");
+    checkPly("auto", 1e-5, "dqs");  // auto runs dqs on the CPU
+    const gltf::Model m = gltf::load(dataPath("CesiumMan.glb")).value();
+    std::vector<glm::vec3> lbs, dqs, n;
+    librarySkin(m, 0, 1.25, lbs, n);
+    librarySkin(m, 0, 1.25, dqs, n, SkinningMethod::dualQuaternion);
+    double most = 0;
+    for (std::size_t v = 0; v < lbs.size(); ++v)
+        most = std::max(most, double(glm::length(lbs[v] - dqs[v])));
+    EXPECT_GT(most, 1e-3) << "DQS and LBS should differ somewhere on CesiumMan at 1.25 s";
 }
 
 #if VQM_TEST_GPU
@@ -271,6 +290,8 @@ TEST(cli_skin, UsageErrorsExitTwo) {
         {"skin", model, out, "--time-step", "0.1"},
         {"skin", model, "--instances", "0"},
         {"skin", model, out, "--skin", "0"},
+        {"skin", model, out, "--method", "dq"},
+        {"skin", model, out, "--method", "dqs", "--device", "gpu"},
         {"pose"},
         {"pose", model, "--instances", "3"},
         {"pose", model, "--animation", "Dance"},

@@ -19,6 +19,7 @@
 #include "option_table.hpp"
 #include "vqm/gltf/model.hpp"
 #include "vqm/gltf/pose.hpp"
+#include "vqm/skinning.hpp"
 
 #if VQM_CLI_GPU
 #include "vqm/gpu/context.hpp"
@@ -37,6 +38,7 @@ struct GltfOptions {
     std::size_t instances = 0;             // --instances K (vqm skin)
     double timeStep = 0.0;                 // --time-step DT (vqm skin --instances)
     bool timeStepGiven = false;
+    SkinningMethod method = SkinningMethod::linear;  // --method lbs|dqs (vqm skin)
     DeviceChoice device;
     bool help = false;
 };

@@ -57,12 +57,13 @@ Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 
 
 constexpr std::string_view kSkinIntro =
     R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
-                [--loop] [--device D]
+                [--loop] [--method lbs|dqs] [--device D]
        vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
 
 Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
 skinned mesh primitive by linear blend skinning: positions, and normals by the inverse transpose
-of each joint matrix (correct under non-uniform and negative scale). The first form writes the
+of each joint matrix (correct under non-uniform and negative scale); with --method dqs by
+dual-quaternion skinning with scale instead (on the CPU). The first form writes the
 skinned primitives, concatenated, as one mesh (positions, normals where every primitive has
 them, and triangles) to OUT, an ASCII PLY or a Wavefront OBJ by its extension, through a
 temporary file renamed into place when complete.
@@ -85,6 +86,12 @@ Status setSeconds(double& out, std::string_view name, std::string_view v) {
     if (parseNumber(v.data(), v.data() + v.size(), out) != NumberParse::ok || !std::isfinite(out))
         return usage(std::string(name) + ": '" + printable(v) + "' is not a number of seconds");
     return {};
+}
+
+Status setSkinMethod(GltfOptions& o, std::string_view v) {
+    static constexpr std::pair<std::string_view, SkinningMethod> kWords[] = {
+        {"lbs", SkinningMethod::linear}, {"dqs", SkinningMethod::dualQuaternion}};
+    return setChoice(o.method, "--method", v, kWords, "lbs or dqs");
 }
 
 Status setSkinIndex(GltfOptions& o, std::string_view v) {
@@ -128,6 +135,11 @@ constexpr OptionRow<GltfOptions> kSkinOptions[] = {
     {gltfRow("--time-step", "DT", "0",
              "with --instances: instance i is sampled at i * DT seconds (default 0)"),
      setGltfTimeStep},
+    {gltfRow("--method", "lbs|dqs", "lbs",
+             "how a vertex blends its joints: lbs, linear blend skinning (default),\n"
+             "or dqs, dual quaternions with scale (the CPU reference: --device cpu\n"
+             "or auto)"),
+     setSkinMethod},
     {deviceOptionSpec("where posing and skinning run: cpu (the CPU reference, float), gpu\n"
                       "or a Vulkan device (see vqm --help); auto takes a real GPU when there\n"
                       "is one"),
@@ -145,6 +157,14 @@ Status takeGltfPositionals(GltfOptions& o, std::span<const std::string_view> pos
                                               : "vqm skin --instances takes MODEL alone")
                           : "vqm pose needs one MODEL");
     if (o.timeStepGiven && o.instances == 0) return usage("--time-step needs --instances");
+    if (o.method == SkinningMethod::dualQuaternion) {
+        // The device kernel is linear blend skinning: dqs runs on the CPU reference.
+        if (o.device.by == DeviceChoice::By::automatic) o.device.by = DeviceChoice::By::cpu;
+        if (o.device.by != DeviceChoice::By::cpu)
+            return usage(
+                "--method dqs runs on the CPU (--device cpu or auto); the device kernel "
+                "is linear blend skinning");
+    }
     o.model = std::string(positional[0]);
     if (want == 2) {
         o.out = std::string(positional[1]);

@@ -103,8 +103,9 @@ Status poseAll(GltfDevice& d, const gltf::Model& model, std::span<const gltf::Po
 
 // Skins `instances` poses of primitive p (joint globals instance-major) into positions/normals.
 Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::SkinnedPrimitive& p,
-                     std::span<const VQM> jointGlobals, std::size_t instances,
-                     std::span<glm::vec3> positions, std::span<glm::vec3> normals) {
+                     SkinningMethod method, std::span<const VQM> jointGlobals,
+                     std::size_t instances, std::span<glm::vec3> positions,
+                     std::span<glm::vec3> normals) {
     const gltf::Skin& skin = model.skins[static_cast<std::size_t>(p.skin)];
     SkinningJob<float> job;  // the palette made from the joint globals, on either path
     job.mesh = p.view();
@@ -114,6 +115,7 @@ Status skinPrimitive(GltfDevice& d, const gltf::Model& model, const gltf::Skinne
     job.normals = normals;
     job.jointGlobals = jointGlobals;
     job.inverseBindMatrices = skin.inverseBindMatricesFloat;
+    job.method = method;
 #if VQM_CLI_GPU
     if (d.context) return gpu::run(*d.context, job);
 #else
@@ -133,7 +135,7 @@ struct Timing {
 template <typename Each>
 Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model,
                            std::span<const gltf::PoseRequest> requests, gltf::TimeMode mode,
-                           bool wantNormals, Each each) {
+                           SkinningMethod method, bool wantNormals, Each each) {
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
     std::vector<VQM> nodeModels;
@@ -152,7 +154,9 @@ Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model,
         std::vector<glm::vec3> positions(p.vertexCount * requests.size());
         std::vector<glm::vec3> normals(wantNormals && !p.normals.empty() ? positions.size() : 0);
         const auto s0 = Clock::now();
-        if (auto s = skinPrimitive(d, model, p, globals, requests.size(), positions, normals); !s)
+        if (auto s =
+                skinPrimitive(d, model, p, method, globals, requests.size(), positions, normals);
+            !s)
             return makeError(s.error().code, "mesh " + std::to_string(p.mesh) + " primitive " +
                                                  std::to_string(p.primitive) + ": " +
                                                  s.error().message);
@@ -184,6 +188,7 @@ std::string meshComment(const GltfCommandStart& start, const std::string& device
                    (a.name.empty() ? "" : " '" + a.name + "'") + " at " +
                    std::to_string(gltf::clipTime(a, options.time, start.mode)) + " s";
     }
+    if (options.method == SkinningMethod::dualQuaternion) comment += ", dual-quaternion skinning";
     comment += ", " + deviceName;
     for (char& c : comment)
         if (c == '\n' || c == '\r') c = ' ';
@@ -199,7 +204,7 @@ ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const Str
     bool allNormals = true;
     for (const auto& p : model.primitives) allNormals &= !p.normals.empty();
     auto done = poseAndSkin(
-        device, model, std::span(&request, 1), start.mode, allNormals,
+        device, model, std::span(&request, 1), start.mode, options.method, allNormals,
         [&](std::size_t k, const std::vector<glm::vec3>& pos, const std::vector<glm::vec3>& nrm) {
             const auto base = static_cast<std::uint32_t>(mesh.positions.size());
             mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
@@ -211,10 +216,12 @@ ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const Str
         return ExitCode::failure;
     }
     const std::string text = meshText(mesh, options.obj, meshComment(start, device.name));
-    if (auto s = writeFileAtomically(options.out, [&](int fd, const std::string&) -> Status {
-            if (writeAll(fd, text)) return {};
-            return makeError(Errc::io, options.out + ": write failed: " + std::strerror(errno));
-        });
+    if (auto s = writeFileAtomically(
+            options.out,
+            [&](int fd, const std::string&) -> Status {
+                if (writeAll(fd, text)) return {};
+                return makeError(Errc::io, options.out + ": write failed: " + std::strerror(errno));
+            });
         !s) {
         reportError(fds.err, s.error().message);
         return ExitCode::failure;
@@ -254,9 +261,11 @@ ExitCode skinInstances(const GltfCommandStart& start, GltfDevice& device, const 
     const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
                            const std::vector<glm::vec3>&) {};
     // One instance first, so that pipelines and shader compilation are not timed.
-    auto warm =
-        poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode, true, ignore);
-    auto done = warm ? poseAndSkin(device, start.model, requests, start.mode, true, ignore) : warm;
+    auto warm = poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode,
+                            options.method, true, ignore);
+    auto done =
+        warm ? poseAndSkin(device, start.model, requests, start.mode, options.method, true, ignore)
+             : warm;
     if (!done) {
         reportError(fds.err, options.model + ": " + done.error().message);
         return ExitCode::failure;
