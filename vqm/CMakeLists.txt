@@ -2,6 +2,7 @@ vqm_library(vqm_core vqm vqm
   src/result.cpp
   src/hierarchy.cpp
   src/jobs.cpp
+  src/blending.cpp
   src/skinning.cpp
   src/std430.cpp
   src/native.cpp
