@@ -312,6 +312,70 @@ TEST(gltf_pose, LoopWrapsIntoTheClipAndClampHoldsTheEnds) {
     EXPECT_DOUBLE_EQ(gltf::clipTime(a, 7.25, gltf::TimeMode::loop), 1.25);
 }
 
+// Layers (sampleBlendedLocals) on Fox's three clips: a layer of weight 0 changes nothing, one
+// layer is its clip's sample, instance i samples every layer i * DT later, all weights 0 give the
+// rest pose, and a blend of Walk and Run lies between them (translation on the segment); bad
+// layers are refused with the layer named.
+TEST(gltf_pose, BlendedLayersAgreeWithTheirClips) {
+    const Model fox = loadOrFail(dataPath("Fox.glb"));
+    const std::size_t N = fox.nodes.size();
+    const auto sample = [&](std::int32_t animation, double time) {
+        std::vector<VQMd> l(N);
+        const gltf::PoseRequest r{animation, time};
+        EXPECT_TRUE(gltf::sampleLocals(fox, std::span(&r, 1), gltf::TimeMode::loop, l));
+        return l;
+    };
+    const auto blend = [&](std::vector<gltf::PoseLayer> layers, std::size_t instances = 1,
+                           double dt = 0) {
+        std::vector<VQMd> l(N * instances);
+        const Status st =
+            gltf::sampleBlendedLocals(fox, layers, instances, dt, gltf::TimeMode::loop, l);
+        EXPECT_TRUE(st) << st.error().message;
+        return l;
+    };
+    const auto near = [](const VQMd& a, const VQMd& b, double tol) {
+        return glm::length(a.v() - b.v()) <= tol * (1 + glm::length(b.v())) &&
+               std::abs(std::abs(glm::dot(a.q(), b.q())) - 1) <= tol &&
+               glm::length(a.M()[0] - b.M()[0]) + glm::length(a.M()[1] - b.M()[1]) +
+                       glm::length(a.M()[2] - b.M()[2]) <=
+                   tol;
+    };
+    const auto walk = sample(1, 0.4), run = sample(2, 0.2), rest = sample(-1, 0);
+    const auto onlyWalk = blend({{1, 0.4, 0.7}, {2, 0.2, 0.0}});
+    const auto both = blend({{1, 0.4, 1.0}, {2, 0.2, 3.0}});
+    const auto weightless = blend({{1, 0.4, 0.0}, {2, 0.2, 0.0}});
+    const auto shifted = blend({{1, 0.1, 1.0}}, 4, 0.1);  // instance 3 at 0.4
+    std::size_t differs = 0;
+    for (std::size_t n = 0; n < N; ++n) {
+        SCOPED_TRACE("node " + std::to_string(n));
+        EXPECT_TRUE(near(onlyWalk[n], walk[n], 1e-14));
+        EXPECT_EQ(weightless[n].v(), rest[n].v());  // exactly the rest transform
+        EXPECT_EQ(weightless[n].q(), rest[n].q());
+        EXPECT_EQ(weightless[n].M(), rest[n].M());
+        EXPECT_TRUE(near(shifted[3 * N + n], walk[n], 1e-14));
+        // v = (1 walk + 3 run) / 4: on the segment, a quarter of the way from run to walk.
+        EXPECT_LE(glm::length(both[n].v() - (0.25 * walk[n].v() + 0.75 * run[n].v())),
+                  1e-12 * (1 + glm::length(run[n].v())));
+        differs += !near(both[n], run[n], 1e-6);
+    }
+    EXPECT_GT(differs, 0u) << "the blend of Walk and Run should not be Run";
+
+    std::vector<VQMd> l(N);
+    const std::vector<gltf::PoseLayer> five(5, gltf::PoseLayer{1, 0.0, 1.0});
+    Status st = gltf::sampleBlendedLocals(fox, five, 1, 0, gltf::TimeMode::clamp, l);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, Errc::invalid_argument);
+    const std::vector<gltf::PoseLayer> missing = {{1, 0.0, 1.0}, {9, 0.0, 1.0}};
+    st = gltf::sampleBlendedLocals(fox, missing, 1, 0, gltf::TimeMode::clamp, l);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, Errc::index_out_of_range);
+    EXPECT_NE(st.error().message.find("blend layer 1"), std::string::npos) << st.error().message;
+    const std::vector<gltf::PoseLayer> negative = {{1, 0.0, -1.0}};
+    st = gltf::sampleBlendedLocals(fox, negative, 1, 0, gltf::TimeMode::clamp, l);
+    ASSERT_FALSE(st);
+    EXPECT_EQ(st.error().code, Errc::invalid_argument);
+}
+
 // The synthetic triangle's clip with each interpolation, against the oracle and known values.
 TEST(gltf_pose, StepLinearAndCubicSplineOnASyntheticClip) {
     const std::string dir = test::tempDir("vqm_gltf");
@@ -358,9 +422,9 @@ TEST(gltf_pose, AlternatingSignRotationKeysInEveryInterpolation) {
         SCOPED_TRACE(interp);
         const bool cubic = std::string(interp) == "CUBICSPLINE";
         test::GltfBuilder g;
-        g.json["nodes"] = nlohmann::json::array(
-            {{{"name", "spin"}, {"children", {1}}},
-             {{"name", "tilt"}, {"translation", {1.0, 0.0, 0.0}}}});
+        g.json["nodes"] =
+            nlohmann::json::array({{{"name", "spin"}, {"children", {1}}},
+                                   {{"name", "tilt"}, {"translation", {1.0, 0.0, 0.0}}}});
         g.json["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
         const int in = g.floats({0.0f, 1.0f, 2.0f, 3.0f}, "SCALAR", 1);
         std::vector<int> outs;

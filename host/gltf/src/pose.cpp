@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "vqm/blending.hpp"
 #include "vqm/jobs.hpp"
 
 namespace vqm::gltf {
@@ -163,6 +164,84 @@ Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, T
     return sampleLocalsT<float>(model, requests, mode, locals);
 }
 
+Status sampleBlendedLocals(const Model& model, std::span<const PoseLayer> layers,
+                           std::size_t instances, double timeStep, TimeMode mode,
+                           std::span<VQMd> locals) {
+    const std::size_t nodes = model.nodes.size();
+    if (locals.size() != instances * nodes)
+        return makeError(Errc::size_mismatch,
+                         "sampleBlendedLocals: " + std::to_string(locals.size()) + " locals for " +
+                             std::to_string(instances) + " poses of " + std::to_string(nodes) +
+                             " nodes");
+    std::vector<std::vector<VQMd>> sampled(layers.size(), std::vector<VQMd>(locals.size()));
+    std::vector<std::vector<double>> weights(layers.size(), std::vector<double>(instances, 0.0));
+    std::vector<BlendLayer<double>> views;
+    std::vector<PoseRequest> requests(instances);
+    for (std::size_t l = 0; l < layers.size(); ++l) {
+        std::fill(weights[l].begin(), weights[l].end(), layers[l].weight);
+        views.push_back({sampled[l], weights[l]});
+    }
+    std::vector<VQMd> rest(nodes);
+    // As sampleLocals holds an unanimated node (cast: q renormalised in double, bit for bit).
+    for (std::size_t n = 0; n < nodes; ++n) rest[n] = model.nodes[n].local.cast<double>();
+    std::vector<VQMd> out(locals.size());
+    BlendingJob<double> job;
+    job.nodes = nodes;
+    job.instances = instances;
+    job.layers = views;
+    job.rest = rest;
+    job.output = out;
+    if (auto s = job.validate(); !s) return s;  // before sampling: the weights and the count
+    for (std::size_t l = 0; l < layers.size(); ++l) {
+        for (std::size_t i = 0; i < instances; ++i)
+            requests[i] = {layers[l].animation, layers[l].time + double(i) * timeStep};
+        if (auto s = sampleLocals(model, requests, mode, std::span<VQMd>(sampled[l])); !s)
+            return makeError(s.error().code,
+                             "blend layer " + std::to_string(l) + ": " + s.error().message);
+    }
+    if (auto s = job.run(); !s) return s;
+    std::copy(out.begin(), out.end(), locals.begin());
+    return {};
+}
+
+Status sampleBlendedLocals(const Model& model, std::span<const PoseLayer> layers,
+                           std::size_t instances, double timeStep, TimeMode mode,
+                           std::span<VQM> locals) {
+    if (locals.size() != instances * model.nodes.size())
+        return makeError(Errc::size_mismatch,
+                         "sampleBlendedLocals: " + std::to_string(locals.size()) + " locals for " +
+                             std::to_string(instances) + " poses");
+    std::vector<VQMd> blended(locals.size());
+    if (auto s = sampleBlendedLocals(model, layers, instances, timeStep, mode, blended); !s)
+        return s;
+    for (std::size_t e = 0; e < blended.size(); ++e) locals[e] = blended[e].cast<float>();
+    return {};
+}
+
+namespace {
+
+// Every node's model transform from `pose.locals` (one instance), by the double reference.
+Status poseFromLocals(const Model& model, NodePose& pose) {
+    const std::vector<std::int32_t> parents = model.parents();
+    LocalToModelJob<double> job;
+    job.parents = parents;
+    job.locals = pose.locals;
+    job.models = pose.models;
+    return job.run();
+}
+
+}  // namespace
+
+Result<NodePose> poseNodes(const Model& model, std::span<const PoseLayer> layers, TimeMode mode) {
+    NodePose pose;
+    pose.locals.resize(model.nodes.size());
+    pose.models.resize(model.nodes.size());
+    if (auto s = sampleBlendedLocals(model, layers, 1, 0.0, mode, std::span<VQMd>(pose.locals)); !s)
+        return s.error();
+    if (auto s = poseFromLocals(model, pose); !s) return s.error();
+    return pose;
+}
+
 Result<NodePose> poseNodes(const Model& model, PoseRequest request, TimeMode mode) {
     NodePose pose;
     pose.locals.resize(model.nodes.size());
@@ -171,12 +250,7 @@ Result<NodePose> poseNodes(const Model& model, PoseRequest request, TimeMode mod
                               std::span<VQMd>(pose.locals));
         !s)
         return s.error();
-    const std::vector<std::int32_t> parents = model.parents();
-    LocalToModelJob<double> job;
-    job.parents = parents;
-    job.locals = pose.locals;
-    job.models = pose.models;
-    if (auto s = job.run(); !s) return s.error();
+    if (auto s = poseFromLocals(model, pose); !s) return s.error();
     return pose;
 }
 

@@ -46,6 +46,27 @@ Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, T
 Status sampleLocals(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
                     std::span<VQM> locals);
 
+// One layer of a blended pose: a clip (animation index; -1 the rest pose) at a time, with a
+// weight (finite, >= 0).
+struct PoseLayer {
+    std::int32_t animation = -1;
+    double time = 0.0;
+    double weight = 1.0;
+};
+
+// Blended locals of `instances` instances: instance i samples every layer l at layers[l].time +
+// i * timeStep (as sampleLocals, in double) and blends them with vqm::BlendingJob<double> (the
+// nodes' rest transforms where every weight is 0) into locals[i * nodes + n]; the float overload
+// rounds the double result once. Errors (locals untouched): BlendingJob's (1 to 4 layers, a
+// weight negative or not finite: invalid_argument), sampleLocals' (an animation outside the
+// model: index_out_of_range), size_mismatch when locals.size() != instances * nodes.
+Status sampleBlendedLocals(const Model& model, std::span<const PoseLayer> layers,
+                           std::size_t instances, double timeStep, TimeMode mode,
+                           std::span<VQMd> locals);
+Status sampleBlendedLocals(const Model& model, std::span<const PoseLayer> layers,
+                           std::size_t instances, double timeStep, TimeMode mode,
+                           std::span<VQM> locals);
+
 // Samples `requests` into `locals` (as sampleLocals, same size rules) and hands the hierarchy job
 // over them, with nodeModels as its output, to `runHierarchy` (a back end's run: the reference's
 // job.run(), or gpu::run on a context). Errors: sampleLocals' (nothing written), else
@@ -70,6 +91,8 @@ struct NodePose {
     std::vector<VQMd> models;  // per node: parents first composed with the local, roots = local
 };
 Result<NodePose> poseNodes(const Model& model, PoseRequest request, TimeMode mode);
+// The same for the blend of `layers` (sampleBlendedLocals of one instance).
+Result<NodePose> poseNodes(const Model& model, std::span<const PoseLayer> layers, TimeMode mode);
 
 // Picks the joints of skin `skin` out of node transforms of `instances` instances
 // (nodeModels[i * nodes + n]) into jointGlobals[i * joints + j]. Errors (jointGlobals
