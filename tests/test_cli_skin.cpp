@@ -34,10 +34,10 @@ bool exists(const std::string& path) {
     return ::stat(path.c_str(), &st) == 0;
 }
 
-// The library's skinned positions (and normals) of primitive 0, in double.
-void librarySkin(const gltf::Model& m, int animation, double time, std::vector<glm::vec3>& pos,
-                 std::vector<glm::vec3>& nrm, SkinningMethod method = SkinningMethod::linear) {
-    auto pose = gltf::poseNodes(m, {animation, time}, gltf::TimeMode::clamp);
+// The library's skinned positions (and normals) of primitive 0 in `pose`, in double.
+void librarySkinPose(const gltf::Model& m, const Result<gltf::NodePose>& pose,
+                     std::vector<glm::vec3>& pos, std::vector<glm::vec3>& nrm,
+                     SkinningMethod method = SkinningMethod::linear) {
     ASSERT_TRUE(pose);
     const auto& p = m.primitives[0];
     const auto& skin = m.skins[std::size_t(p.skin)];
@@ -56,6 +56,11 @@ void librarySkin(const gltf::Model& m, int animation, double time, std::vector<g
     job.method = method;
     ASSERT_TRUE(job.run());
 }
+void librarySkin(const gltf::Model& m, int animation, double time, std::vector<glm::vec3>& pos,
+                 std::vector<glm::vec3>& nrm, SkinningMethod method = SkinningMethod::linear) {
+    librarySkinPose(m, gltf::poseNodes(m, {animation, time}, gltf::TimeMode::clamp), pos, nrm,
+                    method);
+}
 
 double rowMajorError(const nlohmann::json& a, const Mat4<double>& m) {
     double e = 0;
@@ -65,10 +70,9 @@ double rowMajorError(const nlohmann::json& a, const Mat4<double>& m) {
     return e;
 }
 
-void checkPoseJson(const std::string& json, const gltf::Model& m, int animation, double time,
-                   gltf::TimeMode mode, double tol) {
+void checkPoseJson(const std::string& json, const gltf::Model& m,
+                   const Result<gltf::NodePose>& pose, double tol) {
     const auto j = nlohmann::json::parse(json);
-    auto pose = gltf::poseNodes(m, {animation, time}, mode);
     ASSERT_TRUE(pose);
     const auto& skin = m.skins[0];
     ASSERT_EQ(j["joints"].size(), skin.joints.size());
@@ -103,6 +107,10 @@ void checkPoseJson(const std::string& json, const gltf::Model& m, int animation,
         EXPECT_LT(rowMajorError(jt["matrix"], pose->models[node].toMatrix()),
                   tol * std::max(1.0, glm::length(v)));
     }
+}
+void checkPoseJson(const std::string& json, const gltf::Model& m, int animation, double time,
+                   gltf::TimeMode mode, double tol) {
+    checkPoseJson(json, m, gltf::poseNodes(m, {animation, time}, mode), tol);
 }
 
 TEST(cli_pose, JsonHoldsEveryJointOfTheSkinOnTheCpu) {
@@ -140,6 +148,35 @@ TEST(cli_pose, AnimationByNameLoopAndSkinIndex) {
         test::runTool({"pose", dataPath("Fox.glb"), "--animation", "rest", "--device", "cpu"});
     ASSERT_EQ(rest.code, cli::ExitCode::success) << rest.err;
     EXPECT_TRUE(nlohmann::json::parse(rest.out)["animation"].is_null());
+}
+
+// --layer: the JSON names the layers and holds the library's blended pose (double on the CPU,
+// float on the device); one layer of any weight is its clip.
+TEST(cli_pose, LayersHoldTheLibrarysBlendedPose) {
+    const std::string fox = dataPath("Fox.glb");
+    const gltf::Model m = gltf::load(fox).value();
+    const std::vector<gltf::PoseLayer> layers = {{1, 0.4, 1.0}, {2, 0.2, 3.0}};
+    std::vector<std::pair<const char*, double>> devices = {{"cpu", 1e-12}};
+#if VQM_TEST_GPU
+    devices.push_back({"gpu", 2e-5});
+#endif
+    for (const auto& [device, tol] : devices) {
+        SCOPED_TRACE(device);
+        const auto r = test::runTool(
+            {"pose", fox, "--layer", "Walk:0.4:1", "--layer", "2:0.2:3", "--device", device});
+        ASSERT_EQ(r.code, cli::ExitCode::success) << r.err;
+        EXPECT_TRUE(r.err.empty()) << r.err;
+        checkPoseJson(r.out, m, gltf::poseNodes(m, layers, gltf::TimeMode::clamp), tol);
+        const auto j = nlohmann::json::parse(r.out);
+        EXPECT_TRUE(j["animation"].is_null());
+        ASSERT_EQ(j["layers"].size(), 2u);
+        EXPECT_EQ(j["layers"][0]["name"], "Walk");
+        EXPECT_EQ(j["layers"][1]["index"], 2);
+        EXPECT_DOUBLE_EQ(j["layers"][1]["weight"].get<double>(), 3.0);
+    }
+    const auto one = test::runTool({"pose", fox, "--layer", "Walk:0.4:0.25", "--device", "cpu"});
+    ASSERT_EQ(one.code, cli::ExitCode::success) << one.err;
+    checkPoseJson(one.out, m, 1, 0.4, gltf::TimeMode::clamp, 1e-12);
 }
 
 #if VQM_TEST_GPU
@@ -221,6 +258,38 @@ TEST(cli_skin, PlyOnTheDeviceReadsBackAsTheLibrarysSkinnedMesh) {
 }
 #endif
 
+// --layer on vqm skin: the PLY's positions are the library's skin of the blended pose.
+TEST(cli_skin, LayersSkinTheLibrarysBlendedPose) {
+    const std::string fox = dataPath("Fox.glb");
+    const std::string out = test::tempDir("vqm_cli_skin") + "/fox_layers.ply";
+    const auto r = test::runTool(
+        {"skin", fox, out, "--layer", "Walk:0.4:1", "--layer", "Run:0.2:3", "--device", "cpu"});
+    ASSERT_EQ(r.code, cli::ExitCode::success) << r.err;
+    const gltf::Model m = gltf::load(fox).value();
+    const std::vector<gltf::PoseLayer> layers = {{1, 0.4, 1.0}, {2, 0.2, 3.0}};
+    std::vector<glm::vec3> pos, nrm, walk;
+    librarySkinPose(m, gltf::poseNodes(m, layers, gltf::TimeMode::clamp), pos, nrm);
+    librarySkin(m, 1, 0.4, walk, nrm);
+    const int fd = ::open(out.c_str(), O_RDONLY);
+    ASSERT_GE(fd, 0);
+    auto reader = io::openPointReader(fd, out, io::specFromPath(out).value());
+    ASSERT_TRUE(reader) << reader.error().message;
+    io::PointBatch batch;
+    ASSERT_TRUE((*reader)->read(batch, 1u << 20));
+    ::close(fd);
+    ASSERT_EQ(batch.size(), pos.size());
+    double worst = 0, fromWalk = 0;
+    for (std::size_t v = 0; v < batch.size(); ++v) {
+        const Vec3<double> x(batch.xyz[3 * v], batch.xyz[3 * v + 1], batch.xyz[3 * v + 2]);
+        const Vec3<double> p(pos[v]);
+        worst = std::max(worst, glm::length(x - p) / (1 + glm::length(p)));
+        fromWalk = std::max(fromWalk, glm::length(x - Vec3<double>(walk[v])));
+    }
+    // Float posing (24 levels of translations near 50 units) and skinning against double.
+    EXPECT_LT(worst, 1e-5);
+    EXPECT_GT(fromWalk, 0.1) << "the Run layer should move the fox";
+}
+
 TEST(cli_skin, ObjHasEveryVertexAndTriangle) {
     const std::string out = test::tempDir("vqm_cli_skin") + "/fox.obj";
     const auto r = test::runTool({"skin", dataPath("Fox.glb"), out, "--animation", "Run", "--time",
@@ -296,6 +365,15 @@ TEST(cli_skin, UsageErrorsExitTwo) {
         {"pose", model, "--instances", "3"},
         {"pose", model, "--animation", "Dance"},
         {"pose", model, "--time"},
+        {"pose", model, "--layer", "0:0:-1"},
+        {"pose", model, "--layer", "0:0:nan"},
+        {"pose", model, "--layer", "0"},
+        {"pose", model, "--layer", "0:soon:1"},
+        {"pose", model, "--layer", "Dance:0:1"},
+        {"pose", model, "--layer", "0:0:1", "--time", "1"},
+        {"skin", model, out, "--layer", "0:0:1", "--animation", "0"},
+        {"pose", model, "--layer", "0:0:1", "--layer", "0:0:1", "--layer", "0:0:1", "--layer",
+         "0:0:1", "--layer", "0:0:1"},
     };
 #if VQM_TEST_GPU
     // A device name that matches none is a typo (usage); without Vulkan it is a failure.

@@ -12,6 +12,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "commands.hpp"
 #include "device_option.hpp"
@@ -27,16 +28,25 @@
 
 namespace vqm::cli {
 
+// One --layer ANIM:TIME:WEIGHT as given (the animation resolved by startGltfCommand).
+struct LayerOption {
+    std::string animation;
+    double time = 0.0;
+    double weight = 1.0;
+};
+
 struct GltfOptions {
     std::string model;
     std::string out;                       // vqm skin: OUT.ply or OUT.obj
     bool obj = false;                      // OUT ends in .obj (any case), not .ply
     std::optional<std::string> animation;  // --animation NAME|INDEX|rest; default: the first clip
     double time = 0.0;                     // --time SECONDS
-    bool loop = false;                     // --loop
-    std::int32_t skin = 0;                 // --skin INDEX (vqm pose)
-    std::size_t instances = 0;             // --instances K (vqm skin)
-    double timeStep = 0.0;                 // --time-step DT (vqm skin --instances)
+    bool timeGiven = false;
+    std::vector<LayerOption> layers;  // --layer ANIM:TIME:WEIGHT, up to 4 (pose, skin)
+    bool loop = false;                // --loop
+    std::int32_t skin = 0;            // --skin INDEX (vqm pose)
+    std::size_t instances = 0;        // --instances K (vqm skin)
+    double timeStep = 0.0;            // --time-step DT (vqm skin --instances)
     bool timeStepGiven = false;
     SkinningMethod method = SkinningMethod::linear;  // --method lbs|dqs (vqm skin)
     DeviceChoice device;
@@ -57,6 +67,7 @@ Status setGltfTime(GltfOptions& o, std::string_view v);
 Status setGltfInstances(GltfOptions& o, std::string_view v);
 Status setGltfTimeStep(GltfOptions& o, std::string_view v);
 Status setGltfDevice(GltfOptions& o, std::string_view v);
+Status setGltfLayer(GltfOptions& o, std::string_view v);
 
 // A count option (--skin, --instances, --frames): a whole number below 2^32 that `accept` takes,
 // else `refusal`; "NAME: 'V' is not a count" when it is no whole number.
@@ -80,7 +91,8 @@ Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, boo
 // The animation --animation names in `model` (an index, or a clip's name; "rest" or a model
 // without animations: -1, the rest pose). Errc::invalid_argument (usage) when none matches.
 Result<std::int32_t> resolveAnimation(const gltf::Model& model,
-                                      const std::optional<std::string>& animation);
+                                      const std::optional<std::string>& animation,
+                                      std::string_view option = "--animation");
 
 // What both commands do first: parse, --help, load the model, resolve --animation and --device.
 // Returns nothing, with `code` set, when the command is over (help printed, or one error line
@@ -89,6 +101,7 @@ struct GltfCommandStart {
     GltfOptions options;
     gltf::Model model;
     std::int32_t animation = -1;
+    std::vector<gltf::PoseLayer> layers;  // --layer, resolved; empty: --animation at --time
     gltf::TimeMode mode = gltf::TimeMode::clamp;
     DevicePlan plan;
 };

@@ -12,6 +12,7 @@
 #include "gltf_commands.hpp"
 #include "number_text.hpp"
 #include "option_table.hpp"
+#include "vqm/blending.hpp"
 #include "vqm/jobs.hpp"
 
 #if VQM_CLI_GPU
@@ -38,12 +39,19 @@ namespace {
 constexpr std::string_view kPoseIntro =
     R"(Usage: vqm pose MODEL [--animation NAME|INDEX|rest] [--time SECONDS] [--loop]
                 [--skin INDEX] [--device D]
+       vqm pose MODEL --layer ANIM:TIME:WEIGHT [--layer ...] [--loop] [--skin INDEX] [--device D]
 
 Poses the glTF 2.0 model MODEL (.gltf with external or embedded buffers, or .glb) at one time
 of one animation and prints, as JSON on standard output, every joint of the skin: its name and
 node index, its model-space transform as a VQM (v; q as [w, x, y, z]; M as three rows) and as the
 equivalent 4x4 matrix (16 numbers, row-major), and its joint matrix global(joint) *
 inverseBind(joint) (16 numbers, row-major), the matrix that skinning applies.
+
+With --layer (up to 4) the pose is the blend of the layers' clips, each sampled at its own time
+(ozz-animation's blending): per node, translations and M averaged with the weights over their
+sum, rotations summed in the first weighted layer's hemisphere and normalised, the rest pose
+where every weight is 0. The JSON then holds "layers" (index, name, time, sampledTime, weight)
+and "animation" is null.
 
 Options:
 )";
@@ -58,6 +66,7 @@ Exit status: 0 success; 1 an unreadable or invalid model (one line says why); 2 
 constexpr std::string_view kSkinIntro =
     R"(Usage: vqm skin MODEL OUT.ply|OUT.obj [--animation NAME|INDEX|rest] [--time SECONDS]
                 [--loop] [--method lbs|dqs] [--device D]
+       vqm skin MODEL OUT.ply|OUT.obj --layer ANIM:TIME:WEIGHT [--layer ...] [...]
        vqm skin MODEL --instances K [--time-step DT] [--animation ...] [--loop] [--device D]
 
 Poses the glTF 2.0 model MODEL at one time of one animation (as vqm pose) and skins every
@@ -112,6 +121,12 @@ constexpr OptionRow<GltfOptions> kPoseOptions[] = {
      setGltfTime},
     {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"),
      setFlag<GltfOptions, &GltfOptions::loop>},
+    {gltfRow("--layer", "ANIM:TIME:WEIGHT", "",
+             "blend clip ANIM (a name or index) at TIME seconds with WEIGHT >= 0;\n"
+             "repeat for up to 4 layers, weights over their sum (instead of\n"
+             "--animation and --time)")
+         .withRepeat(Repeat::allowed),
+     setGltfLayer},
     {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"), setSkinIndex},
     {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
                       "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
@@ -130,6 +145,12 @@ constexpr OptionRow<GltfOptions> kSkinOptions[] = {
      setGltfTime},
     {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"),
      setFlag<GltfOptions, &GltfOptions::loop>},
+    {gltfRow("--layer", "ANIM:TIME:WEIGHT", "",
+             "blend clip ANIM (a name or index) at TIME seconds with WEIGHT >= 0;\n"
+             "repeat for up to 4 layers, weights over their sum (instead of\n"
+             "--animation and --time)")
+         .withRepeat(Repeat::allowed),
+     setGltfLayer},
     {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
      setGltfInstances},
     {gltfRow("--time-step", "DT", "0",
@@ -157,6 +178,8 @@ Status takeGltfPositionals(GltfOptions& o, std::span<const std::string_view> pos
                                               : "vqm skin --instances takes MODEL alone")
                           : "vqm pose needs one MODEL");
     if (o.timeStepGiven && o.instances == 0) return usage("--time-step needs --instances");
+    if (!o.layers.empty() && (o.animation || o.timeGiven))
+        return usage("--layer replaces --animation and --time: give layers or one clip");
     if (o.method == SkinningMethod::dualQuaternion) {
         // The device kernel is linear blend skinning: dqs runs on the CPU reference.
         if (o.device.by == DeviceChoice::By::automatic) o.device.by = DeviceChoice::By::cpu;
@@ -182,7 +205,32 @@ Status setGltfAnimation(GltfOptions& o, std::string_view v) {
     return {};
 }
 Status setGltfTime(GltfOptions& o, std::string_view v) {
+    o.timeGiven = true;
     return setSeconds(o.time, "--time", v);
+}
+// ANIM:TIME:WEIGHT, split at the last two colons (a clip's name may hold colons).
+Status setGltfLayer(GltfOptions& o, std::string_view v) {
+    const auto bad = [&](const std::string& why) {
+        return usage("--layer: '" + printable(v) + "' " + why + " (ANIM:TIME:WEIGHT)");
+    };
+    if (o.layers.size() == kMaxBlendLayers)
+        return usage("--layer: at most " + std::to_string(kMaxBlendLayers) + " layers");
+    const std::size_t w = v.rfind(':');
+    const std::size_t t = w == std::string_view::npos || w == 0 ? w : v.rfind(':', w - 1);
+    if (w == std::string_view::npos || t == std::string_view::npos || t == 0)
+        return bad("lacks its TIME and WEIGHT");
+    LayerOption layer;
+    layer.animation = std::string(v.substr(0, t));
+    const std::string_view time = v.substr(t + 1, w - t - 1), weight = v.substr(w + 1);
+    if (parseNumber(time.data(), time.data() + time.size(), layer.time) != NumberParse::ok ||
+        !std::isfinite(layer.time))
+        return bad("has no number of seconds");
+    if (parseNumber(weight.data(), weight.data() + weight.size(), layer.weight) !=
+            NumberParse::ok ||
+        !std::isfinite(layer.weight) || layer.weight < 0)
+        return bad("has a weight that is not a finite number >= 0");
+    o.layers.push_back(std::move(layer));
+    return {};
 }
 Status setGltfInstances(GltfOptions& o, std::string_view v) {
     return setCount(
@@ -215,7 +263,8 @@ Result<GltfOptions> parseGltfOptions(std::span<const std::string_view> args, boo
 }
 
 Result<std::int32_t> resolveAnimation(const gltf::Model& model,
-                                      const std::optional<std::string>& animation) {
+                                      const std::optional<std::string>& animation,
+                                      std::string_view option) {
     if (!animation) return model.animations.empty() ? -1 : 0;
     if (*animation == "rest") return -1;
     for (std::size_t a = 0; a < model.animations.size(); ++a)
@@ -229,7 +278,8 @@ Result<std::int32_t> resolveAnimation(const gltf::Model& model,
     for (std::size_t a = 0; a < model.animations.size(); ++a)
         names += (a ? ", " : "") + std::to_string(a) +
                  (model.animations[a].name.empty() ? "" : " '" + model.animations[a].name + "'");
-    return usage("--animation: '" + printable(*animation) + "' names no animation of the model (" +
+    return usage(std::string(option) + ": '" + printable(*animation) +
+                 "' names no animation of the model (" +
                  (names.empty() ? std::string("it has none") : "it has " + names) +
                  "; 'rest' is the rest pose)");
 }
@@ -276,6 +326,11 @@ std::optional<GltfCommandStart> startGltfCommand(GltfOptions options, const Stre
     auto animation = resolveAnimation(start.model, start.options.animation);
     if (!animation) return fail(animation.error(), ExitCode::usage);
     start.animation = *animation;
+    for (const LayerOption& layer : start.options.layers) {
+        auto a = resolveAnimation(start.model, layer.animation, "--layer");
+        if (!a) return fail(a.error(), ExitCode::usage);
+        start.layers.push_back({*a, layer.time, layer.weight});
+    }
     start.mode = start.options.loop ? gltf::TimeMode::loop : gltf::TimeMode::clamp;
     const DeviceInventory inventory =
         start.options.device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
@@ -324,7 +379,8 @@ Result<std::vector<VQMd>> poseModels(const GltfCommandStart& start, const Stream
     deviceName = "cpu reference (double)";
     const std::string& path = start.options.model;
     if (start.plan.target == DevicePlan::Target::cpu) {
-        auto pose = gltf::poseNodes(start.model, request, start.mode);
+        auto pose = start.layers.empty() ? gltf::poseNodes(start.model, request, start.mode)
+                                         : gltf::poseNodes(start.model, start.layers, start.mode);
         if (!pose) return makeError(pose.error().code, path + ": " + pose.error().message);
         return std::move(pose->models);
     }
@@ -334,8 +390,11 @@ Result<std::vector<VQMd>> poseModels(const GltfCommandStart& start, const Stream
 #if VQM_CLI_GPU
     deviceName = device->name + " (float)";
     std::vector<VQM> locals(start.model.nodes.size()), out(start.model.nodes.size());
-    if (auto s = gltf::poseNodesGpu(*device->context, start.model, std::span(&request, 1),
-                                    start.mode, locals, out);
+    if (auto s = start.layers.empty()
+                     ? gltf::poseNodesGpu(*device->context, start.model, std::span(&request, 1),
+                                          start.mode, locals, out)
+                     : gltf::poseLayersGpu(*device->context, start.model, start.layers, 1, 0.0,
+                                           start.mode, locals, out);
         !s)
         return makeError(s.error().code, path + ": " + s.error().message);
     for (const VQM& t : out) models.push_back(t.cast<double>());
@@ -365,6 +424,20 @@ nlohmann::json poseJson(const GltfCommandStart& start, const std::vector<VQMd>& 
                             {"mode", options.loop ? "loop" : "clamp"}};
     } else {
         out["animation"] = nullptr;
+    }
+    if (!start.layers.empty()) {  // --layer: the clips and weights instead of one animation
+        out["layers"] = nlohmann::json::array();
+        for (const gltf::PoseLayer& l : start.layers) {
+            nlohmann::json layer = {{"index", l.animation}, {"time", l.time}, {"weight", l.weight}};
+            if (l.animation >= 0) {
+                const gltf::Animation& a = model.animations[static_cast<std::size_t>(l.animation)];
+                layer["name"] = a.name;
+                layer["sampledTime"] = gltf::clipTime(a, l.time, start.mode);
+            }
+            out["layers"].push_back(layer);
+        }
+        out["animation"] = nullptr;
+        out["mode"] = options.loop ? "loop" : "clamp";
     }
     out["device"] = deviceName;
     if (options.device.by == DeviceChoice::By::automatic) out["deviceChoice"] = start.plan.why;

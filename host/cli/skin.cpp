@@ -87,18 +87,35 @@ std::string meshText(const SkinnedMesh& m, bool obj, const std::string& comment)
     return s;
 }
 
-// Poses `requests` (node model transforms, instance-major) on the device or the CPU (float).
-Status poseAll(GltfDevice& d, const gltf::Model& model, std::span<const gltf::PoseRequest> requests,
-               gltf::TimeMode mode, std::vector<VQM>& nodeModels) {
-    std::vector<VQM> locals(requests.size() * model.nodes.size());
+// What is posed: one request an instance (instance-major), or with `layers` their blend, instance
+// i sampling every layer i * timeStep later.
+struct PoseSource {
+    std::span<const gltf::PoseRequest> requests;
+    gltf::TimeMode mode = gltf::TimeMode::clamp;
+    std::span<const gltf::PoseLayer> layers;
+    double timeStep = 0.0;
+};
+
+// Poses `src` (node model transforms, instance-major) on the device or the CPU (float).
+Status poseAll(GltfDevice& d, const gltf::Model& model, const PoseSource& src,
+               std::vector<VQM>& nodeModels) {
+    const std::size_t instances = src.requests.size();
+    std::vector<VQM> locals(instances * model.nodes.size());
     nodeModels.assign(locals.size(), VQM());
+    const auto onCpu = [](const LocalToModelJob<float>& job) { return job.run(); };
 #if VQM_CLI_GPU
-    if (d.context) return gltf::poseNodesGpu(*d.context, model, requests, mode, locals, nodeModels);
+    if (d.context)
+        return src.layers.empty() ? gltf::poseNodesGpu(*d.context, model, src.requests, src.mode,
+                                                       locals, nodeModels)
+                                  : gltf::poseLayersGpu(*d.context, model, src.layers, instances,
+                                                        src.timeStep, src.mode, locals, nodeModels);
 #else
     (void)d;
 #endif
-    return gltf::poseNodesWith(model, requests, mode, locals, nodeModels,
-                               [](const LocalToModelJob<float>& job) { return job.run(); });
+    if (!src.layers.empty())
+        return gltf::poseLayersWith(model, src.layers, instances, src.timeStep, src.mode, locals,
+                                    nodeModels, onCpu);
+    return gltf::poseNodesWith(model, src.requests, src.mode, locals, nodeModels, onCpu);
 }
 
 // Skins `instances` poses of primitive p (joint globals instance-major) into positions/normals.
@@ -133,13 +150,13 @@ struct Timing {
 // Poses and skins every skinned primitive for `requests`; calls `each(primitive index,
 // positions, normals)` with instance-major results.
 template <typename Each>
-Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model,
-                           std::span<const gltf::PoseRequest> requests, gltf::TimeMode mode,
+Result<Timing> poseAndSkin(GltfDevice& d, const gltf::Model& model, const PoseSource& src,
                            SkinningMethod method, bool wantNormals, Each each) {
+    const std::span<const gltf::PoseRequest> requests = src.requests;
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
     std::vector<VQM> nodeModels;
-    if (auto s = poseAll(d, model, requests, mode, nodeModels); !s) return s.error();
+    if (auto s = poseAll(d, model, src, nodeModels); !s) return s.error();
     const auto t1 = Clock::now();
     Timing timing;
     timing.pose = std::chrono::duration<double>(t1 - t0).count();
@@ -180,7 +197,19 @@ namespace {
 std::string meshComment(const GltfCommandStart& start, const std::string& deviceName) {
     const GltfOptions& options = start.options;
     std::string comment = "vqm skin " + options.model + ", ";
-    if (start.animation < 0) {
+    if (!start.layers.empty()) {
+        comment += "layers";
+        for (const gltf::PoseLayer& l : start.layers) {
+            comment += " " + std::to_string(l.animation);
+            if (l.animation >= 0)
+                comment += " at " +
+                           std::to_string(gltf::clipTime(
+                               start.model.animations[static_cast<std::size_t>(l.animation)],
+                               l.time, start.mode)) +
+                           " s";
+            comment += " x " + std::to_string(l.weight);
+        }
+    } else if (start.animation < 0) {
         comment += "rest pose";
     } else {
         const auto& a = start.model.animations[static_cast<std::size_t>(start.animation)];
@@ -203,8 +232,9 @@ ExitCode skinToFile(const GltfCommandStart& start, GltfDevice& device, const Str
     SkinnedMesh mesh;
     bool allNormals = true;
     for (const auto& p : model.primitives) allNormals &= !p.normals.empty();
+    const PoseSource src{std::span(&request, 1), start.mode, start.layers, 0.0};
     auto done = poseAndSkin(
-        device, model, std::span(&request, 1), start.mode, options.method, allNormals,
+        device, model, src, options.method, allNormals,
         [&](std::size_t k, const std::vector<glm::vec3>& pos, const std::vector<glm::vec3>& nrm) {
             const auto base = static_cast<std::uint32_t>(mesh.positions.size());
             mesh.positions.insert(mesh.positions.end(), pos.begin(), pos.end());
@@ -261,11 +291,10 @@ ExitCode skinInstances(const GltfCommandStart& start, GltfDevice& device, const 
     const auto ignore = [](std::size_t, const std::vector<glm::vec3>&,
                            const std::vector<glm::vec3>&) {};
     // One instance first, so that pipelines and shader compilation are not timed.
-    auto warm = poseAndSkin(device, start.model, std::span(requests.data(), 1), start.mode,
-                            options.method, true, ignore);
-    auto done =
-        warm ? poseAndSkin(device, start.model, requests, start.mode, options.method, true, ignore)
-             : warm;
+    const PoseSource one{std::span(requests.data(), 1), start.mode, start.layers, 0.0};
+    const PoseSource all{requests, start.mode, start.layers, options.timeStep};
+    auto warm = poseAndSkin(device, start.model, one, options.method, true, ignore);
+    auto done = warm ? poseAndSkin(device, start.model, all, options.method, true, ignore) : warm;
     if (!done) {
         reportError(fds.err, options.model + ": " + done.error().message);
         return ExitCode::failure;

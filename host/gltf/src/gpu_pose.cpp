@@ -11,4 +11,12 @@ Status poseNodesGpu(gpu::Context& context, const Model& model,
                          [&](const LocalToModelJob<float>& job) { return gpu::run(context, job); });
 }
 
+Status poseLayersGpu(gpu::Context& context, const Model& model, std::span<const PoseLayer> layers,
+                     std::size_t instances, double timeStep, TimeMode mode, std::span<VQM> locals,
+                     std::span<VQM> nodeModels) {
+    return poseLayersWith(
+        model, layers, instances, timeStep, mode, locals, nodeModels,
+        [&](const LocalToModelJob<float>& job) { return gpu::run(context, job); });
+}
+
 }  // namespace vqm::gltf

@@ -19,4 +19,10 @@ Status poseNodesGpu(gpu::Context& context, const Model& model,
                     std::span<const PoseRequest> requests, TimeMode mode, std::span<VQM> locals,
                     std::span<VQM> nodeModels);
 
+// The same for blended layers (poseLayersWith): instance i samples every layer i * timeStep
+// later. Errors: sampleBlendedLocals' and gpu::run's.
+Status poseLayersGpu(gpu::Context& context, const Model& model, std::span<const PoseLayer> layers,
+                     std::size_t instances, double timeStep, TimeMode mode, std::span<VQM> locals,
+                     std::span<VQM> nodeModels);
+
 }  // namespace vqm::gltf

@@ -70,19 +70,35 @@ Status sampleBlendedLocals(const Model& model, std::span<const PoseLayer> layers
 // Samples `requests` into `locals` (as sampleLocals, same size rules) and hands the hierarchy job
 // over them, with nodeModels as its output, to `runHierarchy` (a back end's run: the reference's
 // job.run(), or gpu::run on a context). Errors: sampleLocals' (nothing written), else
-// runHierarchy's Status.
+// runHierarchy's Status. runHierarchyOf is the hand-over alone, for locals already sampled.
+template <typename RunHierarchy>
+Status runHierarchyOf(const Model& model, std::size_t instances, std::span<VQM> locals,
+                      std::span<VQM> nodeModels, RunHierarchy&& runHierarchy) {
+    const std::vector<std::int32_t> parents = model.parents();
+    LocalToModelJob<float> job;
+    job.parents = parents;
+    job.instances = instances;
+    job.locals = locals;
+    job.models = nodeModels;
+    return runHierarchy(job);
+}
 template <typename RunHierarchy>
 Status poseNodesWith(const Model& model, std::span<const PoseRequest> requests, TimeMode mode,
                      std::span<VQM> locals, std::span<VQM> nodeModels,
                      RunHierarchy&& runHierarchy) {
     if (auto s = sampleLocals(model, requests, mode, locals); !s) return s;
-    const std::vector<std::int32_t> parents = model.parents();
-    LocalToModelJob<float> job;
-    job.parents = parents;
-    job.instances = requests.size();
-    job.locals = locals;
-    job.models = nodeModels;
-    return runHierarchy(job);
+    return runHierarchyOf(model, requests.size(), locals, nodeModels, runHierarchy);
+}
+
+// The same for blended layers: sampleBlendedLocals(model, layers, instances, timeStep, mode,
+// locals), then the hierarchy job of `instances` instances handed to `runHierarchy`.
+template <typename RunHierarchy>
+Status poseLayersWith(const Model& model, std::span<const PoseLayer> layers, std::size_t instances,
+                      double timeStep, TimeMode mode, std::span<VQM> locals,
+                      std::span<VQM> nodeModels, RunHierarchy&& runHierarchy) {
+    if (auto s = sampleBlendedLocals(model, layers, instances, timeStep, mode, locals); !s)
+        return s;
+    return runHierarchyOf(model, instances, locals, nodeModels, runHierarchy);
 }
 
 // The model-space transform of every node for one request, on the CPU (LocalToModelJob<double>).
