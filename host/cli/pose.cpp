@@ -109,6 +109,15 @@ Status setSkinIndex(GltfOptions& o, std::string_view v) {
         "--skin: index too large");
 }
 
+// --layer, in both commands' tables.
+constexpr OptionRow<GltfOptions> kLayerRow = {
+    gltfRow("--layer", "ANIM:TIME:WEIGHT", "",
+            "blend clip ANIM (a name or index) at TIME seconds with WEIGHT >= 0;\n"
+            "repeat for up to 4 layers, weights over their sum (instead of\n"
+            "--animation and --time)")
+        .withRepeat(Repeat::allowed),
+    setGltfLayer};
+
 // vqm pose's options; --help lists them at column 26.
 constexpr OptionRow<GltfOptions> kPoseOptions[] = {
     {gltfRow("--animation", "NAME|INDEX", "0",
@@ -121,12 +130,7 @@ constexpr OptionRow<GltfOptions> kPoseOptions[] = {
      setGltfTime},
     {gltfRow("--loop", "", "", "wrap the time into the clip instead of clamping it"),
      setFlag<GltfOptions, &GltfOptions::loop>},
-    {gltfRow("--layer", "ANIM:TIME:WEIGHT", "",
-             "blend clip ANIM (a name or index) at TIME seconds with WEIGHT >= 0;\n"
-             "repeat for up to 4 layers, weights over their sum (instead of\n"
-             "--animation and --time)")
-         .withRepeat(Repeat::allowed),
-     setGltfLayer},
+    kLayerRow,
     {gltfRow("--skin", "INDEX", "0", "which skin's joints to print (default 0)"), setSkinIndex},
     {deviceOptionSpec("where the hierarchy is concatenated: cpu (the double-precision\n"
                       "reference), gpu or a Vulkan device (float; see vqm --help); auto takes\n"
@@ -145,12 +149,7 @@ constexpr OptionRow<GltfOptions> kSkinOptions[] = {
      setGltfTime},
     {gltfRow("--loop", "", "", "wrap times into the clip instead of clamping them"),
      setFlag<GltfOptions, &GltfOptions::loop>},
-    {gltfRow("--layer", "ANIM:TIME:WEIGHT", "",
-             "blend clip ANIM (a name or index) at TIME seconds with WEIGHT >= 0;\n"
-             "repeat for up to 4 layers, weights over their sum (instead of\n"
-             "--animation and --time)")
-         .withRepeat(Repeat::allowed),
-     setGltfLayer},
+    kLayerRow,
     {gltfRow("--instances", "K", "", "skin K instances (at least 1) and report the speed"),
      setGltfInstances},
     {gltfRow("--time-step", "DT", "0",
