@@ -6,6 +6,7 @@
 
 #include <fcntl.h>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -288,6 +289,29 @@ TEST(cli_skin, LayersSkinTheLibrarysBlendedPose) {
     // Float posing (24 levels of translations near 50 units) and skinning against double.
     EXPECT_LT(worst, 1e-5);
     EXPECT_GT(fromWalk, 0.1) << "the Run layer should move the fox";
+}
+
+// A triangle strip of four vertices skins into an OBJ with its two triangles as faces, in the
+// strip's winding (the loader triangulates strips and fans).
+TEST(cli_skin, StripsAreWrittenWithTheirFaces) {
+    const std::string dir = test::tempDir("vqm_cli_skin");
+    test::SkinnedTriangle strip;
+    strip.positions = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0};
+    strip.joints.assign(16, 0);
+    strip.weights = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+    strip.indices = {};
+    strip.mode = 5;
+    test::writeBytes(dir + "/strip.gltf", strip.build().gltf());
+    const std::string out = dir + "/strip.obj";
+    const auto r = test::runTool({"skin", dir + "/strip.gltf", out, "--animation", "rest"});
+    ASSERT_EQ(r.code, cli::ExitCode::success) << r.err;
+    EXPECT_TRUE(r.err.empty()) << r.err;  // no "without faces" warning
+    std::ifstream in(out);
+    std::string line;
+    std::vector<std::string> faces;
+    while (std::getline(in, line))
+        if (line.rfind("f ", 0) == 0) faces.push_back(line);
+    EXPECT_EQ(faces, (std::vector<std::string>{"f 1 2 3", "f 2 4 3"}));
 }
 
 TEST(cli_skin, ObjHasEveryVertexAndTriangle) {

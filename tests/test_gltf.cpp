@@ -704,6 +704,71 @@ TEST(gltf_load, ValidSyntheticVariantsLoad) {
     EXPECT_EQ(p.joints[20], 1u);
 }
 
+// Strips and fans (glTF modes 5 and 6) become triangle lists that keep the first triangle's
+// winding (glTF 2.0, 3.7.2.1), indexed or not; points and lines have no faces (a warning); an
+// index past the vertices is refused in a strip as in a list.
+TEST(gltf_load, StripsAndFansAreTriangulatedWithTheFirstTrianglesWinding) {
+    const std::string dir = test::tempDir("vqm_gltf");
+    test::SkinnedTriangle five;
+    five.positions = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, 0, 2, 0};
+    five.joints.assign(20, 0);
+    five.weights.clear();
+    for (int v = 0; v < 5; ++v) five.weights.insert(five.weights.end(), {1, 0, 0, 0});
+    const auto load = [&](const test::SkinnedTriangle& t, const char* name) {
+        test::writeBytes(dir + "/" + name, t.build().gltf());
+        return loadOrFail(dir + "/" + name);
+    };
+    struct Case {
+        int mode;
+        std::vector<std::uint16_t> indices;
+        std::vector<std::uint32_t> triangles;
+    };
+    const std::vector<Case> cases = {
+        {5, {0, 1, 2, 3, 4}, {0, 1, 2, 1, 3, 2, 2, 3, 4}},
+        {5, {}, {0, 1, 2, 1, 3, 2, 2, 3, 4}},
+        {5, {4, 3, 2, 1}, {4, 3, 2, 3, 1, 2}},
+        {6, {0, 1, 2, 3, 4}, {1, 2, 0, 2, 3, 0, 3, 4, 0}},
+        {6, {}, {1, 2, 0, 2, 3, 0, 3, 4, 0}},
+        {5, {0, 1}, {}},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE("mode " + std::to_string(c.mode) + ", " + std::to_string(c.indices.size()) +
+                     " indices");
+        test::SkinnedTriangle t = five;
+        t.mode = c.mode;
+        t.indices = c.indices;
+        const Model m = load(t, "strip.gltf");
+        ASSERT_EQ(m.primitives.size(), 1u);
+        EXPECT_EQ(m.primitives[0].indices, c.triangles);
+        EXPECT_TRUE(m.warnings.empty());
+    }
+    // Each triangulated strip triangle has the first one's orientation (+z here).
+    test::SkinnedTriangle strip = five;
+    strip.mode = 5;
+    const Model sm = load(strip, "strip.gltf");
+    const auto& p = sm.primitives[0];
+    for (std::size_t t = 0; t < p.indices.size(); t += 3) {
+        const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]],
+                        d = p.positions[p.indices[t + 2]];
+        EXPECT_GT(glm::cross(b - a, d - a).z, 0.0f) << "triangle " << t / 3;
+    }
+    test::SkinnedTriangle lines = five;
+    lines.mode = 1;
+    const Model lm = load(lines, "lines.gltf");
+    EXPECT_TRUE(lm.primitives[0].indices.empty());
+    ASSERT_EQ(lm.warnings.size(), 1u);
+    EXPECT_NE(lm.warnings[0].find("without faces"), std::string::npos) << lm.warnings[0];
+    test::SkinnedTriangle bad = five;
+    bad.mode = 5;
+    bad.indices = {0, 1, 5};
+    test::writeBytes(dir + "/bad.gltf", bad.build().gltf());
+    auto refused = gltf::load(dir + "/bad.gltf");
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error().code, Errc::index_out_of_range);
+    EXPECT_NE(refused.error().message.find("index 5"), std::string::npos)
+        << refused.error().message;
+}
+
 TEST(gltf_load, MorphWeightChannelsAreReportedAsUnsupported) {
     auto g = test::SkinnedTriangle{}.build();
     g.json["animations"][0]["channels"].push_back(

@@ -232,7 +232,7 @@ Result<std::unique_ptr<DeviceSkin>> makeDeviceSkin(render::Renderer& renderer,
                                                    const gltf::Model& model,
                                                    std::uint32_t instances) {
     std::size_t drawable = 0;
-    for (const auto& p : model.primitives) drawable += p.mode == 4 && !p.indices.empty();
+    for (const auto& p : model.primitives) drawable += !p.indices.empty();
     if (drawable > 1 && instances > 1) return std::unique_ptr<DeviceSkin>();
     gpu::AdoptedDevice adopted{
         renderer.instance(), renderer.apiVersion(),         renderer.physicalDevice(),
@@ -244,7 +244,7 @@ Result<std::unique_ptr<DeviceSkin>> makeDeviceSkin(render::Renderer& renderer,
         std::make_unique<DeviceSkin>(DeviceSkin{std::move(*ctx), {}, model.parents(), {}, {}});
     std::size_t base = 0;
     for (const auto& p : model.primitives) {
-        if (p.mode != 4 || p.indices.empty()) continue;
+        if (p.indices.empty()) continue;
         auto prim = uploadPrimitive(skin->context, model, p, skin->parents, base);
         if (!prim) return prim.error();
         skin->primitives.push_back(std::move(*prim));

@@ -109,6 +109,8 @@ struct SkinnedTriangle {
     std::vector<float> weights{1, 0, 0, 0, 1, 0, 0, 0, 0.5f, 0.5f, 0, 0};
     std::string interpolation = "LINEAR";
     int channelNode = 1;
+    std::vector<std::uint16_t> indices{0, 1, 2};  // empty: an unindexed primitive
+    int mode = 4;                                 // glTF primitive mode (4 triangles)
 
     GltfBuilder build() const {
         GltfBuilder g;
@@ -121,13 +123,11 @@ struct SkinnedTriangle {
         const int pos = g.floats(positions, "VEC3", 3);
         const int jn = g.accessor(joints, 5121, "VEC4", 4);
         const int wt = g.floats(weights, "VEC4", 4);
-        const std::vector<std::uint16_t> idx{0, 1, 2};
-        const int ix = g.accessor(idx, 5123, "SCALAR", 1);
-        g.json["meshes"] = nlohmann::json::array(
-            {{{"name", "tri"},
-              {"primitives",
-               {{{"attributes", {{"POSITION", pos}, {"JOINTS_0", jn}, {"WEIGHTS_0", wt}}},
-                 {"indices", ix}}}}}});
+        nlohmann::json primitive = {
+            {"attributes", {{"POSITION", pos}, {"JOINTS_0", jn}, {"WEIGHTS_0", wt}}}};
+        if (!indices.empty()) primitive["indices"] = g.accessor(indices, 5123, "SCALAR", 1);
+        if (mode != 4) primitive["mode"] = mode;
+        g.json["meshes"] = nlohmann::json::array({{{"name", "tri"}, {"primitives", {primitive}}}});
         // Rest globals: root = T(0, .5, 0); child = T(0, .5, 0) T(1, 0, 0) Rz(90).
         // Inverses, column-major.
         const std::vector<float> ibm{1, 0,  0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0,     -0.5f, 0, 1,

@@ -3,6 +3,7 @@
 #include <tiny_gltf.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -706,33 +707,58 @@ Status readInfluences(const tinygltf::Primitive& p, const std::string& what, con
     return {};
 }
 
-// A triangle list's indices (0..n-1 when unindexed); other modes get none, with a warning.
-Status readTriangles(const tinygltf::Primitive& p, const std::string& what, const Reader& rd,
-                     SkinnedPrimitive& d, Model& out) {
-    const std::size_t n = d.vertexCount;
-    if (d.mode != TINYGLTF_MODE_TRIANGLES) {
-        out.warnings.push_back(what + ": mode " + std::to_string(d.mode) +
-                               " is not a triangle list; skinned without faces");
-        return {};
-    }
+// The primitive's vertex sequence: its indices (each checked against its n vertices), or
+// 0..n-1 when it has none.
+Result<std::vector<std::uint32_t>> readIndexSequence(const tinygltf::Primitive& p,
+                                                     const std::string& what, const Reader& rd,
+                                                     std::size_t n) {
+    std::vector<std::uint32_t> seq;
     if (p.indices < 0) {
-        if (n % 3 != 0)
-            return rd.fail(Errc::invalid_argument, what + ": " + std::to_string(n) +
-                                                       " unindexed vertices, not a multiple of 3");
-        for (std::size_t i = 0; i < n; ++i) d.indices.push_back(static_cast<std::uint32_t>(i));
-        return {};
+        for (std::size_t i = 0; i < n; ++i) seq.push_back(static_cast<std::uint32_t>(i));
+        return seq;
     }
     auto ix = rd.accessor(p.indices, what + " indices", 1, {kU8, kU16, kU32}, false);
     if (!ix) return ix.error();
-    if (ix->count % 3 != 0)
-        return rd.fail(Errc::invalid_argument, what + ": " + std::to_string(ix->count) +
-                                                   " triangle indices, not a multiple of 3");
     for (double v : ix->values) {
         if (v >= static_cast<double>(n))
             return rd.fail(Errc::index_out_of_range,
                            what + ": index " + std::to_string(static_cast<std::uint64_t>(v)) +
                                " is beyond its " + std::to_string(n) + " vertices");
-        d.indices.push_back(static_cast<std::uint32_t>(v));
+        seq.push_back(static_cast<std::uint32_t>(v));
+    }
+    return seq;
+}
+
+// The primitive's triangles as a list (glTF 2.0, 3.7.2.1): TRIANGLES as given (a count that is a
+// multiple of 3), TRIANGLE_STRIP triangle i = (s_i, s_i+1+i%2, s_i+2-i%2) so that every triangle
+// keeps the first one's winding, TRIANGLE_FAN triangle i = (s_i+1, s_i+2, s_0). Points and lines
+// get none, with a warning.
+Status readTriangles(const tinygltf::Primitive& p, const std::string& what, const Reader& rd,
+                     SkinnedPrimitive& d, Model& out) {
+    if (d.mode != TINYGLTF_MODE_TRIANGLES && d.mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+        d.mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+        out.warnings.push_back(what + ": mode " + std::to_string(d.mode) +
+                               " is not a triangle list; skinned without faces");
+        return {};
+    }
+    auto seq = readIndexSequence(p, what, rd, d.vertexCount);
+    if (!seq) return seq.error();
+    const std::vector<std::uint32_t>& s = *seq;
+    if (d.mode == TINYGLTF_MODE_TRIANGLES) {
+        if (s.size() % 3 != 0)
+            return rd.fail(Errc::invalid_argument,
+                           what + ": " + std::to_string(s.size()) +
+                               (p.indices < 0 ? " unindexed vertices" : " triangle indices") +
+                               ", not a multiple of 3");
+        d.indices = s;
+        return {};
+    }
+    for (std::size_t i = 0; i + 2 < s.size(); ++i) {
+        const std::array<std::uint32_t, 3> t =
+            d.mode == TINYGLTF_MODE_TRIANGLE_STRIP
+                ? std::array<std::uint32_t, 3>{s[i], s[i + 1 + i % 2], s[i + 2 - i % 2]}
+                : std::array<std::uint32_t, 3>{s[i + 1], s[i + 2], s[0]};
+        d.indices.insert(d.indices.end(), t.begin(), t.end());
     }
     return {};
 }

@@ -20,9 +20,9 @@ Result<std::int32_t> findAnimation(const gltf::Model& model, std::string_view na
     const auto [ptr, ec] = std::from_chars(nameOrIndex.data(), end, index);
     if (ec == std::errc() && ptr == end && index < model.animations.size())
         return std::int32_t(index);
-    return makeError(Errc::invalid_argument,
-                     "--animation: no animation named or numbered \"" + std::string(nameOrIndex) +
-                         "\" (the model has " + std::to_string(model.animations.size()) + ")");
+    return makeError(Errc::invalid_argument, "--animation: no animation named or numbered \"" +
+                                                 std::string(nameOrIndex) + "\" (the model has " +
+                                                 std::to_string(model.animations.size()) + ")");
 }
 
 Vec3<double> gridOffset(std::size_t i, std::size_t instances, double spacing) {
@@ -33,7 +33,9 @@ Vec3<double> gridOffset(std::size_t i, std::size_t instances, double spacing) {
 
 namespace {
 
-bool drawable(const gltf::SkinnedPrimitive& p) { return p.mode == 4 && !p.indices.empty(); }
+bool drawable(const gltf::SkinnedPrimitive& p) {
+    return !p.indices.empty();
+}
 
 // Skins primitive `p` under `nodeModels` into positions/normals (p.vertexCount each).
 Status skinPrimitive(const gltf::Model& model, const gltf::SkinnedPrimitive& p,
@@ -87,11 +89,13 @@ Result<Crowd> skinCrowdOnCpu(const gltf::Model& model, const CrowdOptions& optio
     c.instances = options.instances;
     for (const auto& p : model.primitives) {
         if (!drawable(p)) continue;
-        for (std::uint32_t index : p.indices) c.indices.push_back(std::uint32_t(c.vertexCount) + index);
+        for (std::uint32_t index : p.indices)
+            c.indices.push_back(std::uint32_t(c.vertexCount) + index);
         c.vertexCount += p.vertexCount;
     }
     if (c.vertexCount == 0)
-        return makeError(Errc::invalid_argument, "the model has no skinned primitive with triangles");
+        return makeError(Errc::invalid_argument,
+                         "the model has no skinned primitive with triangles");
     c.positions.assign(c.vertexCount * c.instances, glm::vec3(0.0f));
     c.normals.assign(c.vertexCount * c.instances, glm::vec3(0.0f));
     for (std::uint32_t i = 0; i < c.instances; ++i) {

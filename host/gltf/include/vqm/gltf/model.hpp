@@ -103,8 +103,9 @@ struct SkinnedPrimitive {
     std::uint32_t influencesPerVertex = 4;
     std::vector<std::uint32_t> joints;
     std::vector<float> weights;
-    // Triangle list indices (mode TRIANGLES; an unindexed primitive gets 0..n-1); empty for
-    // other modes (points, lines, strips and fans are skinned but have no faces to write).
+    // Triangle list indices: TRIANGLES as given (an unindexed primitive gets 0..n-1), strips
+    // and fans triangulated into a list with the first triangle's winding; empty for points and
+    // lines (skinned, but with no faces to write).
     std::vector<std::uint32_t> indices;
     std::int32_t mode = 4;
 

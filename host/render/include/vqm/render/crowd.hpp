@@ -34,10 +34,10 @@ struct CrowdOptions {
     std::uint32_t instances = 1;  // >= 1
 };
 
-// One instance's mesh is every skinned primitive with triangles (glTF mode 4), concatenated in
-// model order: vertexCount vertices, indices into [0, vertexCount). Instance i's vertex v is
-// positions[i * vertexCount + v] (scene space, offset by gridOffset), its normal normals[...]
-// (unit, or zero where the primitive has none): the layout vqm's skinning writes.
+// One instance's mesh is every skinned primitive with triangles (a list, strip or fan),
+// concatenated in model order: vertexCount vertices, indices into [0, vertexCount). Instance
+// i's vertex v is positions[i * vertexCount + v] (scene space, offset by gridOffset), its normal
+// normals[...] (unit, or zero where the primitive has none): the layout vqm's skinning writes.
 struct Crowd {
     std::size_t vertexCount = 0;
     std::uint32_t instances = 0;
