@@ -43,7 +43,12 @@ struct Layers {
                 weights[l].push_back(rng.uniform(0, 1) < 0.2 ? T(0) : T(rng.uniform(0, 2)));
         }
         for (std::size_t n = 0; n < nodes; ++n) rest.push_back(randomLocal<T>(rng));
-        for (std::size_t l = 0; l < layers; ++l) views.push_back({locals[l], weights[l]});
+        refreshViews();
+    }
+    // The views again, after a test changed (a copy of) the arrays.
+    void refreshViews() {
+        views.clear();
+        for (std::size_t l = 0; l < locals.size(); ++l) views.push_back({locals[l], weights[l]});
     }
 };
 
@@ -103,6 +108,17 @@ double difference(const VQMd& a, const VQMd& b) {
     return e;
 }
 
+// Every transform of `out` within 4 eps of T of the same one of `expected` (q up to sign).
+template <typename T>
+void expectWithinFourEps(const std::vector<BasicVQM<T>>& out,
+                         const std::vector<BasicVQM<T>>& expected) {
+    ASSERT_LE(out.size(), expected.size());
+    for (std::size_t e = 0; e < out.size(); ++e)
+        EXPECT_LE(difference(toDouble(out[e]), toDouble(expected[e])),
+                  4 * std::numeric_limits<T>::epsilon())
+            << "transform " << e;
+}
+
 // 1 to 4 layers, 7 nodes, 9 instances. The blend rounds a sum of at most 4 products and one
 // division in T: the bound is 16 eps of T; measured about 4 eps.
 TYPED_TEST(Blending, MatchesTheBlendWrittenOutInDouble) {
@@ -135,12 +151,10 @@ TYPED_TEST(Blending, OneLayerReproducesItsLocals) {
     Random rng(42);
     Layers<T> L(rng, 1, 5, 3);
     L.weights[0] = {T(1), T(0.37), T(5)};
+    L.refreshViews();
     std::vector<BasicVQM<T>> out;
     ASSERT_TRUE(jobFor(L, 5, 3, out).run());
-    for (std::size_t e = 0; e < out.size(); ++e)
-        EXPECT_LE(difference(toDouble(out[e]), toDouble(L.locals[0][e])),
-                  4 * std::numeric_limits<T>::epsilon())
-            << e;
+    expectWithinFourEps(out, L.locals[0]);
 }
 
 TYPED_TEST(Blending, AllWeightsZeroGiveTheRestPose) {
@@ -148,6 +162,7 @@ TYPED_TEST(Blending, AllWeightsZeroGiveTheRestPose) {
     Random rng(43);
     Layers<T> L(rng, 3, 4, 2);
     for (auto& w : L.weights) w = {T(0), T(0.5)};
+    L.refreshViews();
     std::vector<BasicVQM<T>> out;
     ASSERT_TRUE(jobFor(L, 4, 2, out).run());
     for (std::size_t n = 0; n < 4; ++n) {
@@ -169,12 +184,10 @@ TYPED_TEST(Blending, QAndMinusQBlendAsOneRotation) {
         L.locals[1][n] = BasicVQM<T>(typename BasicVQM<T>::Unchecked{}, a.v(), -a.q(), a.M());
     }
     L.weights = {{T(1)}, {T(1)}};
+    L.refreshViews();
     std::vector<BasicVQM<T>> out;
     ASSERT_TRUE(jobFor(L, 3, 1, out).run());
-    for (std::size_t n = 0; n < 3; ++n)
-        EXPECT_LE(difference(toDouble(out[n]), toDouble(L.locals[0][n])),
-                  4 * std::numeric_limits<T>::epsilon())
-            << n;
+    expectWithinFourEps(out, L.locals[0]);
 }
 
 TYPED_TEST(Blending, WeightsScaledTogetherChangeNothing) {
@@ -186,9 +199,7 @@ TYPED_TEST(Blending, WeightsScaledTogetherChangeNothing) {
     for (auto& ws : L.weights)
         for (T& w : ws) w *= T(8);  // a power of two: the scaled weights are exact
     ASSERT_TRUE(jobFor(L, 6, 4, b).run());
-    for (std::size_t e = 0; e < a.size(); ++e)
-        EXPECT_LE(difference(toDouble(a[e]), toDouble(b[e])),
-                  4 * std::numeric_limits<T>::epsilon());
+    expectWithinFourEps(b, a);
 }
 
 TYPED_TEST(Blending, ValidateRefusesEveryBadInput) {
@@ -216,20 +227,20 @@ TYPED_TEST(Blending, ValidateRefusesEveryBadInput) {
     {
         Layers<T> bad = L;
         bad.locals[1].pop_back();
-        bad.views = {{bad.locals[0], bad.weights[0]}, {bad.locals[1], bad.weights[1]}};
+        bad.refreshViews();
         refused(jobFor(bad, nodes, instances, out), Errc::size_mismatch, "blend layer 1");
     }
     {
         Layers<T> bad = L;
         bad.weights[0] = {T(1)};
-        bad.views = {{bad.locals[0], bad.weights[0]}, {bad.locals[1], bad.weights[1]}};
+        bad.refreshViews();
         refused(jobFor(bad, nodes, instances, out), Errc::size_mismatch, "weights");
     }
     for (const T w :
          {T(-0.5), std::numeric_limits<T>::quiet_NaN(), std::numeric_limits<T>::infinity()}) {
         Layers<T> bad = L;
         bad.weights[1][1] = w;
-        bad.views = {{bad.locals[0], bad.weights[0]}, {bad.locals[1], bad.weights[1]}};
+        bad.refreshViews();
         refused(jobFor(bad, nodes, instances, out), Errc::invalid_argument, "instance 1");
     }
     {

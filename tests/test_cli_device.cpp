@@ -517,16 +517,17 @@ TEST_F(cli_device_gpu, FloatOnLavapipeMatchesTheReference) {
 }
 
 // --form quaternion really runs the quaternion shader: the CLI's float output equals, bit for
-// bit, vqm::gpu::run of a TransformPointsJob in the quaternion form run in process on the same device,
-// passes --verify, and differs from the affine form (the default) somewhere in the last bits.
+// bit, vqm::gpu::run of a TransformPointsJob in the quaternion form run in process on the same
+// device, passes --verify, and differs from the affine form (the default) somewhere in the last
+// bits.
 TEST_F(cli_device_gpu, FormQuaternionRunsTheQuaternionShader) {
     const KnownPoints k = knownPoints(4000, 0.0, 50.0, 32);
     const Args chain = {"--rotate", "1,2,3,37", "--scale", "1.5,0.5,2", "--translate", "0.25,-3,7"};
     const auto run = [&](const char* form) {
-        return runTool(withArgs(withArgs({"apply"}, chain), {"--device", "gpu", "--precision",
-                                                             "float", "--form", form, "--verify",
-                                                             "--summary"}),
-                       k.text);
+        return runTool(
+            withArgs(withArgs({"apply"}, chain), {"--device", "gpu", "--precision", "float",
+                                                  "--form", form, "--verify", "--summary"}),
+            k.text);
     };
     const ToolRun q = run("quaternion"), a = run("affine");
     for (const ToolRun* r : {&q, &a}) {

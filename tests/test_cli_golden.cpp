@@ -20,10 +20,10 @@
 // every rate "<number> million points/s" becomes "<r> million points/s", and the native engine's
 // "cpu native (ISA), N threads" becomes "cpu native (<isa>), <n> threads". In output files
 // only the two directories are written back (a skinned PLY's comment names its model), so that
-// the golden files hold no path of the machine that wrote them. Nothing else is rewritten. The runs use --device cpu (the native path) or the CPU reference engine, with
-// transforms whose arithmetic is exact (scales by powers of two, integer translations, half
-// turns) or, for inexact ones, the scalar CPU reference only, so that the golden bytes do not
-// depend on the machine's vector width.
+// the golden files hold no path of the machine that wrote them. Nothing else is rewritten. The runs
+// use --device cpu (the native path) or the CPU reference engine, with transforms whose arithmetic
+// is exact (scales by powers of two, integer translations, half turns) or, for inexact ones, the
+// scalar CPU reference only, so that the golden bytes do not depend on the machine's vector width.
 //
 // Regenerating on purpose: VQM_GOLDEN_UPDATE=1 ctest -R cli_golden (or the test binary) writes
 // the rendered outputs into tests/golden/ and FAILS every case it rewrote, so that an update is

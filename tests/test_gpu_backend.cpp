@@ -45,14 +45,15 @@ struct Fns {
 #define VQM_TEST_FNS(X)                                                                            \
     X(CreateInstance)                                                                              \
     X(DestroyInstance)                                                                             \
-    X(EnumeratePhysicalDevices) X(GetPhysicalDeviceQueueFamilyProperties)                          \
-        X(GetPhysicalDeviceMemoryProperties) X(CreateDevice) X(DestroyDevice) X(GetDeviceQueue)    \
-            X(DeviceWaitIdle) X(CreateCommandPool) X(DestroyCommandPool) X(AllocateCommandBuffers) \
-                X(BeginCommandBuffer) X(EndCommandBuffer) X(CmdFillBuffer) X(CmdCopyBuffer)        \
-                    X(CmdPipelineBarrier) X(QueueSubmit) X(QueueWaitIdle) X(CreateBuffer)          \
-                        X(DestroyBuffer) X(GetBufferMemoryRequirements) X(AllocateMemory)          \
-                            X(FreeMemory) X(BindBufferMemory) X(MapMemory)                         \
-                                X(CreateDebugUtilsMessengerEXT) X(DestroyDebugUtilsMessengerEXT)
+    X(EnumeratePhysicalDevices)                                                                    \
+    X(GetPhysicalDeviceQueueFamilyProperties) X(GetPhysicalDeviceMemoryProperties) X(CreateDevice) \
+        X(DestroyDevice) X(GetDeviceQueue) X(DeviceWaitIdle) X(CreateCommandPool)                  \
+            X(DestroyCommandPool) X(AllocateCommandBuffers) X(BeginCommandBuffer)                  \
+                X(EndCommandBuffer) X(CmdFillBuffer) X(CmdCopyBuffer) X(CmdPipelineBarrier)        \
+                    X(QueueSubmit) X(QueueWaitIdle) X(CreateBuffer) X(DestroyBuffer)               \
+                        X(GetBufferMemoryRequirements) X(AllocateMemory) X(FreeMemory)             \
+                            X(BindBufferMemory) X(MapMemory) X(CreateDebugUtilsMessengerEXT)       \
+                                X(DestroyDebugUtilsMessengerEXT)
     VQM_TEST_FNS(VQM_TEST_FN)
     PFN_vkGetInstanceProcAddr getInstanceProcAddr = nullptr;
 };

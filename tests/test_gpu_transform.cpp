@@ -107,7 +107,8 @@ constexpr double kExactNormalUlps = 1.0;
 void expectNormalsExact(const VQM& t, const std::vector<float>& in, std::size_t inStride,
                         const std::vector<float>& gpu, std::size_t outStride, std::size_t n) {
     const Mat3<double> M(t.M()), Minv = glm::inverse(M);
-    const Mat3<double> N = glm::mat3_cast(glm::normalize(Quat<double>(t.q()))) * glm::transpose(Minv);
+    const Mat3<double> N =
+        glm::mat3_cast(glm::normalize(Quat<double>(t.q()))) * glm::transpose(Minv);
     const auto frob = [](const Mat3<double>& A) {
         double s = 0.0;
         for (int c = 0; c < 3; ++c)

@@ -269,7 +269,6 @@ class NativeTest : public testing::TestWithParam<Param> {
 
 class NativePoints : public NativeTest<Config> {
   protected:
-
     template <typename T>
     void run(std::uint64_t seed) {
         Random rng(seed);
@@ -552,7 +551,6 @@ void PrintTo(const HierarchyConfig& c, std::ostream* os) {
 
 class NativeHierarchy : public NativeTest<HierarchyConfig> {
   protected:
-
     template <typename T>
     void check(const std::vector<std::int32_t>& parents, std::size_t instances, std::uint64_t seed,
                bool passLevels) {

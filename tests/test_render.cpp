@@ -29,7 +29,9 @@ using vqm::test::compare;
 using vqm::test::Compared;
 using vqm::test::silhouette;
 
-std::string dataPath(const char* name) { return std::string(VQM_SOURCE_DIR) + "/tests/data/" + name; }
+std::string dataPath(const char* name) {
+    return std::string(VQM_SOURCE_DIR) + "/tests/data/" + name;
+}
 
 void expectNear(const glm::dvec4& got, const glm::dvec4& want, double tol = 1e-12) {
     for (int c = 0; c < 4; ++c) EXPECT_NEAR(got[c], want[c], tol) << "component " << c;
@@ -201,9 +203,9 @@ TEST(render_options, ParsersRefuseBadValuesNamingTheOption) {
 
 TEST(render_options, ArgumentsUseTheIssuesOptionNames) {
     const std::vector<std::string_view> words = {
-        "m.glb", "--animation", "Walk", "--time", "1.5", "--loop", "--instances", "16",
-        "--time-step", "0.25", "--size", "320x200", "--view", "1,2,3,0,0,0", "--fov", "30",
-        "--frames", "4", "--device", "llvmpipe", "out.png"};
+        "m.glb", "--animation", "Walk",     "--time", "1.5",      "--loop",   "--instances",
+        "16",    "--time-step", "0.25",     "--size", "320x200",  "--view",   "1,2,3,0,0,0",
+        "--fov", "30",          "--frames", "4",      "--device", "llvmpipe", "out.png"};
     auto a = parseRenderArguments(words);
     ASSERT_TRUE(a) << a.error().message;
     EXPECT_EQ(a->model, "m.glb");
@@ -230,11 +232,14 @@ TEST(render_options, ArgumentsUseTheIssuesOptionNames) {
     EXPECT_FALSE(d->camera.view);
     EXPECT_EQ(d->instances, 1u);
     EXPECT_EQ(d->frames, 1u);
-    for (std::vector<std::string_view> bad :
-         {std::vector<std::string_view>{"m.glb"}, {"m.glb", "o.png", "x"}, {"m.glb", "o.png", "--size"},
-          {"m.glb", "o.png", "--fov", "0"}, {"m.glb", "o.png", "--instances", "0"},
-          {"m.glb", "o.png", "--frames", "-1"}, {"m.glb", "o.png", "--zoom", "2"},
-          {"m.glb", "o.png", "--fov", "30", "--fov", "30"}})
+    for (std::vector<std::string_view> bad : {std::vector<std::string_view>{"m.glb"},
+                                              {"m.glb", "o.png", "x"},
+                                              {"m.glb", "o.png", "--size"},
+                                              {"m.glb", "o.png", "--fov", "0"},
+                                              {"m.glb", "o.png", "--instances", "0"},
+                                              {"m.glb", "o.png", "--frames", "-1"},
+                                              {"m.glb", "o.png", "--zoom", "2"},
+                                              {"m.glb", "o.png", "--fov", "30", "--fov", "30"}})
         EXPECT_FALSE(parseRenderArguments(bad));
 }
 
@@ -288,7 +293,8 @@ TEST(render_crowd, InstanceIIsTheModelAtItsTimeMovedToItsGridCell) {
         double worst = 0;
         for (std::size_t v = 0; v < crowd->vertexCount; ++v) {
             const std::size_t k = i * crowd->vertexCount + v;
-            worst = std::max(worst, double(glm::length(crowd->positions[k] - offset - single->positions[v])));
+            worst = std::max(
+                worst, double(glm::length(crowd->positions[k] - offset - single->positions[v])));
             worst = std::max(worst, double(glm::length(crowd->normals[k] - single->normals[v])));
         }
         EXPECT_LT(worst, 1e-5) << "instance " << i;
@@ -309,7 +315,8 @@ TEST(render_crowd, InstanceIIsTheModelAtItsTimeMovedToItsGridCell) {
 
 Image testImage(std::uint32_t w, std::uint32_t h) {
     Image img{w, h, std::vector<std::uint8_t>(4 * std::size_t(w) * h)};
-    for (std::size_t k = 0; k < img.rgba.size(); ++k) img.rgba[k] = std::uint8_t((k * 37 + k / 7) & 0xff);
+    for (std::size_t k = 0; k < img.rgba.size(); ++k)
+        img.rgba[k] = std::uint8_t((k * 37 + k / 7) & 0xff);
     return img;
 }
 
@@ -324,8 +331,10 @@ TEST(render_png, WrittenFileIsAnRgbaPngEqualToTheImage) {
     EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
     EXPECT_EQ(bytes.substr(12, 4), "IHDR");
     auto be32 = [&](std::size_t at) {
-        return (std::uint32_t(std::uint8_t(bytes[at])) << 24) | (std::uint32_t(std::uint8_t(bytes[at + 1])) << 16) |
-               (std::uint32_t(std::uint8_t(bytes[at + 2])) << 8) | std::uint32_t(std::uint8_t(bytes[at + 3]));
+        return (std::uint32_t(std::uint8_t(bytes[at])) << 24) |
+               (std::uint32_t(std::uint8_t(bytes[at + 1])) << 16) |
+               (std::uint32_t(std::uint8_t(bytes[at + 2])) << 8) |
+               std::uint32_t(std::uint8_t(bytes[at + 3]));
     };
     EXPECT_EQ(be32(16), 37u);
     EXPECT_EQ(be32(20), 11u);
@@ -530,7 +539,8 @@ TEST(render_device, NoMatchingDeviceIsAClearError) {
     auto r = Renderer::create(o);
     ASSERT_FALSE(r);
     EXPECT_EQ(r.error().code, Errc::device);
-    EXPECT_NE(r.error().message.find("no such device name"), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find("no such device name"), std::string::npos)
+        << r.error().message;
 }
 
 }  // namespace

@@ -6,10 +6,10 @@
 
 #include <cstddef>
 #include <functional>
-#include <optional>
-#include <string>
 #include <memory>
+#include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 
 #include "device_option.hpp"

@@ -100,7 +100,7 @@ Result<std::int32_t> resolveAnimation(const gltf::Model& model,
 struct GltfCommandStart {
     GltfOptions options;
     gltf::Model model;
-    std::int32_t animation = -1;
+    std::int32_t animation = -1;          // -1: the rest pose, or --layer's clips instead
     std::vector<gltf::PoseLayer> layers;  // --layer, resolved; empty: --animation at --time
     gltf::TimeMode mode = gltf::TimeMode::clamp;
     DevicePlan plan;

@@ -330,6 +330,7 @@ std::optional<GltfCommandStart> startGltfCommand(GltfOptions options, const Stre
         if (!a) return fail(a.error(), ExitCode::usage);
         start.layers.push_back({*a, layer.time, layer.weight});
     }
+    if (!start.layers.empty()) start.animation = -1;  // the layers' clips, not one animation
     start.mode = start.options.loop ? gltf::TimeMode::loop : gltf::TimeMode::clamp;
     const DeviceInventory inventory =
         start.options.device.by == DeviceChoice::By::cpu ? DeviceInventory{} : probeDevices();
@@ -435,7 +436,6 @@ nlohmann::json poseJson(const GltfCommandStart& start, const std::vector<VQMd>& 
             }
             out["layers"].push_back(layer);
         }
-        out["animation"] = nullptr;
         out["mode"] = options.loop ? "loop" : "clamp";
     }
     out["device"] = deviceName;

@@ -61,16 +61,20 @@ vqm::Status run(const vqm::render::RenderArguments& args) {
         auto frame = renderer->renderFrame(*camera);
         if (!frame) return frame.error();
         image = std::move(*frame);
-        recordUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().record).count();
-        totalUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().total).count();
-        deviceUs += std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().device).count();
+        recordUs +=
+            std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().record).count();
+        totalUs +=
+            std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().total).count();
+        deviceUs +=
+            std::chrono::duration<double, std::micro>(renderer->lastFrameTimes().device).count();
     }
     if (auto s = writePng(args.output, image); !s) return s;
-    std::printf("%s: %u instance(s), %ux%u, %u frame(s) on %s: %.1f frames/s (render only), "
-                "record %.1f us, device %.1f us a frame\n",
-                args.output.c_str(), args.instances, image.width, image.height, args.frames,
-                renderer->deviceName().c_str(), 1e6 * args.frames / totalUs,
-                recordUs / args.frames, deviceUs / args.frames);
+    std::printf(
+        "%s: %u instance(s), %ux%u, %u frame(s) on %s: %.1f frames/s (render only), "
+        "record %.1f us, device %.1f us a frame\n",
+        args.output.c_str(), args.instances, image.width, image.height, args.frames,
+        renderer->deviceName().c_str(), 1e6 * args.frames / totalUs, recordUs / args.frames,
+        deviceUs / args.frames);
     return {};
 }
 

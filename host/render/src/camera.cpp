@@ -14,15 +14,16 @@ bool finite(const Vec3<double>& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
-double radians(double degrees) { return degrees * std::numbers::pi / 180.0; }
+double radians(double degrees) {
+    return degrees * std::numbers::pi / 180.0;
+}
 
 Status validateView(const View& v) {
     if (!finite(v.eye) || !finite(v.target))
         return makeError(Errc::invalid_argument, "--view: eye and target must be finite");
     const Vec3<double> f = v.target - v.eye;
     const double len = glm::length(f);
-    if (!(len > 0.0))
-        return makeError(Errc::invalid_argument, "--view: the eye equals the target");
+    if (!(len > 0.0)) return makeError(Errc::invalid_argument, "--view: the eye equals the target");
     // A forward within ~1e-9 rad of +-Y leaves no stable right vector for the up +Y basis.
     if (std::hypot(f.x, f.z) <= 1e-9 * len)
         return makeError(Errc::invalid_argument,
@@ -35,9 +36,8 @@ Status validateView(const View& v) {
 Status CameraOptions::validate() const {
     for (std::uint32_t side : {size.width, size.height})
         if (side == 0 || side > kMaxImageSide)
-            return makeError(Errc::invalid_argument,
-                             "--size: each side must be between 1 and " +
-                                 std::to_string(kMaxImageSide) + " pixels");
+            return makeError(Errc::invalid_argument, "--size: each side must be between 1 and " +
+                                                         std::to_string(kMaxImageSide) + " pixels");
     if (!std::isfinite(fovDegrees) || !(fovDegrees > 0.0) || !(fovDegrees < 180.0))
         return makeError(Errc::invalid_argument,
                          "--fov: the vertical field of view must be above 0 and below 180 degrees");
@@ -61,7 +61,9 @@ Bounds boundsOf(std::span<const glm::vec3> points) {
     return b;
 }
 
-Vec3<double> Camera::forward() const { return glm::normalize(target - eye); }
+Vec3<double> Camera::forward() const {
+    return glm::normalize(target - eye);
+}
 
 Mat4<double> lookAt(const Vec3<double>& eye, const Vec3<double>& target) {
     return glm::lookAtRH(eye, target, Vec3<double>(0.0, 1.0, 0.0));

@@ -32,7 +32,8 @@ VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT 
 }
 
 VkDebugUtilsMessengerCreateInfoEXT messengerInfo(Messages* messages) {
-    VkDebugUtilsMessengerCreateInfoEXT info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    VkDebugUtilsMessengerCreateInfoEXT info{
+        VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
                            VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
@@ -61,7 +62,8 @@ Result<gpu::UniqueInstance> createInstance(const RendererOptions& options, Messa
     app.apiVersion = VK_API_VERSION_1_1;
     std::vector<const char*> layers, extensions;
     const VkDebugUtilsMessengerCreateInfoEXT debug = messengerInfo(messages);
-    const VkValidationFeatureEnableEXT sync = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+    const VkValidationFeatureEnableEXT sync =
+        VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
     VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
     VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
     if (options.validation) {
@@ -111,11 +113,16 @@ std::uint32_t graphicsComputeFamily(VkPhysicalDevice pd, std::uint32_t* timestam
 
 int rank(VkPhysicalDeviceType t) {
     switch (t) {
-        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
-        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
-        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
-        case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
-        default: return 0;
+        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+            return 4;
+        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+            return 3;
+        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+            return 2;
+        case VK_PHYSICAL_DEVICE_TYPE_CPU:
+            return 1;
+        default:
+            return 0;
     }
 }
 
@@ -158,9 +165,10 @@ Status pickDevice(Device& d, const std::string& selector) {
         d.timestampPeriodNs = double(p.limits.timestampPeriod);
     }
     if (best < 0)
-        return makeError(Errc::device, "no Vulkan 1.1 device with a graphics + compute queue "
-                                       "matches --device " + selector +
-                                       " (is mesa-vulkan-drivers (lavapipe) installed?)");
+        return makeError(Errc::device,
+                         "no Vulkan 1.1 device with a graphics + compute queue "
+                         "matches --device " +
+                             selector + " (is mesa-vulkan-drivers (lavapipe) installed?)");
     d.family = graphicsComputeFamily(d.physical, &d.timestampBits);
     vkGetPhysicalDeviceMemoryProperties(d.physical, &d.memory);
     return {};
@@ -176,7 +184,8 @@ Status createLogicalDevice(Device& d) {
                                   .queueCreateInfoCount = 1,
                                   .pQueueCreateInfos = &queue};
     VkDevice device = VK_NULL_HANDLE;
-    if (auto s = gpu::check(vkCreateDevice(d.physical, &info, nullptr, &device), "vkCreateDevice"); !s)
+    if (auto s = gpu::check(vkCreateDevice(d.physical, &info, nullptr, &device), "vkCreateDevice");
+        !s)
         return s;
     d.device = gpu::UniqueDevice(device);
     vkGetDeviceQueue(device, d.family, 0, &d.queue);
@@ -230,8 +239,8 @@ Result<Device> openDevice(const RendererOptions& options) {
     return d;
 }
 
-std::uint32_t findMemoryType(const VkPhysicalDeviceMemoryProperties& memory,
-                             std::uint32_t typeBits, VkMemoryPropertyFlags flags) {
+std::uint32_t findMemoryType(const VkPhysicalDeviceMemoryProperties& memory, std::uint32_t typeBits,
+                             VkMemoryPropertyFlags flags) {
     for (std::uint32_t i = 0; i < memory.memoryTypeCount; ++i)
         if ((typeBits & (1u << i)) != 0 && (memory.memoryTypes[i].propertyFlags & flags) == flags)
             return i;

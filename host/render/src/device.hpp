@@ -50,7 +50,7 @@ struct Device {
 Result<Device> openDevice(const RendererOptions& options);
 
 // A memory type index with all of `flags` among `typeBits`; UINT32_MAX when none.
-std::uint32_t findMemoryType(const VkPhysicalDeviceMemoryProperties& memory,
-                             std::uint32_t typeBits, VkMemoryPropertyFlags flags);
+std::uint32_t findMemoryType(const VkPhysicalDeviceMemoryProperties& memory, std::uint32_t typeBits,
+                             VkMemoryPropertyFlags flags);
 
 }  // namespace vqm::render::detail

@@ -62,8 +62,8 @@ void Renderer::Impl::recordVertexBarrier() const {
         b[k].size = VK_WHOLE_SIZE;
     }
     vkCmdPipelineBarrier(commands.buffer, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                         VK_PIPELINE_STAGE_VERTEX_INPUT_BIT, 0, 0, nullptr,
-                         std::uint32_t(b.size()), b.data(), 0, nullptr);
+                         VK_PIPELINE_STAGE_VERTEX_INPUT_BIT, 0, 0, nullptr, std::uint32_t(b.size()),
+                         b.data(), 0, nullptr);
 }
 
 namespace {
@@ -118,8 +118,8 @@ void Renderer::Impl::recordReadback() const {
     VkBufferImageCopy copy{};
     copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     copy.imageExtent = {size.width, size.height, 1};
-    vkCmdCopyImageToBuffer(commands.buffer, colour.image.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                           readback.buffer.get(), 1, &copy);
+    vkCmdCopyImageToBuffer(commands.buffer, colour.image.get(),
+                           VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer.get(), 1, &copy);
     VkMemoryBarrier toHost{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     toHost.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
     toHost.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
@@ -153,14 +153,16 @@ Status Renderer::Impl::record(const Camera& camera, const RecordHook& beforeDraw
 Result<std::chrono::nanoseconds> Renderer::Impl::deviceTime() const {
     if (!commands.timestamps) return std::chrono::nanoseconds(-1);
     std::array<std::uint64_t, 2> ticks{};
-    if (auto s = gpu::check(vkGetQueryPoolResults(device.device.get(), commands.timestamps.get(), 0,
-                                                  2, sizeof ticks, ticks.data(), sizeof(std::uint64_t),
-                                                  VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-                            "vkGetQueryPoolResults");
+    if (auto s =
+            gpu::check(vkGetQueryPoolResults(device.device.get(), commands.timestamps.get(), 0, 2,
+                                             sizeof ticks, ticks.data(), sizeof(std::uint64_t),
+                                             VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+                       "vkGetQueryPoolResults");
         !s)
         return s.error();
-    const std::uint64_t mask =
-        device.timestampBits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << device.timestampBits) - 1;
+    const std::uint64_t mask = device.timestampBits >= 64
+                                   ? ~std::uint64_t(0)
+                                   : (std::uint64_t(1) << device.timestampBits) - 1;
     const double ns = double((ticks[1] - ticks[0]) & mask) * device.timestampPeriodNs;
     return std::chrono::nanoseconds(std::int64_t(ns));
 }

@@ -24,7 +24,8 @@ bool parseNumber(std::string_view s, T& out) {
 
 Result<double> finiteNumber(std::string_view option, std::string_view value) {
     double d = 0.0;
-    if (!parseNumber(value, d) || !std::isfinite(d)) return bad(option, value, "not a finite number");
+    if (!parseNumber(value, d) || !std::isfinite(d))
+        return bad(option, value, "not a finite number");
     return d;
 }
 
@@ -107,9 +108,9 @@ Status applyOption(RenderArguments& a, std::string_view name, std::string_view v
     return {};
 }
 
-const std::set<std::string_view> kValued = {"--animation", "--time",  "--time-step", "--instances",
-                                            "--frames",    "--size",  "--fov",       "--view",
-                                            "--device"};
+const std::set<std::string_view> kValued = {"--animation", "--time",   "--time-step",
+                                            "--instances", "--frames", "--size",
+                                            "--fov",       "--view",   "--device"};
 
 }  // namespace
 

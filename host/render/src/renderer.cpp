@@ -31,17 +31,33 @@ Result<Renderer> Renderer::create(const RendererOptions& options) {
     return r;
 }
 
-VkInstance Renderer::instance() const noexcept { return impl_->device.instance.get(); }
-VkPhysicalDevice Renderer::physicalDevice() const noexcept { return impl_->device.physical; }
-VkDevice Renderer::device() const noexcept { return impl_->device.device.get(); }
-std::uint32_t Renderer::queueFamily() const noexcept { return impl_->device.family; }
-VkQueue Renderer::queue() const noexcept { return impl_->device.queue; }
+VkInstance Renderer::instance() const noexcept {
+    return impl_->device.instance.get();
+}
+VkPhysicalDevice Renderer::physicalDevice() const noexcept {
+    return impl_->device.physical;
+}
+VkDevice Renderer::device() const noexcept {
+    return impl_->device.device.get();
+}
+std::uint32_t Renderer::queueFamily() const noexcept {
+    return impl_->device.family;
+}
+VkQueue Renderer::queue() const noexcept {
+    return impl_->device.queue;
+}
 PFN_vkGetInstanceProcAddr Renderer::getInstanceProcAddr() const noexcept {
     return vkGetInstanceProcAddr;
 }
-std::uint32_t Renderer::apiVersion() const noexcept { return VK_API_VERSION_1_1; }
-const std::string& Renderer::deviceName() const noexcept { return impl_->device.name; }
-FrameTimes Renderer::lastFrameTimes() const noexcept { return impl_->times; }
+std::uint32_t Renderer::apiVersion() const noexcept {
+    return VK_API_VERSION_1_1;
+}
+const std::string& Renderer::deviceName() const noexcept {
+    return impl_->device.name;
+}
+FrameTimes Renderer::lastFrameTimes() const noexcept {
+    return impl_->times;
+}
 
 Renderer::VertexBuffers Renderer::vertexBuffers() const noexcept {
     return {impl_->positions.buffer.get(), impl_->normals.buffer.get(), impl_->positions.bytes};
@@ -104,8 +120,8 @@ Status Renderer::setMesh(std::size_t vertexCount, std::uint32_t instances,
     m.indices = std::move(*index);
     const std::array<std::span<const std::byte>, 1> data{std::as_bytes(indices)};
     const std::array<VkBuffer, 1> targets{m.indices.buffer.get()};
-    if (auto s = m.upload(data, targets, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT,
-                          VK_ACCESS_INDEX_READ_BIT);
+    if (auto s =
+            m.upload(data, targets, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT, VK_ACCESS_INDEX_READ_BIT);
         !s)
         return s;
     m.vertexCount = vertexCount;

@@ -52,7 +52,8 @@ Result<OwnedBuffer> createBuffer(const Device& d, VkDeviceSize bytes, VkBufferUs
 }
 
 Result<OwnedImage> createImage(const Device& d, std::uint32_t width, std::uint32_t height,
-                               VkFormat format, VkImageUsageFlags usage, VkImageAspectFlags aspect) {
+                               VkFormat format, VkImageUsageFlags usage,
+                               VkImageAspectFlags aspect) {
     VkDevice dev = d.device.get();
     VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
     info.imageType = VK_IMAGE_TYPE_2D;
@@ -91,7 +92,8 @@ Result<Commands> createCommands(const Device& d) {
     VkCommandPoolCreateInfo pool{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     pool.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
     pool.queueFamilyIndex = d.family;
-    auto p = createOwned<gpu::UniqueCommandPool>(dev, vkCreateCommandPool, pool, "vkCreateCommandPool");
+    auto p =
+        createOwned<gpu::UniqueCommandPool>(dev, vkCreateCommandPool, pool, "vkCreateCommandPool");
     if (!p) return p.error();
     Commands c;
     c.pool = std::move(*p);
@@ -118,7 +120,8 @@ Result<Commands> createCommands(const Device& d) {
 }
 
 Status begin(const Commands& c) {
-    if (auto s = gpu::check(vkResetCommandBuffer(c.buffer, 0), "vkResetCommandBuffer"); !s) return s;
+    if (auto s = gpu::check(vkResetCommandBuffer(c.buffer, 0), "vkResetCommandBuffer"); !s)
+        return s;
     VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     return gpu::check(vkBeginCommandBuffer(c.buffer, &info), "vkBeginCommandBuffer");

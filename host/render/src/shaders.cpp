@@ -8,7 +8,11 @@
 
 namespace vqm::render::detail {
 
-std::span<const std::uint32_t> meshVertexShader() { return k_mesh_vert; }
-std::span<const std::uint32_t> meshFragmentShader() { return k_mesh_frag; }
+std::span<const std::uint32_t> meshVertexShader() {
+    return k_mesh_vert;
+}
+std::span<const std::uint32_t> meshFragmentShader() {
+    return k_mesh_frag;
+}
 
 }  // namespace vqm::render::detail

@@ -24,16 +24,16 @@ Result<View> parseView(std::string_view value);
 Result<double> parseFov(std::string_view value);
 
 struct RenderArguments {
-    std::string model;                // MODEL (.gltf or .glb)
-    std::string output;               // OUT.png
-    std::string animation;            // --animation: a name or an index; empty: the first, if any
-    double time = 0.0;                // --time S
-    bool loop = false;                // --loop
-    std::uint32_t instances = 1;      // --instances K (>= 1)
-    double timeStep = 0.0;            // --time-step S: instance i is posed at time + i * step
-    CameraOptions camera;             // --size, --view, --fov
-    std::uint32_t frames = 1;         // --frames F (>= 1)
-    std::string device = "auto";      // --device
+    std::string model;            // MODEL (.gltf or .glb)
+    std::string output;           // OUT.png
+    std::string animation;        // --animation: a name or an index; empty: the first, if any
+    double time = 0.0;            // --time S
+    bool loop = false;            // --loop
+    std::uint32_t instances = 1;  // --instances K (>= 1)
+    double timeStep = 0.0;        // --time-step S: instance i is posed at time + i * step
+    CameraOptions camera;         // --size, --view, --fov
+    std::uint32_t frames = 1;     // --frames F (>= 1)
+    std::string device = "auto";  // --device
 };
 
 // Reads `args` (the words after the command name): two positional words and the options above,
